@@ -1,0 +1,177 @@
+"""The model of one engagement as frozen data (MODEL.md §2-9), with its checks.
+
+Every [variant] of MODEL.md is a field here whose default is the baseline. The
+scenario loader (stoop.config) builds these from TOML; the kernel packs them
+into arrays (stoop.kernel.pack_model). Error keys follow the TOML layout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from stoop.errors import ConfigError
+from stoop.species import FALCON, STARLING, Atmosphere, Species
+
+PREY_MOTIONS = ("straight", "smooth", "jinking")
+GUIDANCE_LAWS = ("ppn", "tpn", "pursuit", "ppn_pursuit")
+DELAYS = ("sample_hold", "continuous")
+NEAR_MISS_RULES = ("cone", "original")
+DYNAMICS = ("full", "ideal")
+TARGETS = ("prey", "stationary", "constant_velocity")
+
+
+def _positive(key: str, value: Any, allow_zero: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ConfigError(key, value, "must be a finite number " + (">= 0" if allow_zero else "> 0"))
+
+
+def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(key, value, f"one of {', '.join(allowed)}")
+
+
+@dataclass(frozen=True)
+class Guidance:
+    """Falcon vision and guidance (MODEL §6, Eq 9-12)."""
+
+    law: str = "ppn"  # [variant] ppn | tpn | pursuit | ppn_pursuit
+    tau: float = 0.05  # differencing time and sample interval, s
+    xi: float = 0.007  # visual error bound, rad
+    chi: float = 0.0  # control error (MODEL §4.5, a reconstruction)
+    delay: str = "sample_hold"  # [variant] sample_hold | continuous
+    pursuit_gain: float = 0.0  # 1/s, pure-pursuit turn-rate gain (pursuit, ppn_pursuit)
+
+    def __post_init__(self) -> None:
+        _choice("guidance.law", self.law, GUIDANCE_LAWS)
+        _choice("guidance.delay", self.delay, DELAYS)
+        _positive("guidance.tau", self.tau, allow_zero=self.delay == "continuous")
+        _positive("guidance.xi", self.xi, allow_zero=True)
+        _positive("guidance.chi", self.chi, allow_zero=True)
+        _positive("guidance.pursuit_gain", self.pursuit_gain, allow_zero=True)
+        if self.xi > 1.0:
+            raise ConfigError("guidance.xi", self.xi, "an angular error in rad, at most 1")
+
+
+@dataclass(frozen=True)
+class PreyMotion:
+    """Prey forcing function (MODEL §7, Eq 13-16, Table 3)."""
+
+    motion: str = "jinking"  # straight | smooth | jinking
+    c1: float = 0.7
+    c2: float = 3.5
+    c3: float = 0.13
+    c4: float = 1.5
+    c5: float = 0.008
+    c6: float = 0.99
+    c7: float = 1.6
+    c8: float = 0.1
+    c9: float = 20.0  # degrees
+
+    def __post_init__(self) -> None:
+        _choice("prey.motion", self.motion, PREY_MOTIONS)
+        for k in ("c1", "c2", "c3", "c4", "c6", "c7", "c9"):
+            _positive(f"prey.{k}", getattr(self, k), allow_zero=True)
+        if not (isinstance(self.c5, (int, float)) and 0.0 <= self.c5 <= 1.0):
+            raise ConfigError("prey.c5", self.c5, "a per-step probability in [0, 1]")
+        if not (isinstance(self.c8, (int, float)) and 0.0 <= self.c8 <= 1.0):
+            raise ConfigError("prey.c8", self.c8, "a mixing weight in [0, 1]")
+        if not self.c9 <= 90.0:
+            raise ConfigError("prey.c9", self.c9, "an elevation bound in degrees, at most 90")
+
+
+@dataclass(frozen=True)
+class Integration:
+    """Time stepping (MODEL §2)."""
+
+    dt: float = 1e-4  # s
+    t_max: float = 40.0  # s
+
+    def __post_init__(self) -> None:
+        _positive("integration.dt", self.dt)
+        _positive("integration.t_max", self.t_max)
+        if self.dt > self.t_max:
+            raise ConfigError("integration.dt", self.dt, f"must be <= t_max = {self.t_max}")
+        if self.t_max / self.dt > 2**40:
+            raise ConfigError("integration.dt", self.dt, "too many steps (t_max/dt > 2**40)")
+
+
+@dataclass(frozen=True)
+class Termination:
+    """End conditions (MODEL §8)."""
+
+    catch_radius: float = 0.2  # m
+    near_miss_radius: float = 5.0  # m
+    near_miss_angle: float = 45.0  # degrees, blind cone half-angle about -e_x'
+    rule: str = "cone"  # [variant] cone (paper) | original (original code)
+    original_exit_radius: float = 10.0  # m, only for rule = "original"
+
+    def __post_init__(self) -> None:
+        _positive("termination.catch_radius", self.catch_radius)
+        _positive("termination.near_miss_radius", self.near_miss_radius)
+        _choice("termination.rule", self.rule, NEAR_MISS_RULES)
+        _positive("termination.original_exit_radius", self.original_exit_radius)
+        if not (0.0 < self.near_miss_angle <= 180.0):
+            raise ConfigError("termination.near_miss_angle", self.near_miss_angle, "in (0, 180]")
+        if self.near_miss_radius <= self.catch_radius:
+            raise ConfigError(
+                "termination.near_miss_radius",
+                self.near_miss_radius,
+                f"must exceed catch_radius = {self.catch_radius}",
+            )
+
+
+@dataclass(frozen=True)
+class Start:
+    """Initial speeds (MODEL §8); a heading error only for closed-form checks."""
+
+    falcon_speed: float = 16.0  # m/s
+    prey_speed: float = 11.0  # m/s
+    heading_error: float = 0.0  # rad, yaw of the falcon's initial velocity off the line of sight
+
+    def __post_init__(self) -> None:
+        _positive("start.falcon_speed", self.falcon_speed)
+        _positive("start.prey_speed", self.prey_speed)
+        if not (
+            isinstance(self.heading_error, (int, float)) and abs(self.heading_error) < math.pi
+        ):
+            raise ConfigError("start.heading_error", self.heading_error, "a number in (-pi, pi)")
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything one engagement needs besides its strategy and seed.
+
+    Notes
+    -----
+    `dynamics = "ideal"` applies the falcon's commanded acceleration exactly, normal
+    to its velocity, at constant speed, with no gravity, aerodynamics or roll (the
+    point mass of missile-guidance theory). `target` replaces the prey by a
+    stationary point or one moving at `target_velocity` (closed-form checks).
+    """
+
+    falcon: Species = FALCON
+    prey: Species = STARLING
+    guidance: Guidance = field(default_factory=Guidance)
+    prey_motion: PreyMotion = field(default_factory=PreyMotion)
+    integration: Integration = field(default_factory=Integration)
+    termination: Termination = field(default_factory=Termination)
+    start: Start = field(default_factory=Start)
+    atmosphere: Atmosphere = field(default_factory=Atmosphere)
+    dynamics: str = "full"
+    target: str = "prey"
+    target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _choice("model.dynamics", self.dynamics, DYNAMICS)
+        _choice("model.target", self.target, TARGETS)
+        tv = self.target_velocity
+        if len(tv) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in tv):
+            raise ConfigError("model.target_velocity", tv, "three finite numbers [vx, vy, vz]")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (provenance, hashing)."""
+        return asdict(self)

@@ -1,0 +1,67 @@
+"""Roll dynamics: inertia, maximum roll acceleration, bang-bang control (Eq 30-36, 88-89)."""
+
+from __future__ import annotations
+
+import math
+
+from stoop.physics._jit import njit
+from stoop.physics.aero import dynamic_pressure, glide_lift_limit_uncapped, max_lift_fraction
+from stoop.physics.vec import cross, dot
+from stoop.species import S_BMIN, S_DB, S_IB, S_ICONST, S_IJ, S_IWING, S_RCAP
+
+
+@njit
+def roll_inertia(p, phi):
+    """I_x(φ) = I_b + 2 (I_wing φ² + ¼·0.098²·m^0.70·m_w + 0.098·m^0.35·J·φ) (Eq 88)."""
+    return p[S_IB] + 2.0 * (p[S_IWING] * phi * phi + p[S_ICONST] + p[S_IJ] * phi)
+
+
+@njit
+def max_roll_acceleration(p, v):
+    """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) at the lift-maximising span (Sec I, MODEL §5)."""
+    q = dynamic_pressure(p, v)
+    phi = max_lift_fraction(p, q)
+    b_ml = p[S_BMIN] + p[S_DB] * phi
+    acc = glide_lift_limit_uncapped(p, q) * b_ml / (4.0 * roll_inertia(p, phi))
+    return min(acc, p[S_RCAP])
+
+
+@njit
+def roll_error(ez, u, ex):
+    """Signed angle γ from e_z' to u about e_x' (Eq 30, full range, MODEL §5)."""
+    return math.atan2(dot(cross(ez, u), ex), dot(ez, u))
+
+
+@njit
+def bang_bang(gamma, omega, acc_max):
+    """Roll acceleration: towards γ, reversed once braking must start (Eq 33-36)."""
+    if gamma > 0.0:
+        s = 1.0
+    elif gamma < 0.0:
+        s = -1.0
+    else:
+        s = 0.0
+    if omega * gamma > 0.0 and omega * omega > 2.0 * acc_max * abs(gamma):
+        s = -s
+    return s * acc_max
+
+
+@njit
+def bank_reversal(acc_max, angle, dt, t_end, out):
+    """Bank angle of a bang-bang roll by `angle` from rest, sampled into `out` every step.
+
+    A planar test harness for S5 Fig (paper Sec L): the same `bang_bang` rule and
+    the semi-implicit update ω += ω̇ dt, Ω += ω dt that the kernel uses.
+    """
+    bank = 0.0
+    omega = 0.0
+    n = int(round(t_end / dt))
+    for i in range(n + 1):
+        if i < out.shape[0]:
+            out[i] = bank
+        gamma = angle - bank
+        # wrap as atan2 would for a full-range signed angle
+        gamma = math.atan2(math.sin(gamma), math.cos(gamma)) if abs(gamma) > math.pi else gamma
+        omega += bang_bang(gamma, omega, acc_max) * dt
+        bank += omega * dt
+    return bank

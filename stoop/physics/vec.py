@@ -1,0 +1,89 @@
+"""3-vectors as tuples of float64: no allocation, kept in registers by LLVM."""
+
+from __future__ import annotations
+
+import math
+
+from stoop.physics._jit import njit
+
+
+@njit
+def add(a, b):
+    """a + b."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit
+def sub(a, b):
+    """a - b."""
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit
+def scale(a, s):
+    """s a."""
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+@njit
+def axpy(s, a, b):
+    """s a + b."""
+    return (s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2])
+
+
+@njit
+def dot(a, b):
+    """a · b."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit
+def cross(a, b):
+    """a × b."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit
+def norm(a):
+    """|a|."""
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@njit
+def unit(a):
+    """a / |a| (a must be non-zero)."""
+    return scale(a, 1.0 / norm(a))
+
+
+@njit
+def reject(a, n):
+    """Component of a normal to the unit vector n."""
+    return axpy(-dot(a, n), n, a)
+
+
+@njit
+def isfinite3(a):
+    """All three components finite."""
+    return math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2])
+
+
+@njit
+def any_perpendicular(n):
+    """A unit vector normal to the unit vector n."""
+    if abs(n[0]) < 0.9:
+        return unit(cross(n, (1.0, 0.0, 0.0)))
+    return unit(cross(n, (0.0, 1.0, 0.0)))
+
+
+@njit
+def rotate(v, axis, angle):
+    """Rotate v about the unit vector `axis` by `angle` (Rodrigues)."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    k = dot(axis, v) * (1.0 - c)
+    w = cross(axis, v)
+    return (
+        v[0] * c + w[0] * s + axis[0] * k,
+        v[1] * c + w[1] * s + axis[1] * k,
+        v[2] * c + w[2] * s + axis[2] * k,
+    )
