@@ -1,0 +1,373 @@
+"""`stoop sweep` and `stoop info`: run a scenario into a results directory, show one.
+
+The commands only parse, render and handle signals; the work is `stoop.sweep.Sweep`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import signal
+import sys
+import time
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+from rich.table import Table
+
+from stoop.cli._app import app, console, console_err
+from stoop.config import Scenario, baseline_path, load_scenario
+from stoop.errors import ConfigError
+from stoop.kernel import OUTCOMES
+from stoop.plan import Shard, ranges_text
+from stoop.store import find_scenarios
+from stoop.sweep import Sweep, calibrate
+
+
+class Prey(str, Enum):
+    """Prey motions (MODEL §7)."""
+
+    straight = "straight"
+    smooth = "smooth"
+    jinking = "jinking"
+
+
+ConfigArg = Annotated[
+    Path | None,
+    typer.Argument(
+        help="Scenario TOML file; omit it to run configs/baseline-<prey>.toml.",
+        show_default=False,
+    ),
+]
+NOpt = Annotated[int | None, typer.Option("--n", help="Engagements (overrides the file).")]
+PreyOpt = Annotated[Prey | None, typer.Option(help="Prey motion (overrides prey.motion).")]
+SeedOpt = Annotated[int | None, typer.Option(help="Scenario seed (overrides the file).")]
+OutOpt = Annotated[Path | None, typer.Option(help="Results directory (overrides `out`).")]
+ThreadsOpt = Annotated[
+    int | None, typer.Option(help="Numba threads (default all); results do not depend on it.")
+]
+ChunkOpt = Annotated[int | None, typer.Option(help="Engagements per output file.")]
+ShardOpt = Annotated[
+    str | None, typer.Option(help="Run only chunks c = I (mod M), as I/M with 0 <= I < M.")
+]
+DryOpt = Annotated[
+    bool, typer.Option("--dry-run", help="Print the plan and a timing estimate; write nothing.")
+]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress, only the summary.")]
+FreshOpt = Annotated[
+    bool,
+    typer.Option("--fresh", help="Discard results of a different config in the directory."),
+]
+LogEveryOpt = Annotated[
+    float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
+]
+
+
+class _Stop:
+    """SIGINT/SIGTERM -> finish the current kernel call, drop the open chunk, stop.
+
+    A second SIGINT raises KeyboardInterrupt at once (a partial temporary file, if any,
+    is removed on the way out or by the next run).
+    """
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Stop:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signal = signum
+        console_err.print(
+            f"\n{signal.Signals(signum).name}: stopping after the current kernel call...",
+            highlight=False,
+        )
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+
+def resolve_scenario(
+    config: Path | None,
+    n: int | None = None,
+    prey: Prey | str | None = None,
+    seed: int | None = None,
+    out: Path | None = None,
+    chunk: int | None = None,
+) -> Scenario:
+    """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
+    prey_value = prey.value if isinstance(prey, Prey) else prey
+    if config is None:
+        if prey_value is None:
+            raise ConfigError("CONFIG", None, "give a scenario TOML file or --prey")
+        config = baseline_path(prey_value)
+    overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
+    overrides["prey.motion"] = prey_value
+    return load_scenario(config, overrides)
+
+
+def _fmt_time(s: float) -> str:
+    if s != s or s == float("inf"):
+        return "?"
+    s = int(round(s))
+    d, s = divmod(s, 86400)
+    h, s = divmod(s, 3600)
+    m, s = divmod(s, 60)
+    return (f"{d}d " if d else "") + (f"{h}h " if d or h else "") + f"{m}m {s:02d}s"
+
+
+def _resume_command() -> str:
+    args = [a for a in sys.argv[1:] if a != "--fresh"]
+    return "stoop " + " ".join(shlex.quote(a) for a in args)
+
+
+class _Tally:
+    """Session counters for progress and the summary."""
+
+    def __init__(self, total: int, already: int) -> None:
+        self.total, self.already = total, already
+        self.done = 0
+        self.steps = 0
+        self.outcomes = [0] * len(OUTCOMES)
+        self.t0 = time.perf_counter()
+
+    def add(self, rep: Any) -> None:
+        self.done += rep.engagements
+        self.steps += rep.steps
+        self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
+
+    @property
+    def wall(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def fields(self) -> dict[str, str]:
+        wall = max(self.wall, 1e-9)
+        rate = self.done / wall
+        left = self.total - self.already - self.done
+        catch = self.outcomes[0] / self.done if self.done else float("nan")
+        return {
+            "rate": f"{rate:,.1f} eng/s",
+            "steps": f"{self.steps / wall:.3g} steps/s",
+            "eta": f"ETA {_fmt_time(left / rate) if rate > 0 else '?'}",
+            "catch": f"catch {catch:.1%}" if self.done else "catch -",
+        }
+
+
+def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
+    sc = sw.scenario
+    t = Table(title=f"sweep plan: {sc.name}", show_header=False, box=None)
+    todo = sw.todo_engagements
+    rows = [
+        ("output", str(sc.out / sc.partition)),
+        ("config hash", sw.identity["config_hash"][:16]),
+        ("kernel hash", sw.identity["kernel_hash"]),
+        ("engagements", f"{sc.n:,} (seed {sc.seed})"),
+        ("chunks", f"{sc.n_chunks} of {sc.chunk:,}; shard {sw.shard}: {len(sw.chunks)}"),
+        ("finished", f"{len(sw.done)} chunks ({ranges_text([c.id for c in sw.done])})"),
+        ("to do", f"{len(sw.todo)} chunks, {todo:,} engagements"),
+    ]
+    if calib:
+        steps = calib["mean_steps"] * todo
+        rows += [
+            ("calibration", f"{calib['engagements']} engagements: {calib['mean_steps']:,.0f} "
+                            f"steps each, {calib['ns_per_step']:.0f} ns/step, "
+                            f"{calib['engagements_per_s']:.1f} eng/s"),
+            ("estimate", f"{steps:.3g} steps, {_fmt_time(todo / calib['engagements_per_s'])} "
+                         f"wall (+-50%: few engagements)"),
+        ]  # fmt: skip
+    for k, v in rows:
+        t.add_row(f"[bold]{k}[/]", v)
+    console.print(t)
+
+
+def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
+    t = Table(title="outcomes (this session)")
+    t.add_column("outcome")
+    t.add_column("count", justify="right")
+    t.add_column("fraction", justify="right")
+    for name, cnt in zip(OUTCOMES, tally.outcomes, strict=True):
+        t.add_row(name, f"{cnt:,}", f"{cnt / tally.done:.2%}" if tally.done else "-")
+    console.print(t)
+    wall = max(tally.wall, 1e-9)
+    kfrac = sw.kernel_s / wall
+    console.print(
+        f"{tally.done:,} engagements in {_fmt_time(wall)} ({tally.done / wall:,.1f} eng/s, "
+        f"{tally.steps / wall:.3g} steps/s, kernel {kfrac:.1%} of wall); "
+        f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
+        highlight=False,
+    )
+    if sw.interrupted:
+        console.print(
+            f"[yellow]stopped by {signal.Signals(stop.signal).name}[/]: {len(sw.todo)} chunks "
+            f"of this shard left, nothing half-written. Resume with:\n  {_resume_command()}",
+            highlight=False,
+        )
+    elif sw.complete:
+        console.print("[green]dataset complete[/] (manifest written)")
+    else:
+        console.print(f"shard {sw.shard} done; other shards still have chunks to run")
+
+
+def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float) -> int:
+    tally = _Tally(sum(c.size for c in sw.chunks), sum(c.size for c in sw.done))
+    with _Stop() as stop:
+        if sw.removed:
+            console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
+        if quiet or sw.todo == []:
+            for rep in sw.run(stop):
+                tally.add(rep)
+        elif plain or not console_err.is_terminal:
+            last = time.perf_counter()
+            for rep in sw.run(stop):
+                tally.add(rep)
+                if time.perf_counter() - last >= log_every or rep.path and not sw.todo:
+                    last = time.perf_counter()
+                    f = tally.fields()
+                    done = tally.already + tally.done
+                    console_err.print(
+                        f"{time.strftime('%Y-%m-%d %H:%M:%S')} {done:,}/{tally.total:,} "
+                        f"engagements ({done / tally.total:.1%}), {f['rate']}, {f['steps']}, "
+                        f"{f['catch']}, {f['eta']}",
+                        highlight=False,
+                    )
+        else:
+            columns = (
+                TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]} {task.fields[steps]} {task.fields[catch]} "
+                           "{task.fields[eta]}"),
+            )  # fmt: skip
+            with Progress(*columns, console=console_err) as prog:
+                task = prog.add_task(
+                    sw.scenario.name, total=tally.total, completed=tally.already,
+                    **tally.fields(),
+                )  # fmt: skip
+                for rep in sw.run(stop):
+                    tally.add(rep)
+                    prog.update(task, advance=rep.engagements, **tally.fields())
+    _print_summary(sw, tally, stop)
+    if sw.interrupted:
+        return 143 if stop.signal == signal.SIGTERM else 130
+    return 0
+
+
+@app.command()
+def sweep(
+    config: ConfigArg = None,
+    n: NOpt = None,
+    prey: PreyOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    threads: ThreadsOpt = None,
+    chunk: ChunkOpt = None,
+    shard: ShardOpt = None,
+    dry_run: DryOpt = False,
+    quiet: QuietOpt = False,
+    fresh: FreshOpt = False,
+    log_every: LogEveryOpt = 30.0,
+) -> None:
+    """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
+
+    Examples: `stoop sweep configs/quick.toml`, `stoop sweep --prey jinking --n 1000000`,
+    `stoop sweep configs/baseline-smooth.toml --shard 3/16`.
+    """
+    scenario = resolve_scenario(config, n, prey, seed, out, chunk)
+    sh = Shard.parse(shard) if shard is not None else Shard()
+    if threads is not None and threads < 1:
+        raise ConfigError("--threads", threads, "an integer >= 1")
+    if dry_run:
+        sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh, dry_run=True)
+        calib = calibrate(scenario, threads=threads) if sw.todo else None
+        _print_plan(sw, calib)
+        return
+    sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
+    if not quiet:
+        _print_plan(sw, None)
+    code = _execute(sw, quiet, plain=False, log_every=log_every)
+    if code:
+        raise typer.Exit(code)
+
+
+@app.command("worker", hidden=True)
+def worker(
+    config: Annotated[Path, typer.Argument(help="Scenario TOML file.")],
+    out: OutOpt = None,
+    threads: ThreadsOpt = None,
+    shard: ShardOpt = None,
+    log_every: LogEveryOpt = 60.0,
+) -> None:
+    """Cluster worker: one shard from SLURM_ARRAY_TASK_ID/COUNT, plain logs, SIGTERM = stop."""
+    if shard is None:
+        try:
+            shard = f"{os.environ['SLURM_ARRAY_TASK_ID']}/{os.environ['SLURM_ARRAY_TASK_COUNT']}"
+        except KeyError:
+            raise ConfigError(
+                "--shard", None, "I/M, or run inside a SLURM array (SLURM_ARRAY_TASK_ID/COUNT)"
+            ) from None
+    scenario = resolve_scenario(config, out=out)
+    if threads is None and "SLURM_CPUS_PER_TASK" in os.environ:
+        threads = int(os.environ["SLURM_CPUS_PER_TASK"])
+    sw = Sweep(scenario, threads=threads, shard=Shard.parse(shard))
+    console_err.print(
+        f"worker {os.getpid()}: {scenario.name} shard {sw.shard}, {len(sw.todo)} chunks to do, "
+        f"{len(sw.done)} already finished, threads {threads or 'all'}",
+        highlight=False,
+    )
+    code = _execute(sw, quiet=False, plain=True, log_every=log_every)
+    if code:
+        raise typer.Exit(code)
+
+
+@app.command()
+def info(
+    directory: Annotated[Path, typer.Argument(help="A results directory (any level).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output.")] = False,
+) -> None:
+    """What a results directory holds: scenarios, rows, finished and missing chunks, provenance."""
+    stores = find_scenarios(directory)
+    if not stores:
+        from stoop.errors import DataError
+
+        raise DataError(f"{directory}: no stoop scenario directories (no _scenario.json) found")
+    infos = [s.describe() for s in stores]
+    if as_json:
+        console.print_json(json.dumps(infos, default=str))
+        return
+    for d in infos:
+        ident = d["identity"]
+        cfg = ident["config"]
+        t = Table(title=f"{ident['name']}", show_header=False, box=None)
+        status = "complete" if not d["missing"] else f"{len(d['missing'])} chunks missing"
+        rows = [
+            ("directory", d["directory"]),
+            ("labels", ", ".join(f"{k}={v}" for k, v in ident["labels"].items())),
+            ("rows", f"{d['rows']:,} of {ident['n']:,} ({status})"),
+            ("chunks", f"{ident['n_chunks']} of {ident['chunk']:,} engagements"),
+            ("finished", d["finished_text"]),
+            ("missing", d["missing_text"]),
+            ("seed", str(ident["seed"])),
+            ("sampling", ", ".join(f"{k} {v}" for k, v in cfg["sampling"].items())),
+            ("config hash", ident["config_hash"]),
+            ("kernel hash", ident["kernel_hash"]),
+            ("created", f"{ident['created']} by stoop {ident['stoop_version']} "
+                        f"(git {ident['git_commit'] or 'unknown'})"),
+            ("written on", ", ".join(d["hosts"]) or "-"),
+            ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
+        ]  # fmt: skip
+        if d["temporaries"]:
+            rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
+        for k, v in rows:
+            t.add_row(f"[bold]{k}[/]", v)
+        console.print(t)

@@ -1,0 +1,285 @@
+"""A sweep: scenario -> sampled strategies -> kernel -> store, chunk by chunk.
+
+`Sweep` opens the store (refusing a different scenario), removes leftovers of killed
+runs, and works out which chunks of its shard are still to do; `Sweep.run` is a
+generator, like emcee's `sample()`, yielding one `BatchReport` per kernel call and
+committing each chunk as soon as its last batch is in. Strategy and result i depend only
+on (config, seed, i) (MODEL §9), so a chunk computed in any run, shard, thread count or
+batch split is the same bit for bit, and resuming is just skipping committed chunks.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+import pyarrow as pa
+
+import stoop
+from stoop.config import Scenario
+from stoop.errors import DataError
+from stoop.kernel import OUTCOMES, kernel_hash, run_batch
+from stoop.plan import Chunk, Shard, plan
+from stoop.sampling import draw_strategies
+from stoop.store import FORMAT_VERSION, ParquetStore, Store, results_to_table
+
+#: Wall time a kernel call aims at: short enough that Ctrl-C/SIGTERM is answered
+#: within seconds, long enough that per-call costs vanish (see benchmarks/bench_sweep.py).
+TARGET_BATCH_S = 3.0
+
+
+@dataclass(frozen=True)
+class BatchReport:
+    """One kernel call of a sweep.
+
+    Attributes
+    ----------
+    chunk : int
+        Chunk the batch belongs to.
+    start, stop : int
+        Engagement index range of the batch.
+    outcomes : tuple of int
+        Counts per outcome, in `stoop.kernel.OUTCOMES` order.
+    steps : int
+        Integration steps simulated.
+    kernel_s : float
+        Wall time of the kernel call.
+    path : str or None
+        The committed chunk, when this batch completed it.
+    """
+
+    chunk: int
+    start: int
+    stop: int
+    outcomes: tuple[int, ...]
+    steps: int
+    kernel_s: float
+    path: str | None = None
+
+    @property
+    def engagements(self) -> int:
+        """Engagements in the batch."""
+        return self.stop - self.start
+
+
+@lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """Commit of the stoop checkout (with "-dirty" if modified), or None when unknown."""
+    repo = Path(stoop.__file__).resolve().parent.parent
+    try:
+        sha = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
+            timeout=5, check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no", "stoop"],
+            capture_output=True, text=True, timeout=5, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{sha}-dirty" if dirty else sha or None
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def identity(scenario: Scenario) -> dict[str, Any]:
+    """What a results directory must match to be resumed (hashes) plus descriptive fields."""
+    return {
+        "format": FORMAT_VERSION,
+        "name": scenario.name,
+        "labels": scenario.labels,
+        "partition": scenario.partition.as_posix(),
+        "n": scenario.n,
+        "chunk": scenario.chunk,
+        "n_chunks": scenario.n_chunks,
+        "seed": scenario.seed,
+        "config_hash": scenario.config_hash(),
+        "kernel_hash": kernel_hash(),
+        "config": scenario.resolved(),
+        "created": _now(),
+        "stoop_version": stoop.__version__,
+        "git_commit": git_commit(),
+    }
+
+
+def environment() -> dict[str, Any]:
+    """Software and host fields of the provenance."""
+    return {
+        "stoop_version": stoop.__version__,
+        "git_commit": git_commit(),
+        "kernel_hash": kernel_hash(),
+        "numba_version": numba.__version__,
+        "numpy_version": np.__version__,
+        "pyarrow_version": pa.__version__,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+    }
+
+
+class Sweep:
+    """A prepared sweep of one scenario (or one shard of it).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run.
+    store : Store, optional
+        Where results go; default the scenario's ParquetStore under ``scenario.out``.
+    threads : int, optional
+        Numba threads per kernel call (results do not depend on it).
+    shard : Shard, optional
+        Run only chunks c ≡ shard.index (mod shard.count).
+    fresh : bool
+        Discard a store holding another config instead of refusing it.
+    target_batch_s : float
+        Wall time a kernel call aims at.
+    dry_run : bool
+        Only check the store and plan (nothing is written; `run` refuses).
+
+    Raises
+    ------
+    DataError
+        The store holds results of another config or kernel (and not `fresh`).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        store: Store | None = None,
+        *,
+        threads: int | None = None,
+        shard: Shard | None = None,
+        fresh: bool = False,
+        target_batch_s: float = TARGET_BATCH_S,
+        dry_run: bool = False,
+    ) -> None:
+        self.scenario = scenario
+        self.store = store if store is not None else ParquetStore(scenario.out / scenario.partition)
+        self.threads = threads
+        self.shard = shard or Shard()
+        self.target_batch_s = target_batch_s
+        self.identity = identity(scenario)
+        self.dry_run = dry_run
+        self.chunks: list[Chunk] = plan(scenario.n, scenario.chunk, self.shard)
+        if dry_run:
+            finished = set() if fresh else self.store.peek(self.identity)
+            self.removed: list[str] = []
+        else:
+            self.store.open(self.identity, fresh=fresh)
+            self.removed = self.store.remove_temporaries(c.id for c in self.chunks)
+            finished = self.store.finished()
+        self.done = [c for c in self.chunks if c.id in finished]
+        self.todo = [c for c in self.chunks if c.id not in finished]
+        self.written: list[str] = []
+        self.kernel_s = 0.0
+        self.interrupted = False
+        self.complete = False
+
+    @property
+    def todo_engagements(self) -> int:
+        """Engagements of this shard still to run."""
+        return sum(c.size for c in self.todo)
+
+    def run(self, should_stop: Callable[[], bool] | None = None) -> Iterator[BatchReport]:
+        """Run the chunks still to do, yielding after every kernel call.
+
+        Parameters
+        ----------
+        should_stop : callable, optional
+            Polled before every kernel call; when it returns True the sweep stops,
+            dropping the unfinished chunk (nothing of it is written) and setting
+            `interrupted`.
+
+        Yields
+        ------
+        BatchReport
+        """
+        if self.dry_run:
+            raise RuntimeError("a dry-run Sweep cannot run")
+        sc = self.scenario
+        env = environment()
+        batch = max(8, 4 * (self.threads or numba.get_num_threads()))
+        for ch in list(self.todo):
+            started, t0, kernel_s = _now(), time.perf_counter(), 0.0
+            parts: list[np.ndarray] = []
+            pos = ch.start
+            while pos < ch.stop:
+                if should_stop is not None and should_stop():
+                    self.interrupted = True
+                    return
+                stop = min(ch.stop, pos + batch)
+                strategies = draw_strategies(sc.ranges, sc.seed, pos, stop)
+                tk = time.perf_counter()
+                res = run_batch(sc.model, strategies, sc.seed, threads=self.threads)
+                dk = time.perf_counter() - tk
+                kernel_s += dk
+                self.kernel_s += dk
+                if not np.array_equal(res["index"], strategies["index"]):
+                    raise DataError(f"kernel returned rows out of order in [{pos}, {stop})")
+                parts.append(res)
+                # Aim the next call at target_batch_s from the rate just measured.
+                rate = (stop - pos) / max(dk, 1e-6)
+                batch = int(min(max(rate * self.target_batch_s, 8), 1 << 20))
+                counts = np.bincount(res["outcome"], minlength=len(OUTCOMES))
+                path = None
+                if stop == ch.stop:
+                    rows = np.concatenate(parts)
+                    prov = dict(
+                        env, config_hash=self.identity["config_hash"], seed=sc.seed,
+                        chunk=ch.id, index_start=ch.start, index_stop=ch.stop,
+                        n_steps=int(rows["n_steps"].sum()), threads=self.threads,
+                        shard=str(self.shard), started=started, finished=_now(),
+                        wall_s=round(time.perf_counter() - t0, 6), kernel_s=round(kernel_s, 6),
+                    )  # fmt: skip
+                    path = self.store.write_chunk(ch.id, results_to_table(rows), prov)
+                    self.written.append(path)
+                    self.todo.remove(ch)
+                    self.done.append(ch)
+                yield BatchReport(ch.id, pos, stop, tuple(int(x) for x in counts),
+                                  int(res["n_steps"].sum()), dk, path)  # fmt: skip
+                pos = stop
+        self.complete = self.store.finalize()
+
+
+def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> dict[str, float]:
+    """Time a few engagements spread over [0, n) (for `--dry-run`); nothing is written.
+
+    Returns
+    -------
+    dict
+        ``engagements``, ``mean_steps``, ``ns_per_step``, ``engagements_per_s``,
+        ``kernel_s`` (the timed call; a first untimed call loads or compiles the kernel).
+    """
+    k = max(1, min(k, scenario.n))
+    idx = np.unique(np.linspace(0, scenario.n - 1, k).astype(np.int64))
+    strategies = np.concatenate(
+        [draw_strategies(scenario.ranges, scenario.seed, int(i), int(i) + 1) for i in idx]
+    )
+    run_batch(scenario.model, strategies[:1], scenario.seed, threads=threads)  # load/compile
+    t0 = time.perf_counter()
+    res = run_batch(scenario.model, strategies, scenario.seed, threads=threads)
+    dt = time.perf_counter() - t0
+    steps = int(res["n_steps"].sum())
+    return {
+        "engagements": len(idx),
+        "mean_steps": steps / len(idx),
+        "ns_per_step": dt / max(steps, 1) * 1e9,
+        "engagements_per_s": len(idx) / dt,
+        "kernel_s": dt,
+    }

@@ -1,0 +1,110 @@
+"""A real `stoop sweep` subprocess killed (SIGKILL) or stopped (SIGTERM), then resumed."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.dataset as ds
+import pytest
+
+import stoop
+from stoop.config import load_scenario
+from stoop.store import MemoryStore
+from stoop.sweep import Sweep
+
+REPO = Path(stoop.__file__).resolve().parent.parent
+CONFIG = """
+name = "resume"
+n = 480
+seed = 99
+chunk = 16
+out = "res"
+[sampling]
+altitude = [0.0, 60.0]
+distance = [0.0, 60.0]
+[integration]
+t_max = 2.0
+"""
+N_CHUNKS = 30
+
+
+def start(cwd: Path, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen(
+        [sys.executable, "-c", "from stoop.cli import main; main()", "sweep", "cfg.toml",
+         "--threads", "1", *extra],
+        cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def wait_for_chunks(part: Path, k: int, proc: subprocess.Popen, timeout: float = 90) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if part.is_dir() and len(list(part.glob("chunk-*.parquet"))) >= k:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"sweep ended before {k} chunks: {proc.stderr.read()}")
+        time.sleep(0.01)
+    proc.kill()
+    pytest.fail("sweep too slow")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    (d / "cfg.toml").write_text(CONFIG)
+    sw = Sweep(load_scenario(d / "cfg.toml"), MemoryStore())
+    for _ in sw.run():
+        pass
+    return sw.store.read()
+
+
+def check_dataset(root: Path, reference) -> None:
+    t = ds.dataset(root, format="parquet", partitioning="hive").to_table()
+    t = t.sort_by("index")
+    idx = t.column("index").to_pylist()
+    assert idx == list(range(480))  # no duplicate, no missing index
+    assert t.select(reference.column_names).equals(reference)  # bit for bit
+
+
+def test_sigkill_then_resume_is_bit_identical(tmp_path, reference):
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    part = tmp_path / "res" / load_scenario(tmp_path / "cfg.toml").partition
+    proc = start(tmp_path, "--quiet")
+    wait_for_chunks(part, 3, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    done = len(list(part.glob("chunk-*.parquet")))
+    assert 3 <= done < N_CHUNKS, "the kill came too late to test anything"
+    # What a kill mid-write leaves behind (the kill itself may or may not have).
+    (part / ".chunk-000029.424242.tmp").write_bytes(b"PAR1 truncated")
+    resumed = start(tmp_path, "--quiet")
+    out, err = resumed.communicate(timeout=120)
+    assert resumed.returncode == 0, err
+    assert "removed" in err and "stray temporary" in err
+    assert not [n for n in os.listdir(part) if n.endswith(".tmp")]
+    assert f"{N_CHUNKS - done} chunk files written" in " ".join(out.split())
+    check_dataset(tmp_path / "res", reference)
+
+
+def test_sigterm_stops_cleanly_and_says_how_to_resume(tmp_path, reference):
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    part = tmp_path / "res" / load_scenario(tmp_path / "cfg.toml").partition
+    proc = start(tmp_path)
+    wait_for_chunks(part, 2, proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    text = " ".join(out.split())
+    assert "stopped by SIGTERM" in text and "nothing half-written" in text
+    assert "Resume with: stoop sweep cfg.toml --threads 1" in text
+    assert not [n for n in os.listdir(part) if n.endswith(".tmp")]
+    assert len(list(part.glob("chunk-*.parquet"))) < N_CHUNKS
+    resumed = start(tmp_path, "--quiet")
+    assert resumed.wait(timeout=120) == 0
+    check_dataset(tmp_path / "res", reference)
