@@ -43,9 +43,9 @@ TARGET_CODES = {"prey": 0, "stationary": 1, "constant_velocity": 2}
     C_DT, C_NSTEPS, C_TAU, C_XI, C_CHI, C_LAW, C_DELAY, C_PURSUIT, C_MOTION,
     C_C1, C_C2, C_C3, C_C4, C_C5, C_C6, C_C7, C_C8, C_C9,
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
-    C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_PSWITCH, C_DELAY_STEPS,
-) = range(33)  # fmt: skip
-N_CFG = 33
+    C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
+) = range(34)  # fmt: skip
+N_CFG = 34
 
 # Per-engagement float outputs.
 O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX = range(6)
@@ -78,7 +78,7 @@ UNITS = {
 # Trajectory record columns (`trace`): time, then the same 16 columns per bird.
 BIRD_COLUMNS = (
     "x", "y", "z", "vx", "vy", "vz", "ez_x", "ez_y", "ez_z", "roll_rate", "lift", "mode",
-    "acmd_x", "acmd_y", "acmd_z", "roll_acc",
+    "acmd_x", "acmd_y", "acmd_z", "roll_acc", "ax", "ay", "az",
 )  # fmt: skip
 REC_COLUMNS = ("t",) + tuple(f"falcon_{c}" for c in BIRD_COLUMNS) + tuple(
     f"prey_{c}" for c in BIRD_COLUMNS
@@ -114,9 +114,10 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_DYN] = DYNAMICS_CODES[model.dynamics]
     cfg[C_TARGET] = TARGET_CODES[model.target]
     cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ] = model.target_velocity
-    # c5 is a probability per 1e-4 s step: keep the switching rate when dt changes (MODEL §7)
-    cfg[C_PSWITCH] = 1.0 - (1.0 - pm.c5) ** (it.dt / 1e-4)
+    # c5 is a probability per 1e-4 s step: a Poisson rate keeps it when dt changes (MODEL §7)
+    cfg[C_SWITCH_RATE] = -math.log1p(-pm.c5) / 1e-4 if pm.c5 < 1.0 else math.inf
     cfg[C_DELAY_STEPS] = round(g.tau / it.dt) if g.delay == "continuous" else 0
+    cfg[C_FORWARD] = 1.0 if model.thrust_drag else 0.0
     fp = pack_species(model.falcon, model.atmosphere)
     pp = pack_species(model.prey, model.atmosphere)
     return fp, pp, cfg
@@ -196,10 +197,7 @@ def falcon_start(h, dist, psi, speed, heading_error):
     """Falcon position, velocity and e_z': pointing at the prey, zero bank (MODEL §8)."""
     x = (dist * math.cos(psi), dist * math.sin(psi), h)
     r = norm(x)
-    if r > 0.0:
-        ex = scale(x, -1.0 / r)
-    else:
-        ex = (-math.cos(psi), -math.sin(psi), 0.0)
+    ex = scale(x, -1.0 / r) if r > 0.0 else (-math.cos(psi), -math.sin(psi), 0.0)
     ey = cross((0.0, 0.0, 1.0), ex)
     if norm(ey) < 1e-12:  # straight above or below: e_y' normal to the azimuth
         ey = (-math.sin(psi), math.cos(psi), 0.0)
@@ -229,21 +227,19 @@ def prey_start(state, speed):
 
 
 @njit
-def _record(rec, row, t, xf, vf, ezf, wf, lf, mf, af, accf, xp, vp, ezp, wp, lp, mp, ap, accp):
+def _record(rec, row, t, falcon, prey_):
     if row >= rec.shape[0]:
         return
     rec[row, 0] = t
     for b in range(2):
-        o = 1 + b * 16
-        if b == 0:
-            x, v, ez, w, lift, mode, a, acc = xf, vf, ezf, wf, lf, mf, af, accf
-        else:
-            x, v, ez, w, lift, mode, a, acc = xp, vp, ezp, wp, lp, mp, ap, accp
+        o = 1 + b * NB
+        x, v, ez, w, lift, mode, a, acc, aa = falcon if b == 0 else prey_
         for k in range(3):
             rec[row, o + k] = x[k]
             rec[row, o + 3 + k] = v[k]
             rec[row, o + 6 + k] = ez[k]
             rec[row, o + 12 + k] = a[k]
+            rec[row, o + 16 + k] = aa[k]
         rec[row, o + 9] = w
         rec[row, o + 10] = lift
         rec[row, o + 11] = mode
@@ -278,11 +274,11 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     ideal = cfg[C_DYN] == 1.0
     target = int(cfg[C_TARGET])
     tv = (cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ])
-    p_switch = cfg[C_PSWITCH]
+    switch_rate = cfg[C_SWITCH_RATE]
     n_delay = int(cfg[C_DELAY_STEPS])
+    fwd = cfg[C_FORWARD]
     c8 = cfg[C_C8]
     c9 = cfg[C_C9]
-    g = fp[S_G]
 
     st_vis = stream_key(seed, index, STREAM_VISION)
     st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
@@ -297,6 +293,10 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     st_init, u_side = next_uniform(st_init)
     side = 1.0 if u_side < 0.5 else -1.0
     q_jink, st_init = prey.random_direction(st_init, c9)
+    if switch_rate > 0.0 and math.isfinite(switch_rate):
+        t_switch, st_prey = prey.first_switch_time(st_prey, switch_rate)
+    else:
+        t_switch = 0.0 if switch_rate > 0.0 else math.inf
     xp = (0.0, 0.0, 0.0)
     if target != 0:
         vp = tv
@@ -321,7 +321,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     else:
         ls, u = lift_demand(fp, acmd_f, exf, ezf)
         lf, df, mf, lmax, span = aero.lift_controller(fp, v_f0, ls)
-        af = flight_acceleration(fp, lf, df, exf, ezf)
+        af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
     cl_prev = 0.0
     acmd_p = (0.0, 0.0, 0.0)
     if target == 0:
@@ -330,7 +330,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         )
         ls, u = lift_demand(pp, acmd_p, exp_, ezp)
         lp, dp, mp, lmax, span = aero.lift_controller(pp, norm(vp), ls)
-        ap = flight_acceleration(pp, lp, dp, exp_, ezp)
+        ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
     else:
         lp, mp = 0.0, 0
         ap = (0.0, 0.0, 0.0)
@@ -346,8 +346,8 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     for n in range(n_steps):
         if rec_every > 0:
             if rec_count == 0:
-                _record(rec, rows, n * dt, xf, vf, ezf, wf, lf, mf, acmd_f, accf,
-                        xp, vp, ezp, wp, lp, mp, acmd_p, accp)  # fmt: skip
+                _record(rec, rows, n * dt, (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
+                        (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))  # fmt: skip
                 rows += 1
                 rec_count = rec_every
             rec_count -= 1
@@ -427,7 +427,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                 lf = control_error(lf, lmax, cl, cl_prev, chi, 2.0 * uc - 1.0, dt)
                 cl_prev = cl
             ezf, wf, accf = roll_step(fp, speed_f, exf, ezf, u, wf, dt)
-            af = flight_acceleration(fp, lf, df, exf, ezf)
+            af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
             vf = axpy(0.5 * dt, af, vfh)
 
         # prey forcing, forces, roll, kick (MODEL §7)
@@ -436,14 +436,20 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             exp_ = scale(vph, 1.0 / speed_p)
             ezp = carry_frame(ezp, exp_)
             if motion == 2:
-                q_jink, st_prey = prey.jink_update(q_jink, st_prey, p_switch, c8, c9)
+                if math.isfinite(switch_rate):
+                    q_jink, st_prey, t_switch = prey.jink_update(
+                        q_jink, st_prey, t, t_switch, switch_rate, c8, c9
+                    )
+                else:  # c5 = 1: a switch every step
+                    big_q, st_prey = prey.random_direction(st_prey, c9)
+                    q_jink = unit(axpy(c8, q_jink, scale(big_q, 1.0 - c8)))
             acmd_p = prey_forcing(
                 pp, cfg, motion, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading, side, q_jink
             )
             ls, u = lift_demand(pp, acmd_p, exp_, ezp)
             lp, dp, mp, lmax, span = aero.lift_controller(pp, speed_p, ls)
             ezp, wp, accp = roll_step(pp, speed_p, exp_, ezp, u, wp, dt)
-            ap = flight_acceleration(pp, lp, dp, exp_, ezp)
+            ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
             vp = axpy(0.5 * dt, ap, vph)
         else:
             vp = tv
@@ -480,8 +486,8 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     if not math.isfinite(min_d):
         outcome = ERROR
     if rec_every > 0:
-        _record(rec, rows, t_end, xf, vf, ezf, wf, lf, mf, acmd_f, accf,
-                xp, vp, ezp, wp, lp, mp, acmd_p, accp)  # fmt: skip
+        _record(rec, rows, t_end, (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
+                (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))  # fmt: skip
         rows += 1
     out[O_T_END] = t_end
     out[O_VF_MAX] = math.sqrt(vmax2)

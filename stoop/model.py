@@ -26,7 +26,8 @@ def _positive(key: str, value: Any, allow_zero: bool = False) -> None:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (value >= 0 if allow_zero else value > 0)
     if not ok:
-        raise ConfigError(key, value, "must be a finite number " + (">= 0" if allow_zero else "> 0"))
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(key, value, f"must be a finite number {bound}")
 
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> None:
@@ -164,8 +165,11 @@ class Model:
     dynamics: str = "full"
     target: str = "prey"
     target_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    thrust_drag: bool = True  # False: forward force 0 (lift and gravity only; energy checks)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.thrust_drag, bool):
+            raise ConfigError("model.thrust_drag", self.thrust_drag, "true or false")
         _choice("model.dynamics", self.dynamics, DYNAMICS)
         _choice("model.target", self.target, TARGETS)
         tv = self.target_velocity

@@ -6,39 +6,23 @@ Each command lives in its own module and registers itself on `app`; every
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import sys
 
-# Importing the command modules registers their commands on `app`.
-from stoop.cli import physics as _physics  # noqa: F401,E402
 from stoop.cli._app import app, console_err
 from stoop.errors import StoopError
 
-try:  # commands owned by other pipeline stages; absent until they land
-    from stoop.cli import sweep as _sweep  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from stoop.cli import analyze as _analyze  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
+# Importing the command modules registers their commands on `app`.
+for _name in ("physics", "sweep", "analyze"):
+    if importlib.util.find_spec(f"stoop.cli.{_name}") is not None:
+        importlib.import_module(f"stoop.cli.{_name}")
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point: usage errors exit 2 (typer), as do StoopErrors."""
     try:
-        app(standalone_mode=False)
+        app()
     except StoopError as exc:
         console_err.print(f"[bold red]error:[/] {exc}", highlight=False)
         sys.exit(2)
-    except SystemExit:
-        raise
-    except Exception as exc:  # click usage errors arrive here in non-standalone mode
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            sys.exit(2)
-        if isinstance(exc, click.exceptions.Abort):
-            console_err.print("aborted")
-            sys.exit(130)
-        raise

@@ -61,15 +61,34 @@ def smooth_command(side, t, kappa, ex, ey, a_max, c1, c2, c3, c4):
 
 
 @njit
-def jink_update(q, state, p_switch, c8, c9):
-    """Eq 16: with probability p, q <- normalise(c8 q + (1 - c8) Q). Returns (q, state)."""
+def first_switch_time(state, rate):
+    """Time of the first direction switch of a Poisson process of `rate` (1/s)."""
     state, u = next_uniform(state)
-    if u < p_switch:
+    return -math.log(1.0 - u) / rate, state
+
+
+@njit
+def jink_update(q, state, t, t_switch, rate, c8, c9):
+    """Eq 16: q <- normalise(c8 q + (1 - c8) Q) when a switch falls in the step ending at t.
+
+    Switches are the events of a Poisson process with rate -ln(1 - c5)/1e-4 s, so a
+    step of length dt holds at least one with probability 1 - (1 - c5)^(dt/1e-4),
+    as MODEL §7 prescribes, and the switch times do not depend on dt: trajectories
+    converge as dt shrinks (paper Table 5). Several events in one step give one
+    update with the last Q; each event consumes its draws so streams stay aligned.
+    Returns (q, state, next switch time).
+    """
+    if t_switch > t:
+        return q, state, t_switch
+    big_q = q
+    while t_switch <= t:
         big_q, state = random_direction(state, c9)
-        m = axpy(c8, q, scale(big_q, 1.0 - c8))
-        if norm(m) > 1e-12:
-            q = unit(m)
-    return q, state
+        state, u = next_uniform(state)
+        t_switch += -math.log(1.0 - u) / rate
+    m = axpy(c8, q, scale(big_q, 1.0 - c8))
+    if norm(m) > 1e-12:
+        q = unit(m)
+    return q, state, t_switch
 
 
 @njit

@@ -44,24 +44,3 @@ def bang_bang(gamma, omega, acc_max):
     if omega * gamma > 0.0 and omega * omega > 2.0 * acc_max * abs(gamma):
         s = -s
     return s * acc_max
-
-
-@njit
-def bank_reversal(acc_max, angle, dt, t_end, out):
-    """Bank angle of a bang-bang roll by `angle` from rest, sampled into `out` every step.
-
-    A planar test harness for S5 Fig (paper Sec L): the same `bang_bang` rule and
-    the semi-implicit update ω += ω̇ dt, Ω += ω dt that the kernel uses.
-    """
-    bank = 0.0
-    omega = 0.0
-    n = int(round(t_end / dt))
-    for i in range(n + 1):
-        if i < out.shape[0]:
-            out[i] = bank
-        gamma = angle - bank
-        # wrap as atan2 would for a full-range signed angle
-        gamma = math.atan2(math.sin(gamma), math.cos(gamma)) if abs(gamma) > math.pi else gamma
-        omega += bang_bang(gamma, omega, acc_max) * dt
-        bank += omega * dt
-    return bank

@@ -1,0 +1,173 @@
+"""`stoop envelope`, `stoop trace`, `stoop converge`: the physics, one look at a time."""
+
+from __future__ import annotations
+
+import json
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from stoop.cli._app import app, console
+from stoop.errors import ConfigError
+
+
+class SpeciesChoice(str, Enum):
+    falcon = "falcon"
+    starling = "starling"
+    all = "all"
+
+
+class PreyChoice(str, Enum):
+    straight = "straight"
+    smooth = "smooth"
+    jinking = "jinking"
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+@app.command()
+def envelope(
+    species: Annotated[SpeciesChoice, typer.Option(help="Which bird.")] = SpeciesChoice.all,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Write the Fig 3 panels to this PNG.")] = None,
+) -> None:
+    """Flight-performance envelope (paper Fig 3) with the paper's numbers beside ours."""
+    from stoop.envelope import PAPER, UNITS, summary
+    from stoop.species import BUILTIN
+
+    names = list(BUILTIN) if species is SpeciesChoice.all else [species.value]
+    result = {n: summary(BUILTIN[n]) for n in names}
+    if plot is not None:
+        from stoop.envelope import plot_envelope
+
+        plot_envelope([BUILTIN[n] for n in names], plot)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    for n in names:
+        t = Table(title=f"{n}: flight envelope (MODEL §10)")
+        for c in ("quantity", "unit", "stoop", "paper", "difference"):
+            t.add_column(c, justify="right" if c != "quantity" else "left")
+        for k, v in result[n].items():
+            ref = PAPER[n].get(k)
+            if ref is None:
+                paper_s, diff_s = "—", "—"
+            else:
+                lo, hi = ref
+                paper_s = _fmt(lo) if lo == hi else f"{_fmt(lo)}–{_fmt(hi)}"
+                mid = 0.5 * (lo + hi)
+                diff_s = f"{100 * (v - mid) / mid:+.1f} %"
+            t.add_row(k, UNITS[k], _fmt(v, 4), paper_s, diff_s)
+        console.print(t)
+    console.print(
+        "Load factor: the paper's 2.5 at 20–22 m/s is 'excluding gravity', shown here as "
+        "L/W = 3.5. Minimum level speed: the paper's is below the stall speed that "
+        "c_l,max = 1.6 implies (MODEL §10)."
+    )
+
+
+@app.command("trace")
+def trace_cmd(
+    prey: Annotated[PreyChoice, typer.Option(help="Prey motion.")] = PreyChoice.jinking,
+    N: Annotated[float, typer.Option("--N", help="Navigation constant.")] = 2.8,
+    altitude: Annotated[float, typer.Option(help="Falcon altitude above prey, m.")] = 1500.0,
+    distance: Annotated[float, typer.Option(help="Horizontal distance, m.")] = 641.0,
+    azimuth: Annotated[float, typer.Option(help="Azimuth of the falcon, rad.")] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the random streams.")] = 0,
+    config: Annotated[Path | None, typer.Option(help="Scenario TOML for the model.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Write the trajectory (Parquet).")] = None,
+    every: Annotated[int, typer.Option(help="Record every K steps.")] = 100,
+    plot: Annotated[Path | None, typer.Option(help="Draw the 3-D paths to this PNG.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
+) -> None:
+    """Simulate one engagement and report how it ended."""
+    from dataclasses import replace
+
+    from stoop.kernel import OUTCOMES, trace
+    from stoop.model import Model, PreyMotion
+
+    if every < 1:
+        raise ConfigError("--every", every, "an integer >= 1")
+    if not (math.isfinite(N) and N >= 0):
+        raise ConfigError("--N", N, "a finite number >= 0")
+    for flag, v in (("--altitude", altitude), ("--distance", distance), ("--azimuth", azimuth)):
+        if not math.isfinite(v):
+            raise ConfigError(flag, v, "a finite number")
+    if distance < 0:
+        raise ConfigError("--distance", distance, "a number >= 0")
+    if config is not None:
+        from stoop.config import load_scenario
+
+        model = load_scenario(config).model
+        model = replace(model, prey_motion=replace(model.prey_motion, motion=prey.value))
+    else:
+        model = Model(prey_motion=PreyMotion(motion=prey.value))
+    res, rec = trace(model, N, altitude, distance, azimuth, seed=seed, every=every)
+    r = res[0]
+    doc = {
+        "outcome": OUTCOMES[int(r["outcome"])],
+        "t_end": float(r["t_end"]),
+        "min_distance": float(r["min_distance"]),
+        "t_min_distance": float(r["t_min_distance"]),
+        "falcon_speed_at_min": float(r["falcon_speed_at_min"]),
+        "prey_speed_at_min": float(r["prey_speed_at_min"]),
+        "falcon_max_speed": float(r["falcon_max_speed"]),
+    }
+    if out is not None:
+        from stoop.trajectory import write_trajectory
+
+        write_trajectory(rec, out, doc)
+    if plot is not None:
+        from stoop.trajectory import plot_trajectory
+
+        plot_trajectory(rec, plot, title=f"{prey.value} prey, N = {N}, {doc['outcome']}")
+    if as_json:
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    console.print(
+        f"[bold]{doc['outcome']}[/] at t = {doc['t_end']:.4f} s; minimum distance "
+        f"{doc['min_distance']:.3f} m at t = {doc['t_min_distance']:.4f} s, falcon speed "
+        f"there {doc['falcon_speed_at_min']:.2f} m/s (prey {doc['prey_speed_at_min']:.2f} m/s); "
+        f"falcon top speed {doc['falcon_max_speed']:.2f} m/s"
+    )
+
+
+@app.command()
+def converge(
+    prey: Annotated[PreyChoice, typer.Option(help="Prey motion.")] = PreyChoice.jinking,
+    N: Annotated[float, typer.Option("--N", help="Navigation constant.")] = 2.8,
+    altitude: Annotated[float, typer.Option(help="m")] = 800.0,
+    distance: Annotated[float, typer.Option(help="m")] = 600.0,
+    seed: Annotated[int, typer.Option(help="Seed.")] = 1,
+    horizon: Annotated[float, typer.Option(help="Compare only t <= horizon, s.")] = math.inf,
+    catch_n: Annotated[int, typer.Option(help="Engagements for the catch-success row.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
+) -> None:
+    """Convergence in dt (paper Table 5): e_dt of dt against dt/10."""
+    from stoop.converge import PAPER_TABLE5, convergence_table
+    from stoop.model import Model, PreyMotion
+
+    if catch_n < 0:
+        raise ConfigError("--catch-n", catch_n, "an integer >= 0")
+    if not horizon > 0:
+        raise ConfigError("--horizon", horizon, "a number > 0 (seconds)")
+    dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
+    model = Model(prey_motion=PreyMotion(motion=prey.value))
+    tab = convergence_table(model, dts, N, altitude, distance, 0.0, seed, catch_n, horizon)
+    if as_json:
+        typer.echo(json.dumps({k: {str(d): v for d, v in row.items()} for k, row in tab.items()}))
+        return
+    t = Table(title=f"e_dt (Eq 100), stoop from {altitude:g} m / {distance:g} m, {prey.value}")
+    t.add_column("measure")
+    for d in dts:
+        t.add_column(f"e_{d:g}\nstoop | paper", justify="right")
+    for k, row in tab.items():
+        ref = PAPER_TABLE5.get(k, (None,) * 5)
+        t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref)))
+    console.print(t)

@@ -1,0 +1,37 @@
+"""Shared fixtures: small models, always seeded."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from stoop.model import Guidance, Integration, Model, PreyMotion, Start
+
+
+def ideal_model(
+    N_delay: str = "continuous", dt: float = 1e-4, t_max: float = 60.0, **start
+) -> Model:
+    """Point-mass PN pursuer, no noise, no delay: the missile-guidance textbook model."""
+    return Model(
+        dynamics="ideal",
+        target="stationary",
+        guidance=Guidance(tau=0.0, xi=0.0, delay=N_delay),
+        integration=Integration(dt=dt, t_max=t_max),
+        start=Start(**start) if start else Start(),
+    )
+
+
+@pytest.fixture
+def baseline() -> Model:
+    return Model()
+
+
+@pytest.fixture(params=["straight", "smooth", "jinking"])
+def prey_model(request) -> Model:
+    return Model(prey_motion=PreyMotion(motion=request.param))
+
+
+def with_tmax(model: Model, t_max: float, dt: float | None = None) -> Model:
+    it = model.integration
+    return replace(model, integration=Integration(dt=dt or it.dt, t_max=t_max))
