@@ -120,7 +120,7 @@ def _roots(f, lo: float, hi: float, n: int = 2000) -> list[float]:
     xs = np.linspace(lo, hi, n)
     ys = np.array([f(x) for x in xs])
     out = []
-    for a, b, fa, fb in zip(xs[:-1], xs[1:], ys[:-1], ys[1:]):
+    for a, b, fa, fb in zip(xs[:-1], xs[1:], ys[:-1], ys[1:], strict=True):
         if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:
             out.append(brentq(f, a, b, xtol=1e-10))
     return out
@@ -189,7 +189,7 @@ def plot_envelope(species: list[Species], path) -> None:
     )
     for s in species:
         cv = curves(s)
-        for ax, (key, label, letter) in zip(axes, panels):
+        for ax, (key, label, letter) in zip(axes, panels, strict=True):
             ax.plot(cv.speed, getattr(cv, key), color=colours.get(s.name), label=s.name)
             ax.set_xlabel("airspeed (m/s)")
             ax.set_ylabel(label)

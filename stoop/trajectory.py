@@ -29,8 +29,8 @@ def write_trajectory(rec: np.ndarray, path: Path, summary: dict[str, Any]) -> No
     fields = [
         pa.field(c, pa.float64(), metadata={"unit": _unit(c)}) for c in REC_COLUMNS
     ]
-    table = pa.Table.from_arrays([pa.array(rec[:, i]) for i in range(rec.shape[1])],
-                                 schema=pa.schema(fields, metadata={"stoop.trace": json.dumps(summary)}))  # fmt: skip
+    schema = pa.schema(fields, metadata={"stoop.trace": json.dumps(summary)})
+    table = pa.Table.from_arrays([pa.array(rec[:, i]) for i in range(rec.shape[1])], schema=schema)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

@@ -169,5 +169,5 @@ def converge(
         t.add_column(f"e_{d:g}\nstoop | paper", justify="right")
     for k, row in tab.items():
         ref = PAPER_TABLE5.get(k, (None,) * 5)
-        t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref)))
+        t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref, strict=True)))
     console.print(t)

@@ -10,7 +10,7 @@ from scipy.optimize import brentq
 
 from stoop import envelope
 from stoop.physics import aero
-from stoop.species import FALCON, STARLING, S_CLMAX, S_SW, pack_species
+from stoop.species import FALCON, S_CLMAX, S_SW, STARLING, pack_species
 
 G, RHO = 9.81, 1.2
 SPECIES = [FALCON, STARLING]
