@@ -318,11 +318,12 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     if ideal:
         af = (0.0, 0.0, 0.0)
         lf, mf = 0.0, 0
+        cl_prev = 0.0
     else:
         ls, u = lift_demand(fp, acmd_f, exf, ezf)
         lf, df, mf, lmax, span = aero.lift_controller(fp, v_f0, ls)
         af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
-    cl_prev = 0.0
+        cl_prev = aero.lift_coefficient(fp, v_f0, lf, span)  # Δc_l of step 1 starts here
     acmd_p = (0.0, 0.0, 0.0)
     if target == 0:
         acmd_p = prey_forcing(
@@ -377,7 +378,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         if d_step <= catch_r:
             outcome = CATCH
             t_end = (n + s) * dt
-            vf = vfh
+            vf, vp = vfh, vph  # the end row shows the velocities of the drift
             steps = n + 1
             break
 

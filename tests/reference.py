@@ -40,15 +40,16 @@ class Conventions:
 
     blasius_length: "sqrt_S_over_AR" is MODEL §3 / Eq 43 (Re = ρ v √(S/AR)/μ, AR the Table 4
         aspect ratio); "S_over_b" is the kernel's mean chord S/b (stoop/physics/aero.py).
-    chi_initial_cl: c_l that the first Δc_l of MODEL §4.5 is taken from. "zero" is the
-        kernel's; MODEL.md is silent ("initial" would be the c_l of the t = 0 force).
+    chi_initial_cl: c_l that the first Δc_l of MODEL §4.5 is taken from (MODEL.md is
+        silent). "initial", the c_l of the t = 0 force, is the kernel's; "zero" made every
+        χ > 0 engagement start with a lift spike to the mode limit.
     """
 
     blasius_length: str = "sqrt_S_over_AR"
-    chi_initial_cl: str = "zero"
+    chi_initial_cl: str = "initial"
 
 
-KERNEL_CONVENTIONS = Conventions(blasius_length="S_over_b", chi_initial_cl="zero")
+KERNEL_CONVENTIONS = Conventions(blasius_length="S_over_b", chi_initial_cl="initial")
 
 
 # --- vectors -------------------------------------------------------------------------------

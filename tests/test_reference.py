@@ -194,8 +194,8 @@ def test_blasius_with_the_kernels_length_scale() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="kernel Re length is S/b (stoop/physics/aero.py friction_coefficient); "
-    "MODEL §3 and Eq 43 say sqrt(S/AR)",
+    reason="interpretation: the kernel takes AR = b²/S of the current span (Eq 26), so the "
+    "Re length sqrt(S/AR) is the mean chord S/b; this oracle reads AR as Table 4's constant",
 )
 def test_blasius_as_model_md_states() -> None:
     """friction = "blasius" with Re = ρ v √(S/AR)/μ (MODEL §3, Eq 43)."""
@@ -222,11 +222,6 @@ def test_oracle_is_sensitive() -> None:
     assert math.isfinite(float(res["min_distance"][0]))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="kernel starts Δc_l from c_l = 0 (stoop/kernel.py cl_prev = 0.0), so the first "
-    "step sees |Δc_l|/dt = c_l/dt and the lift jumps to the mode limit; MODEL §4.5 is silent",
-)
 def test_control_error_first_step_from_the_initial_lift_coefficient() -> None:
     """χ > 0 with Δc_l of the first step taken from the t = 0 force's c_l."""
     model = model_for("jinking", guidance=Guidance(chi=0.002))
