@@ -1,0 +1,38 @@
+"""Convergence in dt (paper Section L, Table 5, Eq 100).
+
+Measured here (stoop converge): for straight and smooth prey the full stoop from
+800 m / 600 m converges about tenfold per decade. With jinking prey single paths stay
+close only for the first ~1-2 s: the bang-bang roll controller decides its direction
+from the sign of the roll error, and when a jink asks for a roll of nearly ±π, an
+O(dt) difference flips that decision and the paths separate (README, Validation).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from stoop.converge import convergence_table
+from stoop.model import Model, PreyMotion
+
+DTS = (1e-2, 1e-3, 1e-4)
+
+
+def _ratios(table: dict[str, dict[float, float]]) -> dict[str, tuple[float, float]]:
+    return {k: (v[1e-2] / v[1e-3], v[1e-3] / v[1e-4]) for k, v in table.items()}
+
+
+@pytest.mark.parametrize("motion", ["straight", "smooth"])
+def test_full_stoop_converges_first_order(motion: str) -> None:
+    """e_dt falls roughly tenfold per decade over the whole stoop (first-order scheme)."""
+    tab = convergence_table(Model(prey_motion=PreyMotion(motion=motion)), DTS, seed=1)
+    for label, (r1, r2) in _ratios(tab).items():
+        assert r1 * r2 >= 30.0, (label, r1, r2)  # two decades: ~100 for first order
+        assert min(r1, r2) >= 1.5, (label, r1, r2)
+
+
+def test_jinking_stoop_converges_over_first_second() -> None:
+    """Table 5's jinking stoop, compared over t <= 1 s: each decade at least threefold."""
+    tab = convergence_table(Model(), DTS, seed=1, horizon=1.0)
+    for label, (r1, r2) in _ratios(tab).items():
+        assert r1 >= 3.0 and r2 >= 3.0, (label, r1, r2)
+        assert r1 * r2 >= 30.0, (label, r1, r2)

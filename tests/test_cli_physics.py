@@ -1,0 +1,97 @@
+"""`stoop envelope`, `stoop trace`, `stoop converge` from the command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from stoop.cli import app
+
+runner = CliRunner()
+
+ENVELOPE_KEYS = {
+    "level_top_speed", "level_min_speed", "dive_terminal_speed", "max_level_accel",
+    "load_factor_21", "roll_acc_3", "roll_acc_6", "roll_acc_100", "stall_speed",
+}  # fmt: skip
+TRACE_KEYS = {
+    "outcome", "t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
+    "prey_speed_at_min", "falcon_max_speed",
+}  # fmt: skip
+
+
+def _stoop(*args: str) -> subprocess.CompletedProcess:
+    code = "import sys; from stoop.cli import main; sys.argv = ['stoop', *sys.argv[1:]]; main()"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+
+
+def test_envelope_json_keys() -> None:
+    r = runner.invoke(app, ["envelope", "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output)
+    assert set(doc) == {"falcon", "starling"}
+    for sp in doc.values():
+        assert set(sp) == ENVELOPE_KEYS
+    assert doc["falcon"]["dive_terminal_speed"] == pytest.approx(120.1, abs=0.05)
+
+
+def test_envelope_table_and_plot(tmp_path) -> None:
+    png = tmp_path / "fig3.png"
+    r = runner.invoke(app, ["envelope", "--species", "falcon", "--plot", str(png)])
+    assert r.exit_code == 0, r.output
+    assert "dive_terminal_speed" in r.output and "122–123" in r.output
+    assert png.stat().st_size > 10_000
+
+
+def test_trace_json_out_and_plot(tmp_path) -> None:
+    out, png = tmp_path / "traj.parquet", tmp_path / "traj.png"
+    r = runner.invoke(app, ["trace", "--prey", "smooth", "--N", "5.6", "--altitude", "350",
+                            "--distance", "100", "--seed", "3", "--json", "--out", str(out),
+                            "--every", "50", "--plot", str(png)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output)
+    assert set(doc) == TRACE_KEYS
+    assert doc["outcome"] in {"catch", "near_miss", "timeout"}
+    table = pq.read_table(out)
+    assert table.num_rows > 10 and "falcon_roll_rate" in table.column_names
+    assert table.schema.field("falcon_vx").metadata[b"unit"] == b"m/s"
+    assert json.loads(table.schema.metadata[b"stoop.trace"])["t_end"] == doc["t_end"]
+    assert png.stat().st_size > 10_000
+
+
+def test_trace_is_reproducible_by_seed() -> None:
+    args = ["trace", "--prey", "jinking", "--altitude", "300", "--distance", "200", "--json"]
+    a = json.loads(runner.invoke(app, [*args, "--seed", "4"]).output)
+    b = json.loads(runner.invoke(app, [*args, "--seed", "4"]).output)
+    c = json.loads(runner.invoke(app, [*args, "--seed", "5"]).output)
+    assert a == b and a != c
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["trace", "--every", "0"], "--every = 0"),
+        (["trace", "--distance", "-5"], "--distance = -5.0"),
+        (["trace", "--N", "nan"], "--N = nan"),
+        (["trace", "--prey", "hovering"], "hovering"),
+        (["envelope", "--species", "eagle"], "eagle"),
+        (["converge", "--catch-n", "-1"], "--catch-n = -1"),
+    ],
+)
+def test_bad_input_exit_2_with_message(args: list[str], fragment: str) -> None:
+    r = _stoop(*args)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert fragment in r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_converge_json_quick() -> None:
+    r = runner.invoke(app, ["converge", "--horizon", "0.3", "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output)
+    assert "distance predator to prey (m)" in doc
+    assert set(doc["speed predator (m/s)"]) == {"0.1", "0.01", "0.001", "0.0001", "1e-05"}
