@@ -569,11 +569,16 @@ def run_batch(
     delay_rows = max(1, int(cfg[C_DELAY_STEPS]))
     if parallel and n > 1:
         old = numba.get_num_threads()
+        old_chunk = numba.get_parallel_chunksize()
         if threads is not None:
             numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        # engagements last from one step to 4e5: hand them out one at a time, not in
+        # equal static blocks, or one thread ends up with all the timeouts
+        numba.set_parallel_chunksize(1)
         try:
             _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows)
         finally:
+            numba.set_parallel_chunksize(old_chunk)
             numba.set_num_threads(old)
     else:
         _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows)
