@@ -1,0 +1,190 @@
+"""Render an analysis: rich tables for people, a JSON document for scripts."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from stoop.analysis import AnalysisRun
+from stoop.analysis.optima import ScenarioResult
+
+JSON_VERSION = 1
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe: numpy to Python, NaN/inf to None."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def label_text(labels: dict[str, str]) -> str:
+    """``k=v, k=v`` or ``(all rows)``."""
+    return ", ".join(f"{k}={v}" for k, v in labels.items()) or "(all rows)"
+
+
+def scenario_document(r: ScenarioResult) -> dict:
+    """The JSON record of one scenario (keys documented in docs/analysis.md)."""
+    o = r.optimum
+    doc = {
+        "labels": r.labels,
+        "n_rows": r.n_rows,
+        "n_catch": r.n_catch,
+        "optimum": {
+            "N": o.N,
+            "altitude": o.altitude,
+            "distance": o.distance,
+            "p": o.p,
+            "p_lo": o.p_lo,
+            "p_hi": o.p_hi,
+            "intercept_speed": o.intercept_speed,
+            "intercept_speed_lo": o.intercept_speed_lo,
+            "intercept_speed_hi": o.intercept_speed_hi,
+            "near_intercept_speed": {"mean": o.near_speed_mean, "n": o.near_speed_n},
+        },
+        "paper_table1": r.table1,
+        "fit": r.fit,
+        "speed_fit": r.speed_fit,
+        "fig4_local_optima": [
+            {
+                "N": f["N"],
+                "altitude": f["local_optimum"][0],
+                "distance": f["local_optimum"][1],
+                "p": f["local_optimum"][2],
+            }
+            for f in r.fig4
+        ],
+        "curves": {
+            axis: [
+                {axis: x, "p": p, "p_lo": lo, "p_hi": hi}
+                for x, p, lo, hi in zip(c["x"], c["p"], c["p_lo"], c["p_hi"], strict=True)
+            ]
+            for axis, c in r.fig6.items()
+        },
+        "conditional_optima": None,
+        "warnings": r.warnings,
+    }
+    if r.fig5 is not None:
+        f5 = r.fig5
+        doc["conditional_optima"] = {
+            "speed_band_width": float(f5["speed"][1] - f5["speed"][0])
+            if len(f5["speed"]) > 1
+            else None,
+            "best_N_by_speed": [
+                {"speed": s, "N": n}
+                for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
+            ],
+            "best_speed_by_N": [
+                {"N": n, "speed": s} for n, s in zip(f5["N"], f5["best_speed_by_N"], strict=True)
+            ],
+            "optimum": {"N": f5["optimum"][0], "speed": f5["optimum"][1]},
+        }
+    return _clean(doc)
+
+
+def run_document(run: AnalysisRun) -> dict:
+    """The whole ``--json`` document."""
+    return _clean(
+        {
+            "format": "stoop.analysis",
+            "version": JSON_VERSION,
+            "root": str(run.root),
+            "by": run.by,
+            "settings": asdict(run.settings),
+            "warnings": run.warnings,
+            "scenarios": [scenario_document(r) for r in run.scenarios],
+        }
+    )
+
+
+def _ci(v: float | None, lo: float | None, hi: float | None, fmt: str) -> str:
+    if v is None:
+        return "—"
+    return f"{v:{fmt}}  [{lo:{fmt}}, {hi:{fmt}}]" if lo is not None else f"{v:{fmt}}"
+
+
+def _every(n: int, want: int) -> range:
+    return range(0, n, max(1, n // want))
+
+
+def render(run: AnalysisRun, console: Console) -> None:
+    """Print the per-scenario optimum, conditional optima and Fig 6 curves."""
+    for r in run.scenarios:
+        o, t1 = r.optimum, r.table1 or {}
+        paper = "paper Table 1" + (f" ({t1['prey']})" if t1 else "")
+        t = Table(
+            title=f"[bold]{label_text(r.labels)}[/]  ·  {r.n_rows:,} rows, "
+            f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%})",
+            title_justify="left",
+        )
+        t.add_column("global optimum")
+        t.add_column("fitted  [95 % interval]", justify="right")
+        t.add_column(paper, justify="right")
+        t.add_row("N*", f"{o.N:.2f}", t1.get("N", ""))
+        t.add_row("altitude* (m)", f"{o.altitude:.0f}", t1.get("altitude", ""))
+        t.add_row("distance* (m)", f"{o.distance:.0f}", t1.get("distance", ""))
+        t.add_row("P(catch)", _ci(o.p, o.p_lo, o.p_hi, ".3f"), "")
+        t.add_row(
+            "intercept speed (m/s), GAM",
+            _ci(o.intercept_speed, o.intercept_speed_lo, o.intercept_speed_hi, ".1f"),
+            t1.get("speed", ""),
+        )
+        near = "—" if o.near_speed_mean is None else f"{o.near_speed_mean:.1f} (n={o.near_speed_n})"
+        t.add_row(f"  mean of catches ±{run.settings.near:.0%} of range", near, "")
+        console.print(t)
+        f = r.fit
+        lam = ", ".join(f"{v:.3g}" for v in f["lam"])
+        console.print(
+            f"  binomial logit te(N, altitude, distance), {f['n_splines']}³ B-splines "
+            f"on {f['bins']}³ cells ({f['n_cells']:,} non-empty); λ = ({lam}) by "
+            f"{f['criterion']} = {f['score']:.5g}; edf {f['edf']:.1f}; axis ranges "
+            f"from {f['ranges_source']}",
+            highlight=False,
+        )
+        if r.fig5 is not None:
+            f5 = r.fig5
+            c = Table(title="conditional optima (Fig 5)", title_justify="left")
+            for col in ("speed band (m/s)", "best N", "N", "best speed (m/s)"):
+                c.add_column(col, justify="right")
+            left = [
+                (f"{s:.1f}", f"{n:.2f}")
+                for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
+                if np.isfinite(n)
+            ]
+            right = [
+                (f"{f5['N'][i]:.2f}", f"{f5['best_speed_by_N'][i]:.1f}")
+                for i in _every(len(f5["N"]), 12)
+            ]
+            for i in range(max(len(left), len(right))):
+                a = left[i] if i < len(left) else ("", "")
+                b = right[i] if i < len(right) else ("", "")
+                c.add_row(*a, *b)
+            console.print(c)
+        cur = Table(title="maximum P(catch) over the other axes (Fig 6)", title_justify="left")
+        for col in ("N", "max P  [95 %]", "altitude (m)", "max P  [95 %] "):
+            cur.add_column(col, justify="right")
+        cN, cA = r.fig6["N"], r.fig6["altitude"]
+        iN, iA = list(_every(len(cN["x"]), 12)), list(_every(len(cA["x"]), 12))
+
+        def cell(c: dict, idx: list[int], i: int, fmt: str) -> tuple[str, str]:
+            if i >= len(idx):
+                return ("", "")
+            j = idx[i]
+            return (f"{c['x'][j]:{fmt}}", _ci(c["p"][j], c["p_lo"][j], c["p_hi"][j], ".3f"))
+
+        for i in range(max(len(iN), len(iA))):
+            cur.add_row(*cell(cN, iN, i, ".2f"), *cell(cA, iA, i, ".0f"))
+        console.print(cur)

@@ -1,0 +1,164 @@
+"""Synthetic sweep results with a known catch surface, in the sweep's exact file format.
+
+Used by the tests and the benchmark: the true optimum and the true catch probability
+there are known in closed form, so a fitted optimum can be scored.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+DEFAULT_RANGES = {"N": (1.0, 20.0), "altitude": (-200.0, 1500.0), "distance": (0.0, 800.0)}
+
+
+@dataclass(frozen=True)
+class Surface:
+    """``logit p = logit p_max − δ'Aδ`` with δ scaled deviations from the optimum.
+
+    N enters through log N, so the peak is narrow at low N and wide at high N, as in the
+    paper's Fig 5. ``A`` is positive definite, so the unique maximum is at
+    ``(N0, h0, d0)`` with probability ``p_max``.
+    """
+
+    N0: float = 4.0
+    h0: float = 600.0
+    d0: float = 250.0
+    p_max: float = 0.35
+    sN: float = 0.6  # in log N
+    sh: float = 450.0
+    sd: float = 220.0
+    coupling: tuple[float, float, float] = (0.25, 0.0, 0.2)  # A_Nh, A_Nd, A_hd
+
+    @property
+    def optimum(self) -> tuple[float, float, float]:
+        return (self.N0, self.h0, self.d0)
+
+    def probability(self, N: np.ndarray, h: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """True catch probability at strategies (N, h, d)."""
+        u = (np.log(N) - np.log(self.N0)) / self.sN
+        v = (np.asarray(h) - self.h0) / self.sh
+        w = (np.asarray(d) - self.d0) / self.sd
+        a, b, c = self.coupling
+        q = u * u + v * v + w * w + 2 * (a * u * v + b * u * w + c * v * w)
+        return 1.0 / (1.0 + np.exp(q - np.log(self.p_max / (1.0 - self.p_max))))
+
+    def intercept_speed(self, N: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Mean falcon speed at intercept (m/s): rises with altitude towards ~95 m/s."""
+        return 22.0 + 70.0 * (1.0 - np.exp(-np.clip(h, 0.0, None) / 700.0)) - 0.4 * N
+
+
+def synthetic_columns(
+    n_rows: int,
+    seed: int,
+    surface: Surface = Surface(),
+    ranges: Mapping | None = None,
+    start: int = 0,
+) -> dict[str, np.ndarray]:
+    """Draw ``n_rows`` engagements: uniform strategies, Bernoulli catches from ``surface``.
+
+    Parameters
+    ----------
+    n_rows : int
+    seed : int
+    surface : Surface
+    ranges : mapping, optional
+        ``{"N": (lo, hi), "altitude": ..., "distance": ...}``; default MODEL §8 ranges.
+    start : int
+        First engagement index.
+
+    Returns
+    -------
+    dict of column name -> array, the sweep's schema (outcome as strings).
+    """
+    r = dict(DEFAULT_RANGES if ranges is None else ranges)
+    rng = np.random.default_rng(seed)
+    N = rng.uniform(*r["N"], n_rows)
+    h = rng.uniform(*r["altitude"], n_rows)
+    d = rng.uniform(*r["distance"], n_rows)
+    catch = rng.random(n_rows) < surface.probability(N, h, d)
+    other = np.where(rng.random(n_rows) < 0.5, "near_miss", "timeout")
+    outcome = np.where(catch, "catch", other)
+    v = surface.intercept_speed(N, h) + rng.normal(0.0, 3.0, n_rows)
+    t_end = np.where(catch, rng.uniform(5, 30, n_rows), 40.0)
+    return {
+        "index": np.arange(start, start + n_rows, dtype=np.int64),
+        "N": N,
+        "altitude": h,
+        "distance": d,
+        "azimuth": rng.uniform(0, 2 * np.pi, n_rows),
+        "outcome": outcome,
+        "catch": catch,
+        "t_end": t_end,
+        "min_distance": np.where(catch, rng.uniform(0, 0.2, n_rows), rng.uniform(0.2, 50, n_rows)),
+        "t_min_distance": t_end * rng.uniform(0.8, 1.0, n_rows),
+        "falcon_speed_at_min": v,
+        "prey_speed_at_min": rng.normal(11.0, 1.0, n_rows),
+        "falcon_max_speed": v + rng.uniform(0, 10, n_rows),
+    }
+
+
+def write_synthetic(
+    root: str | os.PathLike,
+    n_rows: int,
+    seed: int = 0,
+    labels: Mapping[str, str] | None = None,
+    surface: Surface = Surface(),
+    chunk_rows: int = 250_000,
+    metadata: bool = True,
+    ranges: Mapping | None = None,
+) -> list[Path]:
+    """Write one scenario as ``root/k=v/.../chunk-000000.parquet`` files.
+
+    Parameters
+    ----------
+    root : path
+    n_rows : int
+    seed : int
+    labels : mapping, optional
+        Partition labels in directory order; default the baseline-smooth scenario.
+    surface : Surface
+    chunk_rows : int
+        Rows per file.
+    metadata : bool
+        Attach ``stoop.config`` key-value metadata with the sampling ranges.
+    ranges : mapping, optional
+        Sampling ranges; default MODEL §8.
+
+    Returns
+    -------
+    list of Path
+        The files written, in order.
+    """
+    if labels is None:
+        labels = {
+            "scenario": "baseline-smooth",
+            "prey": "smooth",
+            "tau": "0.05",
+            "xi": "0.007",
+            "chi": "0.0",
+        }
+    r = dict(DEFAULT_RANGES if ranges is None else ranges)
+    d = Path(root).joinpath(*[f"{k}={v}" for k, v in labels.items()])
+    d.mkdir(parents=True, exist_ok=True)
+    cfg = json.dumps({"sampling": {k: list(v) for k, v in r.items()}, "seed": seed})
+    paths = []
+    for i, start in enumerate(range(0, n_rows, chunk_rows)):
+        n = min(chunk_rows, n_rows - start)
+        cols = synthetic_columns(n, seed * 1_000_003 + i, surface, r, start)
+        arrays = {k: pa.array(v) for k, v in cols.items()}
+        arrays["outcome"] = pa.array(cols["outcome"]).dictionary_encode()
+        table = pa.table(arrays)
+        if metadata:
+            table = table.replace_schema_metadata({"stoop.config": cfg})
+        path = d / f"chunk-{i:06d}.parquet"
+        pq.write_table(table, path)
+        paths.append(path)
+    return paths
