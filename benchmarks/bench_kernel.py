@@ -82,8 +82,8 @@ def c_baseline(strategies: np.ndarray, motion: str, seed: int) -> dict | None:
     subprocess.run([cc, "-O3", "-march=native", "-o", str(exe), str(src), "-lm"], check=True)
     with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
         for r in strategies:
-            f.write(f"{r['index']} {r['N']!r} {r['altitude']!r} {r['distance']!r} "
-                    f"{r['azimuth']!r}\n")  # fmt: skip
+            f.write(f"{int(r['index'])} {float(r['N'])!r} {float(r['altitude'])!r} "
+                    f"{float(r['distance'])!r} {float(r['azimuth'])!r}\n")  # fmt: skip
         path = f.name
     out = subprocess.run([str(exe), motion, str(seed), path], capture_output=True, text=True,
                          check=True)  # fmt: skip
