@@ -22,7 +22,6 @@ from the fit plus the within-cell sum of squares), again with ``n`` = rows.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -33,6 +32,7 @@ import scipy.sparse as sps
 from pygam import te
 from scipy.special import expit, xlogy
 from scipy.stats import norm
+from threadpoolctl import threadpool_limits
 
 #: Ridge added to the penalty for numerical safety; pygam adds the same sqrt(eps).
 RIDGE = float(np.sqrt(np.finfo(float).eps))
@@ -43,26 +43,6 @@ LOG10_LAM_BOUNDS = (-3.0, 7.0)
 CHUNK_ROWS = 20_000
 
 
-def _openblas_handles() -> list[tuple[Callable, Callable]]:
-    """(get, set) thread-count functions of every OpenBLAS numpy/scipy loaded."""
-    try:
-        with open("/proc/self/maps") as fh:
-            libs = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower()})
-    except OSError:  # not Linux: leave BLAS alone
-        return []
-    out = []
-    for lib in libs:
-        with contextlib.suppress(OSError):
-            dll = ctypes.CDLL(lib)
-            for suffix in ("64_", ""):
-                get = getattr(dll, f"scipy_openblas_get_num_threads{suffix}", None)
-                put = getattr(dll, f"scipy_openblas_set_num_threads{suffix}", None)
-                if get is not None and put is not None:
-                    out.append((get, put))
-                    break
-    return out
-
-
 @contextlib.contextmanager
 def single_threaded_blas() -> Iterator[None]:
     """Run BLAS/LAPACK on one thread, restoring the previous count afterwards.
@@ -71,15 +51,8 @@ def single_threaded_blas() -> Iterator[None]:
     shared with other jobs, OpenBLAS's spinning worker threads made each one 5x slower
     (measured 0.20 s vs 0.037 s for factor + inverse under load; 1.6 vs 2.7 ms idle).
     """
-    handles = _openblas_handles()
-    before = [get() for get, _ in handles]
-    for _, put in handles:
-        put(1)
-    try:
+    with threadpool_limits(limits=1, user_api="blas"):
         yield
-    finally:
-        for (_, put), n in zip(handles, before, strict=True):
-            put(n)
 
 
 class TensorBasis:
