@@ -403,11 +403,33 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     return scenario_from_dict(raw, overrides)
 
 
-def baseline_path(prey: str) -> Path:
-    """The shipped baseline config of a prey motion (``configs/baseline-<prey>.toml``)."""
+#: The run keys of the shipped baselines (configs/baseline-<prey>.toml).
+BASELINE_RUN = {"n": 1_000_000, "seed": 20180401, "chunk": 5000, "out": "results"}
+
+
+def baseline_path(prey: str) -> Path | None:
+    """The shipped baseline config of a prey motion, or None outside a checkout.
+
+    Looks in the checkout's ``configs/`` and then in ``./configs``.
+    """
     if prey not in PREY_MOTIONS:
         raise ConfigError("prey.motion", prey, f"one of {', '.join(PREY_MOTIONS)}")
-    path = CONFIG_DIR / f"baseline-{prey}.toml"
-    if not path.is_file():
-        raise ConfigError("config", str(path), "the shipped baseline config (missing checkout?)")
-    return path
+    for d in (CONFIG_DIR, Path.cwd() / "configs"):
+        path = d / f"baseline-{prey}.toml"
+        if path.is_file():
+            return path
+    return None
+
+
+def baseline_scenario(prey: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """The paper's baseline optimisation for a prey motion (the `--prey` short form).
+
+    Reads ``configs/baseline-<prey>.toml`` when present; an installed stoop without the
+    checkout builds the same scenario from the MODEL.md defaults (the tests check that
+    both agree).
+    """
+    path = baseline_path(prey)
+    if path is not None:
+        return load_scenario(path, overrides)
+    raw = {"name": f"baseline-{prey}", **BASELINE_RUN, "prey": {"motion": prey}}
+    return scenario_from_dict(raw, overrides)

@@ -305,9 +305,11 @@ class ParquetStore(Store):
         old = self.read_identity()
         if fresh:
             self._wipe()
-        elif old is not None:
+        elif old is None and any(CHUNK_RE.match(n) for n in self._names()):
+            old = self.read_identity()  # another shard may have just created the directory
+        if not fresh and old is not None:
             self._check_identity(old, identity, str(self.dir))
-        elif any(CHUNK_RE.match(n) for n in self._names()):
+        elif not fresh and any(CHUNK_RE.match(n) for n in self._names()):
             raise DataError(
                 f"{self.dir} holds chunk files but no {SCENARIO_FILE}, so they cannot be "
                 "checked; use another --out, or --fresh to discard them."

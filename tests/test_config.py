@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from stoop import envelope
+from stoop import config, envelope
 from stoop.config import CONFIG_DIR, baseline_path, load_scenario, scenario_from_dict
 from stoop.errors import ConfigError
 from stoop.model import Model
@@ -201,6 +201,16 @@ def test_invalid_toml_and_missing_file(tmp_path: Path):
         load_scenario(p)
     with pytest.raises(ConfigError, match=r"config = '.*nope\.toml': a readable TOML file"):
         load_scenario(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize("prey", ["straight", "smooth", "jinking"])
+def test_built_in_baseline_equals_the_shipped_file(prey, monkeypatch, tmp_path):
+    shipped = load_scenario(baseline_path(prey))
+    monkeypatch.setattr(config, "CONFIG_DIR", tmp_path)  # as if installed without configs/
+    monkeypatch.chdir(tmp_path)
+    assert config.baseline_path(prey) is None
+    built = config.baseline_scenario(prey)
+    assert built.config_hash() == shipped.config_hash() and built.out == shipped.out
 
 
 def test_unknown_prey_for_the_short_form():

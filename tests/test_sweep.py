@@ -129,7 +129,8 @@ def test_shard_plans_partition_the_chunks(tmp_path):
 
 
 def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(REPO), COLUMNS="200")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
+    env.update(PYTHONPATH=str(REPO), COLUMNS="200")
     return subprocess.run(
         [sys.executable, "-c", "from stoop.cli import main; main()", *args],
         cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
@@ -215,3 +216,19 @@ def test_short_form_uses_the_baseline_of_the_prey():
         sc.config_hash()
         == resolve_scenario(CONFIG_DIR / "baseline-smooth.toml", n=1000).config_hash()
     )
+
+
+def test_worker_takes_its_shard_from_slurm(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_TOML.replace("n = 40", "n = 60"))  # 3 chunks
+    env = dict(os.environ, PYTHONPATH=str(REPO), SLURM_ARRAY_TASK_ID="1",
+               SLURM_ARRAY_TASK_COUNT="2", SLURM_CPUS_PER_TASK="1")  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-c", "from stoop.cli import main; main()", "worker", "tiny.toml"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "shard 1/2, 1 chunks to do" in r.stderr
+    part = tmp_path / "res" / tiny().partition
+    assert [p.name for p in part.glob("chunk-*.parquet")] == ["chunk-000001.parquet"]
+    missing = cli("worker", "tiny.toml", cwd=tmp_path)  # no SLURM variables, no --shard
+    assert missing.returncode == 2 and "SLURM_ARRAY_TASK_ID" in missing.stderr

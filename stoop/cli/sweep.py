@@ -20,7 +20,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from rich.table import Table
 
 from stoop.cli._app import app, console, console_err
-from stoop.config import Scenario, baseline_path, load_scenario
+from stoop.config import Scenario, baseline_scenario, load_scenario
 from stoop.errors import ConfigError
 from stoop.kernel import OUTCOMES
 from stoop.plan import Shard, ranges_text
@@ -110,12 +110,12 @@ def resolve_scenario(
 ) -> Scenario:
     """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
     prey_value = prey.value if isinstance(prey, Prey) else prey
+    overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
+    overrides["prey.motion"] = prey_value
     if config is None:
         if prey_value is None:
             raise ConfigError("CONFIG", None, "give a scenario TOML file or --prey")
-        config = baseline_path(prey_value)
-    overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
-    overrides["prey.motion"] = prey_value
+        return baseline_scenario(prey_value, overrides)
     return load_scenario(config, overrides)
 
 
@@ -221,42 +221,55 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
         console.print(f"shard {sw.shard} done; other shards still have chunks to run")
 
 
+def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, log_every: float
+             ) -> None:  # fmt: skip
+    """Drive the sweep generator, rendering progress (rich bar, plain lines or nothing)."""
+    if quiet or not sw.todo:
+        for rep in sw.run(stop):
+            tally.add(rep)
+    elif plain or not console_err.is_terminal:
+        last = time.perf_counter()
+        for rep in sw.run(stop):
+            tally.add(rep)
+            if time.perf_counter() - last >= log_every or (rep.path and not sw.todo):
+                last = time.perf_counter()
+                f = tally.fields()
+                done = tally.already + tally.done
+                console_err.print(
+                    f"{time.strftime('%Y-%m-%d %H:%M:%S')} {done:,}/{tally.total:,} "
+                    f"engagements ({done / tally.total:.1%}), {f['rate']}, {f['steps']}, "
+                    f"{f['catch']}, {f['eta']}",
+                    highlight=False,
+                )
+    else:
+        columns = (
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]} {task.fields[steps]} {task.fields[catch]} "
+                       "{task.fields[eta]}"),
+        )  # fmt: skip
+        with Progress(*columns, console=console_err) as prog:
+            task = prog.add_task(
+                sw.scenario.name, total=tally.total, completed=tally.already, **tally.fields()
+            )
+            for rep in sw.run(stop):
+                tally.add(rep)
+                prog.update(task, advance=rep.engagements, **tally.fields())
+
+
 def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float) -> int:
     tally = _Tally(sum(c.size for c in sw.chunks), sum(c.size for c in sw.done))
+    if sw.removed:
+        console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
     with _Stop() as stop:
-        if sw.removed:
-            console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
-        if quiet or sw.todo == []:
-            for rep in sw.run(stop):
-                tally.add(rep)
-        elif plain or not console_err.is_terminal:
-            last = time.perf_counter()
-            for rep in sw.run(stop):
-                tally.add(rep)
-                if time.perf_counter() - last >= log_every or rep.path and not sw.todo:
-                    last = time.perf_counter()
-                    f = tally.fields()
-                    done = tally.already + tally.done
-                    console_err.print(
-                        f"{time.strftime('%Y-%m-%d %H:%M:%S')} {done:,}/{tally.total:,} "
-                        f"engagements ({done / tally.total:.1%}), {f['rate']}, {f['steps']}, "
-                        f"{f['catch']}, {f['eta']}",
-                        highlight=False,
-                    )
-        else:
-            columns = (
-                TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                TextColumn("{task.fields[rate]} {task.fields[steps]} {task.fields[catch]} "
-                           "{task.fields[eta]}"),
-            )  # fmt: skip
-            with Progress(*columns, console=console_err) as prog:
-                task = prog.add_task(
-                    sw.scenario.name, total=tally.total, completed=tally.already,
-                    **tally.fields(),
-                )  # fmt: skip
-                for rep in sw.run(stop):
-                    tally.add(rep)
-                    prog.update(task, advance=rep.engagements, **tally.fields())
+        try:
+            _consume(sw, stop, tally, quiet, plain, log_every)
+        except KeyboardInterrupt:
+            console_err.print(
+                "\ninterrupted at once: the unfinished chunk was dropped, nothing half-written."
+                f" Resume with:\n  {_resume_command()}",
+                highlight=False,
+            )
+            return 130
     _print_summary(sw, tally, stop)
     if sw.interrupted:
         return 143 if stop.signal == signal.SIGTERM else 130
@@ -352,7 +365,7 @@ def info(
         status = "complete" if not d["missing"] else f"{len(d['missing'])} chunks missing"
         rows = [
             ("directory", d["directory"]),
-            ("labels", ", ".join(f"{k}={v}" for k, v in ident["labels"].items())),
+            ("partition", ident["partition"]),
             ("rows", f"{d['rows']:,} of {ident['n']:,} ({status})"),
             ("chunks", f"{ident['n_chunks']} of {ident['chunk']:,} engagements"),
             ("finished", d["finished_text"]),
