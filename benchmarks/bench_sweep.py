@@ -124,6 +124,10 @@ def main() -> None:
     ap.add_argument("--rss-t-max", type=float, default=0.5)
     ap.add_argument("--k", type=int, default=200, help="strategies per prey for steps/engagement")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument(
+        "--parts", default="steps,memory,overhead",
+        help="comma list of parts to (re)measure; the others are kept from --out",
+    )  # fmt: skip
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/sweep.json")
     a = ap.parse_args()
@@ -132,52 +136,60 @@ def main() -> None:
         r["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         print(json.dumps(r))
         return
-    load0 = os.getloadavg()
+    parts = set(a.parts.split(","))
+    out: dict = json.loads(a.out.read_text()) if a.out.is_file() else {}
     t0 = time.time()
-    out: dict = {
-        "machine": {
-            "cpu": cpu_model(), "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
-            "threads_requested": a.threads, "python": platform.python_version(),
-            "numba": numba.__version__, "loadavg_start": load0,
-            "note": "2 cores shared with other work; load average recorded start and end",
-        },
+    machine = {
+        "cpu": cpu_model(), "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+        "threads_requested": a.threads, "python": platform.python_version(),
+        "numba": numba.__version__, "loadavg_start": os.getloadavg(),
+        "note": "2 cores shared with other work; load average recorded start and end",
     }  # fmt: skip
-    print("steps per engagement (full physics) ...", flush=True)
-    out["steps_per_engagement"] = {
-        p: steps_per_engagement(p, a.k, a.threads) for p in ("straight", "smooth", "jinking")
-    }
-    print(json.dumps(out["steps_per_engagement"], indent=1), flush=True)
-    print(f"memory: n = {a.rss_n} at t_max = {a.rss_t_max} ...", flush=True)
-    rss = [child_rss(n, a.rss_t_max, a.chunk, a.threads) for n in a.rss_n]
-    out["memory"] = {
-        "t_max": a.rss_t_max, "runs": rss,
-        "peak_rss_MiB": [r["peak_rss_bytes"] / 2**20 for r in rss],
-        "sweep_peak_rss_MiB": [r["rss_peak_sampled_bytes"] / 2**20 for r in rss],
-        # Growth of the RSS peak sampled after every kernel call, from after the kernel
-        # is loaded: ru_maxrss also holds a JIT compile when the kernel source changed.
-        "growth_fraction": rss[1]["rss_peak_sampled_bytes"] / rss[0]["rss_peak_sampled_bytes"]
-        - 1,
-        "growth_fraction_ru_maxrss": rss[1]["peak_rss_bytes"] / rss[0]["peak_rss_bytes"] - 1,
-        "limit_MiB": 1024,
-    }  # fmt: skip
-    print(json.dumps(out["memory"]["peak_rss_MiB"]), flush=True)
-    print(f"overhead: jinking n = {a.n}, full physics ...", flush=True)
-    full = timed_sweep("jinking", a.n, a.chunk, None, a.threads)
-    out["overhead"] = {
-        "full_physics": full,
-        "reduced_t_max": {k: v for k, v in rss[0].items() if k != "peak_rss_bytes"},
-        "limit_fraction": 0.03,
-        "note": "overhead = sweep wall - time inside run_batch; n as stated (the issue's "
+    if "steps" in parts:
+        print("steps per engagement (full physics) ...", flush=True)
+        out["steps_per_engagement"] = {
+            p: dict(steps_per_engagement(p, a.k, a.threads), machine=machine)
+            for p in ("straight", "smooth", "jinking")
+        }
+        print(json.dumps(out["steps_per_engagement"], indent=1), flush=True)
+    if "memory" in parts:
+        print(f"memory: n = {a.rss_n} at t_max = {a.rss_t_max} ...", flush=True)
+        rss = [child_rss(n, a.rss_t_max, a.chunk, a.threads) for n in a.rss_n]
+        out["memory"] = {
+            "t_max": a.rss_t_max, "runs": rss, "machine": machine,
+            "peak_rss_MiB": [r["peak_rss_bytes"] / 2**20 for r in rss],
+            "sweep_peak_rss_MiB": [r["rss_peak_sampled_bytes"] / 2**20 for r in rss],
+            # Growth of the RSS peak sampled after every kernel call, from after the kernel
+            # is loaded: ru_maxrss also holds a JIT compile when the kernel source changed.
+            "growth_fraction": rss[1]["rss_peak_sampled_bytes"]
+            / rss[0]["rss_peak_sampled_bytes"] - 1,
+            "growth_fraction_ru_maxrss": rss[1]["peak_rss_bytes"] / rss[0]["peak_rss_bytes"] - 1,
+            "limit_MiB": 1024,
+        }  # fmt: skip
+        out.setdefault("overhead", {})["reduced_t_max"] = {
+            k: v for k, v in rss[0].items() if k != "peak_rss_bytes"
+        }
+        print(json.dumps(out["memory"]["sweep_peak_rss_MiB"]), flush=True)
+    if "overhead" in parts:
+        print(f"overhead: jinking n = {a.n}, full physics ...", flush=True)
+        full = timed_sweep("jinking", a.n, a.chunk, None, a.threads)
+        out.setdefault("overhead", {})["full_physics"] = dict(full, machine=machine)
+        print(json.dumps(full, indent=1), flush=True)
+    out["overhead"].update(
+        limit_fraction=0.03,
+        note="overhead = sweep wall - time inside run_batch; n as stated (the issue's "
         "n = 20 000 at full physics needs ~20 min on this machine)",
-    }  # fmt: skip
-    print(json.dumps(full, indent=1), flush=True)
-    out["machine"]["loadavg_end"] = os.getloadavg()
-    out["total_wall_s"] = time.time() - t0
+    )
+    machine["loadavg_end"] = os.getloadavg()
+    out["machine"] = machine
+    out["last_run_wall_s"] = time.time() - t0
+    out.pop("total_wall_s", None)
+    ov, mem = out["overhead"], out["memory"]
     out["checks"] = {
-        "overhead_full_physics_le_3pct": full["overhead_fraction"] <= 0.03,
-        "overhead_reduced_t_max_le_3pct": rss[0]["overhead_fraction"] <= 0.03,
-        "peak_rss_le_1GiB": max(r["peak_rss_bytes"] for r in rss) <= 2**30,
-        "rss_growth_le_10pct": out["memory"]["growth_fraction"] <= 0.10,
+        "overhead_full_physics_le_3pct": ov["full_physics"]["overhead_fraction"] <= 0.03,
+        "overhead_reduced_t_max_le_3pct": ov["reduced_t_max"]["overhead_fraction"] <= 0.03,
+        "peak_rss_le_1GiB": max(r["peak_rss_bytes"] for r in mem["runs"]) <= 2**30,
+        "rss_growth_le_10pct": mem["growth_fraction"] <= 0.10,
     }
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1) + "\n")
