@@ -92,16 +92,17 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, reference):
     check_dataset(tmp_path / "res", reference)
 
 
-def test_sigterm_stops_cleanly_and_says_how_to_resume(tmp_path, reference):
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_stops_cleanly_and_says_how_to_resume(tmp_path, reference, sig, code):
     (tmp_path / "cfg.toml").write_text(CONFIG)
     part = tmp_path / "res" / load_scenario(tmp_path / "cfg.toml").partition
     proc = start(tmp_path)
     wait_for_chunks(part, 2, proc)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
+    assert proc.returncode == code, err
     text = " ".join(out.split())
-    assert "stopped by SIGTERM" in text and "nothing half-written" in text
+    assert f"stopped by {sig.name}" in text and "nothing half-written" in text
     assert "Resume with: stoop sweep cfg.toml --threads 1" in text
     assert not [n for n in os.listdir(part) if n.endswith(".tmp")]
     assert len(list(part.glob("chunk-*.parquet"))) < N_CHUNKS
