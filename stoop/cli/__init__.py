@@ -14,7 +14,7 @@ from stoop.cli._app import app, console_err
 from stoop.errors import StoopError
 
 # Importing the command modules registers their commands on `app`.
-for _name in ("physics", "sweep", "analyze"):
+for _name in ("physics", "sweep", "analyze", "reproduce"):
     if importlib.util.find_spec(f"stoop.cli.{_name}") is not None:
         importlib.import_module(f"stoop.cli.{_name}")
 

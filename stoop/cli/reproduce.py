@@ -1,0 +1,139 @@
+"""`stoop reproduce`: run the paper's studies at a chosen scale and write REPORT.md.
+
+Only parsing, progress lines and signal handling; the work is `stoop.reproduce`.
+"""
+
+from __future__ import annotations
+
+import shlex
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import tomllib
+import typer
+
+from stoop.cli._app import app, console, console_err
+from stoop.errors import ConfigError
+
+ScaleOpt = Annotated[
+    int,
+    typer.Option(help="Engagements per baseline scenario; robustness and mechanism "
+                 "scenarios get a quarter of it."),  # fmt: skip
+]
+OutOpt = Annotated[
+    Path, typer.Option(help="Results directory of the sweeps (resumed when rerun).")
+]
+ReportOpt = Annotated[
+    Path | None,
+    typer.Option(help="Where REPORT.md and the PNGs go (default: OUT/report)."),
+]
+OnlyOpt = Annotated[
+    list[str] | None,
+    typer.Option(help="Run only these studies: envelope, convergence, table1, fig6, "
+                 "mechanisms (repeat or comma-separate)."),  # fmt: skip
+]
+ThreadsOpt = Annotated[int | None, typer.Option(help="Numba threads (default all).")]
+ReportOnlyOpt = Annotated[
+    bool, typer.Option("--report-only", help="Run no sweep; report what the directory holds.")
+]
+InterleaveOpt = Annotated[
+    bool,
+    typer.Option("--interleave", help="One round robin over all scenarios (each advances by "
+                 "the same fraction of its n) instead of the baselines first."),  # fmt: skip
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", hidden=True, help="KEY=VALUE config override for every scenario "
+                 "(tests: e.g. integration.t_max=2.0)."),  # fmt: skip
+]
+BinsOpt = Annotated[int | None, typer.Option(hidden=True, help="Analysis bins per axis.")]
+SplinesOpt = Annotated[int | None, typer.Option(hidden=True, help="B-splines per axis.")]
+DtsOpt = Annotated[
+    str | None, typer.Option(hidden=True, help="Convergence dts, comma-separated.")
+]
+
+
+def _overrides(items: list[str] | None) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError("--set", item, "KEY=VALUE")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+@app.command()
+def reproduce(
+    scale: ScaleOpt = 20000,
+    out: OutOpt = Path("results-repro"),
+    report: ReportOpt = None,
+    only: OnlyOpt = None,
+    threads: ThreadsOpt = None,
+    report_only: ReportOnlyOpt = False,
+    interleave: InterleaveOpt = False,
+    set_: SetOpt = None,
+    bins: BinsOpt = None,
+    splines: SplinesOpt = None,
+    dts: DtsOpt = None,
+) -> None:
+    """Run the paper's studies through the sweep machinery and write a side-by-side report."""
+    from stoop import reproduce as rp
+    from stoop.analysis import Settings
+
+    t0 = time.perf_counter()
+    studies = rp.parse_only(only)
+    rp.check_scale(scale)
+    ov = _overrides(set_)
+    settings = Settings()
+    if bins is not None or splines is not None:
+        settings = Settings(bins=bins or settings.bins, n_splines=splines or settings.n_splines)
+    conv_dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
+    if dts:
+        try:
+            conv_dts = tuple(float(x) for x in dts.split(","))
+        except ValueError:
+            raise ConfigError("--dts", dts, "comma-separated floats") from None
+    for s in {x for st in studies for x in rp.STUDY_SCENARIOS[st]}:
+        rp.resolve(s, scale, out, ov)  # every config error before anything is written
+    stopped: list[int] = []
+
+    def handle(signum: int, frame: object) -> None:
+        if stopped and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        stopped.append(signum)
+        console_err.print(f"{signal.Signals(signum).name}: stopping after the current "
+                          "kernel call...")  # fmt: skip
+
+    old = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if not report_only:
+            for p in rp.run_studies(
+                studies, scale, out, threads=threads, overrides=ov,
+                should_stop=lambda: bool(stopped), interleave=interleave,
+            ):  # fmt: skip
+                console.print(
+                    f"{time.strftime('%H:%M:%S')} {p.scenario}: chunk {p.chunk + 1}/"
+                    f"{p.n_chunks}, {p.engagements} engagements, {p.catches} catches, "
+                    f"{p.wall_s:.0f} s",
+                    highlight=False,
+                )
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if stopped:
+        console_err.print("stopped; rerun the same command to resume. Writing the report of "
+                          "what has finished.")  # fmt: skip
+    command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    ctx = rp.Context(studies, scale, out, report or out / "report", command,
+                     t0, ov, settings, conv_dts)  # fmt: skip
+    path, pngs = rp.write_report(ctx)
+    console.print(f"wrote {path} and {len(pngs)} PNG(s)")
+    if stopped:
+        raise typer.Exit(143 if stopped[0] == signal.SIGTERM else 130)
