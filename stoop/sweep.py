@@ -214,47 +214,153 @@ class Sweep:
             raise RuntimeError("a dry-run Sweep cannot run")
         sc = self.scenario
         env = environment()
-        batch = max(8, 4 * (self.threads or numba.get_num_threads()))
+        sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
         for ch in list(self.todo):
-            started, t0, kernel_s = _now(), time.perf_counter(), 0.0
-            parts: list[np.ndarray] = []
-            pos = ch.start
-            while pos < ch.stop:
-                if should_stop is not None and should_stop():
-                    self.interrupted = True
-                    return
-                stop = min(ch.stop, pos + batch)
-                strategies = draw_strategies(sc.ranges, sc.seed, pos, stop)
-                tk = time.perf_counter()
-                res = run_batch(sc.model, strategies, sc.seed, threads=self.threads)
-                dk = time.perf_counter() - tk
-                kernel_s += dk
+            started, t0 = _now(), time.perf_counter()
+            parts: list[tuple[np.ndarray, float]] = []
+            for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop):
+                parts.append((res, dk))
                 self.kernel_s += dk
-                if not np.array_equal(res["index"], strategies["index"]):
-                    raise DataError(f"kernel returned rows out of order in [{pos}, {stop})")
-                parts.append(res)
-                # Aim the next call at target_batch_s from the rate just measured.
-                rate = (stop - pos) / max(dk, 1e-6)
-                batch = int(min(max(rate * self.target_batch_s, 8), 1 << 20))
-                counts = np.bincount(res["outcome"], minlength=len(OUTCOMES))
+                stop = int(res["index"][-1]) + 1
                 path = None
                 if stop == ch.stop:
-                    rows = np.concatenate(parts)
-                    prov = dict(
-                        env, config_hash=self.identity["config_hash"], seed=sc.seed,
-                        chunk=ch.id, index_start=ch.start, index_stop=ch.stop,
-                        n_steps=int(rows["n_steps"].sum()), threads=self.threads,
-                        shard=str(self.shard), started=started, finished=_now(),
-                        wall_s=round(time.perf_counter() - t0, 6), kernel_s=round(kernel_s, 6),
+                    out = chunk_output(
+                        sc, ch, parts, env, self.identity["config_hash"], started, t0,
+                        threads=self.threads, shard=str(self.shard),
                     )  # fmt: skip
-                    path = self.store.write_chunk(ch.id, results_to_table(rows), prov)
+                    path = self.store.write_chunk(ch.id, out.table, out.provenance)
                     self.written.append(path)
                     self.todo.remove(ch)
                     self.done.append(ch)
-                yield BatchReport(ch.id, pos, stop, tuple(int(x) for x in counts),
+                counts = np.bincount(res["outcome"], minlength=len(OUTCOMES))
+                yield BatchReport(ch.id, stop - len(res), stop, tuple(int(x) for x in counts),
                                   int(res["n_steps"].sum()), dk, path)  # fmt: skip
-                pos = stop
+            if ch in self.todo:  # chunk_batches returned early: should_stop fired
+                self.interrupted = True
+                return
         self.complete = self.store.finalize()
+
+
+def _first_batch(threads: int | None) -> int:
+    return max(8, 4 * (threads or numba.get_num_threads()))
+
+
+class BatchSizer:
+    """Engagements per kernel call, aimed at `target_s` seconds from the last call's rate."""
+
+    def __init__(self, target_s: float, size: int) -> None:
+        self.target_s = target_s
+        self.size = size
+
+    def update(self, engagements: int, seconds: float) -> None:
+        """Retarget after a call of `engagements` that took `seconds`."""
+        rate = engagements / max(seconds, 1e-6)
+        self.size = int(min(max(rate * self.target_s, 8), 1 << 20))
+
+
+def chunk_batches(
+    scenario: Scenario,
+    ch: Chunk,
+    threads: int | None,
+    sizer: BatchSizer,
+    should_stop: Callable[[], bool] | None = None,
+) -> Iterator[tuple[np.ndarray, float]]:
+    """Draw and run chunk `ch` kernel call by kernel call: yields (RESULT_DTYPE rows, seconds).
+
+    Returns early, before a kernel call, once `should_stop()` is True (the caller sees
+    fewer rows than ``ch.size``). Rows depend only on (config, seed, index), never on the
+    batch split (MODEL §9).
+    """
+    pos = ch.start
+    while pos < ch.stop:
+        if should_stop is not None and should_stop():
+            return
+        stop = min(ch.stop, pos + sizer.size)
+        strategies = draw_strategies(scenario.ranges, scenario.seed, pos, stop)
+        tk = time.perf_counter()
+        res = run_batch(scenario.model, strategies, scenario.seed, threads=threads)
+        dk = time.perf_counter() - tk
+        if not np.array_equal(res["index"], strategies["index"]):
+            raise DataError(f"kernel returned rows out of order in [{pos}, {stop})")
+        sizer.update(stop - pos, dk)
+        yield res, dk
+        pos = stop
+
+
+@dataclass(frozen=True)
+class ChunkOutput:
+    """A computed chunk, ready for `Store.write_chunk`.
+
+    Attributes
+    ----------
+    chunk : Chunk
+    table : pyarrow.Table
+        The rows, `stoop.store.schema()`.
+    provenance : dict
+        The chunk file's provenance (environment of the process that computed it).
+    outcomes : tuple of int
+        Counts per outcome, in `stoop.kernel.OUTCOMES` order.
+    steps : int
+        Integration steps simulated.
+    kernel_s : float
+        Time spent in the kernel.
+    """
+
+    chunk: Chunk
+    table: pa.Table
+    provenance: dict[str, Any]
+    outcomes: tuple[int, ...]
+    steps: int
+    kernel_s: float
+
+
+def chunk_output(
+    scenario: Scenario,
+    ch: Chunk,
+    parts: list[tuple[np.ndarray, float]],
+    env: dict[str, Any],
+    config_hash: str,
+    started: str,
+    t0: float,
+    **extra: Any,
+) -> ChunkOutput:
+    """Table and provenance of a chunk from its kernel calls (one code path for every executor).
+
+    `extra` adds provenance fields (``threads``, ``shard``, executor details).
+    """
+    rows = np.concatenate([r for r, _ in parts])
+    if len(rows) != ch.size or int(rows["index"][0]) != ch.start:
+        raise DataError(f"chunk {ch.id}: {len(rows)} rows, the plan wants [{ch.start}, {ch.stop})")
+    kernel_s = sum(dk for _, dk in parts)
+    steps = int(rows["n_steps"].sum())
+    prov = dict(
+        env, config_hash=config_hash, seed=scenario.seed, chunk=ch.id, index_start=ch.start,
+        index_stop=ch.stop, n_steps=steps, **extra, started=started, finished=_now(),
+        wall_s=round(time.perf_counter() - t0, 6), kernel_s=round(kernel_s, 6),
+    )  # fmt: skip
+    counts = np.bincount(rows["outcome"], minlength=len(OUTCOMES))
+    return ChunkOutput(ch, results_to_table(rows), prov, tuple(int(x) for x in counts), steps,
+                       kernel_s)  # fmt: skip
+
+
+def compute_chunk(
+    scenario: Scenario,
+    ch: Chunk,
+    config_hash: str,
+    threads: int | None = None,
+    target_batch_s: float = TARGET_BATCH_S,
+    **extra: Any,
+) -> ChunkOutput:
+    """Compute one whole chunk in this process (what a distributed task runs).
+
+    The rows are those `Sweep.run` writes for the chunk, bit for bit: both go through
+    `chunk_batches` and `chunk_output`.
+    """
+    started, t0 = _now(), time.perf_counter()
+    sizer = BatchSizer(target_batch_s, _first_batch(threads))
+    parts = list(chunk_batches(scenario, ch, threads, sizer))
+    return chunk_output(scenario, ch, parts, environment(), config_hash, started, t0,
+                        threads=threads, **extra)  # fmt: skip
 
 
 def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> dict[str, float]:

@@ -5,12 +5,15 @@ The commands only parse, render and handle signals; the work is `stoop.sweep.Swe
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import json
 import os
 import shlex
 import signal
 import sys
 import time
+from collections.abc import Callable, Iterator
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
@@ -62,6 +65,22 @@ FreshOpt = Annotated[
     bool,
     typer.Option("--fresh", help="Discard results of a different config in the directory."),
 ]
+SchedulerOpt = Annotated[
+    str | None,
+    typer.Option(help="Run the chunks on this running Dask scheduler, tcp://HOST:PORT "
+                 "(output directory on a file system the workers share)."),
+]  # fmt: skip
+LocalClusterOpt = Annotated[
+    int | None,
+    typer.Option("--local-cluster", metavar="W",
+                 help="Run the chunks on a Dask LocalCluster of W worker processes."),
+]  # fmt: skip
+ReturnTablesOpt = Annotated[
+    bool,
+    typer.Option("--return-tables",
+                 help="Dask workers send chunks back and this process writes them (no "
+                      "shared file system needed)."),
+]  # fmt: skip
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
@@ -221,15 +240,15 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
         console.print(f"shard {sw.shard} done; other shards still have chunks to run")
 
 
-def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, log_every: float
-             ) -> None:  # fmt: skip
+def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, log_every: float,
+             run: Callable[[_Stop], Iterator[Any]]) -> None:  # fmt: skip
     """Drive the sweep generator, rendering progress (rich bar, plain lines or nothing)."""
     if quiet or not sw.todo:
-        for rep in sw.run(stop):
+        for rep in run(stop):
             tally.add(rep)
     elif plain or not console_err.is_terminal:
         last = time.perf_counter()
-        for rep in sw.run(stop):
+        for rep in run(stop):
             tally.add(rep)
             if time.perf_counter() - last >= log_every or (rep.path and not sw.todo):
                 last = time.perf_counter()
@@ -251,18 +270,19 @@ def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, lo
             task = prog.add_task(
                 sw.scenario.name, total=tally.total, completed=tally.already, **tally.fields()
             )
-            for rep in sw.run(stop):
+            for rep in run(stop):
                 tally.add(rep)
                 prog.update(task, advance=rep.engagements, **tally.fields())
 
 
-def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float) -> int:
+def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
+             run: Callable[[_Stop], Iterator[Any]] | None = None) -> int:  # fmt: skip
     tally = _Tally(sum(c.size for c in sw.chunks), sum(c.size for c in sw.done))
     if sw.removed:
         console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
     with _Stop() as stop:
         try:
-            _consume(sw, stop, tally, quiet, plain, log_every)
+            _consume(sw, stop, tally, quiet, plain, log_every, run or sw.run)
         except KeyboardInterrupt:
             console_err.print(
                 "\ninterrupted at once: the unfinished chunk was dropped, nothing half-written."
@@ -289,13 +309,18 @@ def sweep(
     dry_run: DryOpt = False,
     quiet: QuietOpt = False,
     fresh: FreshOpt = False,
+    scheduler: SchedulerOpt = None,
+    local_cluster: LocalClusterOpt = None,
+    return_tables: ReturnTablesOpt = False,
     log_every: LogEveryOpt = 30.0,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
 
     Examples: `stoop sweep configs/quick.toml`, `stoop sweep --prey jinking --n 1000000`,
-    `stoop sweep configs/baseline-smooth.toml --shard 3/16`.
+    `stoop sweep configs/baseline-smooth.toml --shard 3/16`,
+    `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
+    _check_executor(scheduler, local_cluster, return_tables, shard)
     scenario = resolve_scenario(config, n, prey, seed, out, chunk)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
@@ -305,12 +330,76 @@ def sweep(
         calib = calibrate(scenario, threads=threads) if sw.todo else None
         _print_plan(sw, calib)
         return
-    sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
-    if not quiet:
-        _print_plan(sw, None)
-    code = _execute(sw, quiet, plain=False, log_every=log_every)
+    if scheduler is not None or local_cluster is not None:
+        code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
+                             local_cluster, return_tables)  # fmt: skip
+    else:
+        sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
+        if not quiet:
+            _print_plan(sw, None)
+        code = _execute(sw, quiet, plain=False, log_every=log_every)
     if code:
         raise typer.Exit(code)
+
+
+def _check_executor(scheduler: str | None, local_cluster: int | None, return_tables: bool,
+                    shard: str | None) -> None:  # fmt: skip
+    """Refuse executor flags that contradict each other (exit 2 before anything is written)."""
+    dask_flag = "--scheduler" if scheduler is not None else "--local-cluster"
+    if scheduler is not None and local_cluster is not None:
+        raise ConfigError("--local-cluster", local_cluster, "not with --scheduler: pick one")
+    if local_cluster is not None and local_cluster < 1:
+        raise ConfigError("--local-cluster", local_cluster, "an integer >= 1 (worker processes)")
+    if scheduler is None and local_cluster is None:
+        if return_tables:
+            raise ConfigError("--return-tables", True, "only with --scheduler or --local-cluster")
+        return
+    if shard is not None:
+        raise ConfigError(
+            "--shard", shard, f"not with {dask_flag}: the Dask cluster shares out every chunk "
+            "itself (use --shard for SLURM arrays, a Dask cluster instead of them)"
+        )  # fmt: skip
+    if importlib.util.find_spec("distributed") is None:
+        raise ConfigError(
+            dask_flag, scheduler or local_cluster,
+            "needs dask[distributed]: pip install 'stoop[dask]'",
+        )  # fmt: skip
+
+
+def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
+                  log_every: float, scheduler: str | None, local_cluster: int | None,
+                  return_tables: bool) -> int:  # fmt: skip
+    """The sweep on a Dask cluster (running, or a LocalCluster started and stopped here)."""
+    from distributed import Client
+
+    from stoop import distributed as sd
+
+    with contextlib.ExitStack() as stack:
+        if local_cluster is not None:
+            cluster = stack.enter_context(sd.local_cluster(local_cluster, threads))
+            client = stack.enter_context(Client(cluster))
+        else:
+            client = stack.enter_context(sd.connect(scheduler or ""))
+        sw = Sweep(scenario, threads=threads, fresh=fresh)
+        dsw = sd.DaskSweep(sw, client, threads=threads, return_tables=return_tables)
+        if not quiet:
+            _print_plan(sw, None)
+        if sw.todo:
+            t0 = time.perf_counter()
+            workers = dsw.warm_up()
+            if not quiet:
+                w0, each = workers[0], ", ".join(f"{w['warm_s']:.1f}" for w in workers)
+                console_err.print(
+                    f"{len(workers)} Dask workers ({client.scheduler.address}): numba "
+                    f"{w0['threads']} threads each, {w0['layer']} layer; kernel ready in "
+                    f"{time.perf_counter() - t0:.1f} s (per worker "
+                    f"{each} s)",
+                    highlight=False,
+                )
+        code = _execute(sw, quiet, plain=False, log_every=log_every, run=dsw.run)
+        if dsw.removed:
+            console_err.print(f"removed {len(dsw.removed)} temporary files of killed workers")
+    return code
 
 
 @app.command("worker", hidden=True)

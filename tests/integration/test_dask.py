@@ -1,0 +1,235 @@
+"""Sweeps on Dask: a LocalCluster of 2 worker processes gives the local executor's dataset.
+
+Bit for bit with each worker writing its chunks or returning them, after a worker process
+is SIGKILLed mid-chunk, and when resuming a directory a local run left half done. dask is
+a test dependency: these tests fail, not skip, without it.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import dask
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+from distributed import Client
+
+import stoop
+from stoop.config import scenario_from_dict
+from stoop.errors import ConfigError, DataError
+from stoop.store import MemoryStore
+from stoop.sweep import Sweep
+
+from stoop.distributed import DaskSweep, local_cluster  # isort: skip
+
+REPO = Path(stoop.__file__).resolve().parent.parent
+N, CHUNK = 240, 40  # 6 chunks of ~0.4 s (t_max = 1 s: mostly timeouts of 10^4 steps)
+TOML = f"""
+name = "dask"
+n = {N}
+seed = 7
+chunk = {CHUNK}
+out = "res"
+[sampling]
+altitude = [0.0, 60.0]
+distance = [0.0, 60.0]
+[integration]
+t_max = 1.0
+"""
+
+
+def scenario(out: Path | str) -> stoop.config.Scenario:
+    return scenario_from_dict({
+        "name": "dask", "n": N, "seed": 7, "chunk": CHUNK, "out": str(out),
+        "sampling": {"altitude": [0.0, 60.0], "distance": [0.0, 60.0]},
+        "integration": {"t_max": 1.0},
+    })  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def client():
+    """One LocalCluster for the module (its start costs seconds): 2 processes, 1 thread each."""
+    with local_cluster(2, threads=1) as cluster, Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def reference() -> pa.Table:
+    sw = Sweep(scenario("unused"), MemoryStore(), threads=1)
+    for _ in sw.run():
+        pass
+    t = sw.store.read()
+    assert len(set(t.column("outcome").to_pylist())) >= 2  # not a degenerate comparison
+    return t
+
+
+def dataset(root: Path) -> pa.Table:
+    return ds.dataset(root, format="parquet", partitioning="hive").to_table().sort_by("index")
+
+
+def check_identical(root: Path, reference: pa.Table) -> None:
+    t = dataset(root)
+    assert t.column("index").to_pylist() == list(range(N))  # nothing duplicated or missing
+    assert t.select(reference.column_names).equals(reference)  # bit for bit
+    part = next(root.rglob("_scenario.json")).parent
+    assert not [n for n in os.listdir(part) if n.endswith(".tmp")]
+    assert (part / "_manifest.json").is_file()
+
+
+def provenance(path: str | Path) -> dict:
+    import json
+
+    return json.loads(pq.read_metadata(path).metadata[b"stoop.provenance"])
+
+
+def run(dsw: DaskSweep, should_stop=None) -> list:
+    return list(dsw.run(should_stop))
+
+
+def test_two_workers_write_the_local_dataset(client, tmp_path, reference):
+    sw = Sweep(scenario(tmp_path))
+    dsw = DaskSweep(sw, client, threads=1)
+    workers = dsw.warm_up()
+    assert len({w["pid"] for w in workers}) == 2
+    # One Dask thread and one numba thread per worker: NUMBA_NUM_THREADS reached the pool.
+    assert all((w["dask_threads"], w["threads"], w["pool"]) == (1, 1, 1) for w in workers)
+    reports = run(dsw)
+    assert sorted(r.chunk for r in reports) == list(range(N // CHUNK))
+    assert sw.complete and not sw.todo and len(sw.written) == N // CHUNK
+    assert sum(sum(r.outcomes) for r in reports) == N
+    check_identical(tmp_path, reference)
+    pids = {provenance(p)["pid"] for p in sw.written}
+    assert pids <= {w["pid"] for w in workers} and os.getpid() not in pids
+    assert {provenance(p)["executor"] for p in sw.written} == {"dask"}
+
+
+def test_returned_tables_written_by_the_client(client, tmp_path, reference):
+    sw = Sweep(scenario(tmp_path))
+    run(DaskSweep(sw, client, threads=1, return_tables=True))
+    check_identical(tmp_path, reference)
+    mem = Sweep(scenario(tmp_path), MemoryStore())
+    run(DaskSweep(mem, client, return_tables=True))
+    assert mem.store.read().equals(reference)
+    with pytest.raises(ConfigError, match=r"return_tables = False: True for a store other"):
+        DaskSweep(Sweep(scenario(tmp_path), MemoryStore()), client)
+
+
+def test_killed_worker_mid_chunk_still_gives_the_local_dataset(client, tmp_path, reference):
+    client.wait_for_workers(2)
+    sw = Sweep(scenario(tmp_path))
+    part = sw.store.dir
+    # What a worker of this run killed after opening its temporary file leaves behind.
+    (part / ".chunk-000005.424242.tmp").write_bytes(b"PAR1 truncated")
+    dsw = DaskSweep(sw, client, threads=1, poll_s=0.02)
+    pids = client.run(os.getpid)
+    killed: dict = {}
+
+    def kill_a_busy_worker() -> bool:
+        if not killed:
+            busy = client.run(lambda dask_worker: [str(ts.key) for ts in
+                                                   dask_worker.state.executing])  # fmt: skip
+            for addr, keys in busy.items():
+                chunk_keys = [k for k in keys if "-chunk-" in k]
+                if chunk_keys:
+                    os.kill(pids[addr], signal.SIGKILL)
+                    m = re.search(r"-chunk-(\d+)-", chunk_keys[0])
+                    killed.update(pid=pids[addr], chunk=int(m.group(1)))
+                    break
+        return False
+
+    reports = run(dsw, kill_a_busy_worker)
+    assert killed, "no chunk was seen running: the kill tested nothing"
+    assert sorted(r.chunk for r in reports) == list(range(N // CHUNK))  # each once
+    check_identical(tmp_path, reference)
+    # The killed chunk ran again on another worker process (a new pid).
+    assert provenance(part / f"chunk-{killed['chunk']:06d}.parquet")["pid"] != killed["pid"]
+    assert str(part / ".chunk-000005.424242.tmp") in dsw.removed
+    client.wait_for_workers(2, timeout=60)  # the nanny restarted the killed worker
+
+
+def test_resume_submits_only_unfinished_chunks(client, tmp_path, reference):
+    local = Sweep(scenario(tmp_path), threads=1)
+    gen = local.run()
+    while len(local.written) < 2:  # a local run stopped after two chunks
+        next(gen)
+    gen.close()
+    before = {p: os.stat(p).st_mtime_ns for p in local.written}
+    sw = Sweep(scenario(tmp_path))
+    finished = {c.id for c in sw.done}
+    assert len(finished) == 2 and len(sw.todo) == N // CHUNK - 2
+    reports = run(DaskSweep(sw, client, threads=1))
+    assert {r.chunk for r in reports} == set(range(N // CHUNK)) - finished
+    assert {p: os.stat(p).st_mtime_ns for p in before} == before  # not rewritten
+    check_identical(tmp_path, reference)
+    again = Sweep(scenario(tmp_path))
+    assert not again.todo and run(DaskSweep(again, client)) == [] and again.complete
+
+
+def test_two_dask_threads_per_worker_use_a_threadsafe_layer(tmp_path, reference):
+    # Both threads of the worker call parallel kernels at once (2 numba threads each).
+    with local_cluster(1, threads=2, threads_per_worker=2) as cluster, Client(cluster) as c:
+        sw = Sweep(scenario(tmp_path))
+        dsw = DaskSweep(sw, c)
+        (w,) = dsw.warm_up()
+        assert (w["dask_threads"], w["threads"], w["layer"] in ("omp", "tbb")) == (2, 1, True)
+        run(dsw)
+    check_identical(tmp_path, reference)
+
+
+def test_workqueue_layer_with_two_dask_threads_is_refused(tmp_path):
+    env = {"distributed.nanny.pre-spawn-environ.NUMBA_THREADING_LAYER": "workqueue"}
+    with (
+        dask.config.set(env),
+        local_cluster(1, threads=1, threads_per_worker=2) as cluster,
+        Client(cluster) as c,
+    ):
+        dsw = DaskSweep(Sweep(scenario(tmp_path)), c)
+        with pytest.raises(DataError, match=r"2 Dask threads on numba's workqueue layer"):
+            dsw.warm_up()
+
+
+def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
+    env.update(PYTHONPATH=str(REPO), COLUMNS="200")
+    return subprocess.run(
+        [sys.executable, "-c", "from stoop.cli import main; main()", *args],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+
+
+def test_cli_on_a_running_scheduler(client, tmp_path, reference):
+    (tmp_path / "cfg.toml").write_text(TOML)
+    addr = client.scheduler.address
+    r = cli("sweep", "cfg.toml", "--scheduler", addr, "--threads", "1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    text = " ".join((r.stdout + r.stderr).split())
+    assert "2 Dask workers" in text and "dataset complete" in text
+    assert f"{N // CHUNK} chunk files written" in text
+    check_identical(tmp_path / "res", reference)
+    bad = cli("sweep", "cfg.toml", "--scheduler", addr, "--shard", "0/2", cwd=tmp_path / "res")
+    assert bad.returncode == 2
+    assert "--shard = '0/2': not with --scheduler" in " ".join(bad.stderr.split())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"scheduler": "tcp://h:1", "local_cluster": 2}, r"--local-cluster = 2: not with --sch"),
+        ({"local_cluster": 0}, r"--local-cluster = 0: an integer >= 1"),
+        ({"return_tables": True}, r"--return-tables = True: only with --scheduler or"),
+        ({"local_cluster": 2, "shard": "1/3"}, r"--shard = '1/3': not with --local-cluster"),
+    ],
+)
+def test_cli_refuses_contradicting_executor_flags(kwargs, message):
+    from stoop.cli.sweep import _check_executor
+
+    args = {"scheduler": None, "local_cluster": None, "return_tables": False, "shard": None}
+    with pytest.raises(ConfigError, match=message):
+        _check_executor(**{**args, **kwargs})
