@@ -84,8 +84,20 @@ def local_cluster(workers: int, threads: int | None = None, **kwargs: Any) -> Lo
     environ = {
         f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in worker_env(threads).items()
     }
-    with dask.config.set(environ):
-        return LocalCluster(n_workers=workers, processes=True, **kwargs)
+    before = dict(os.environ)
+    try:
+        with dask.config.set(environ):
+            return LocalCluster(n_workers=workers, processes=True, **kwargs)
+    finally:
+        _restore_environ(before)  # the nanny sets them in this process's os.environ
+
+
+def _restore_environ(before: dict[str, str]) -> None:
+    for k in set(os.environ) - set(before):
+        del os.environ[k]
+    for k, v in before.items():
+        if os.environ.get(k) != v:
+            os.environ[k] = v
 
 
 def connect(scheduler: str, timeout: float = 10.0) -> Client:

@@ -56,8 +56,14 @@ def scenario(out: Path | str) -> stoop.config.Scenario:
 @pytest.fixture(scope="module")
 def client():
     """One LocalCluster for the module (its start costs seconds): 2 processes, 1 thread each."""
+    before = dict(os.environ)
     with local_cluster(2, threads=1) as cluster, Client(cluster) as c:
+        assert os.environ.get("NUMBA_NUM_THREADS") == before.get("NUMBA_NUM_THREADS")
         yield c
+    # A restarted worker's nanny sets OMP/NUMBA_NUM_THREADS=1 here again: keep them out
+    # of later tests' subprocesses.
+    os.environ.clear()
+    os.environ.update(before)
 
 
 @pytest.fixture(scope="module")
