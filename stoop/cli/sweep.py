@@ -51,8 +51,10 @@ PreyOpt = Annotated[Prey | None, typer.Option(help="Prey motion (overrides prey.
 SeedOpt = Annotated[int | None, typer.Option(help="Scenario seed (overrides the file).")]
 OutOpt = Annotated[Path | None, typer.Option(help="Results directory (overrides `out`).")]
 ThreadsOpt = Annotated[
-    int | None, typer.Option(help="Numba threads (default all); results do not depend on it.")
-]
+    int | None,
+    typer.Option(help="Numba threads (default all; per worker with Dask: cores // W for "
+                 "--local-cluster W); results do not depend on it."),
+]  # fmt: skip
 ChunkOpt = Annotated[int | None, typer.Option(help="Engagements per output file.")]
 ShardOpt = Annotated[
     str | None, typer.Option(help="Run only chunks c = I (mod M), as I/M with 0 <= I < M.")
