@@ -5,7 +5,7 @@ On disk one scenario lives in its Hive partition directory::
     OUT/scenario=<name>/prey=<motion>/tau=<tau>/xi=<xi>/chi=<chi>/
         _scenario.json          identity: config, hashes, n, chunking (written first)
         chunk-000000.parquet    one file per finished chunk (the commit record)
-        .chunk-000001.<pid>.tmp a chunk being written (never read; removed on resume)
+        .chunk-000001.<pid>-<token>.tmp a chunk being written (never read; removed on resume)
         _manifest.json          every file, rows and index range (written last, once the
                                 dataset is complete)
 
@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import secrets
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -37,7 +38,7 @@ FORMAT_VERSION = 1
 SCENARIO_FILE = "_scenario.json"
 MANIFEST_FILE = "_manifest.json"
 CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
-TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)\.tmp$")
+TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)(?:-[0-9a-f]+)?\.tmp$")
 
 #: Column order of a results file (MODEL §8 record).
 COLUMNS = (
@@ -368,7 +369,9 @@ class ParquetStore(Store):
         config_json = json.dumps(self.identity["config"], sort_keys=True)
         table = table.replace_schema_metadata(file_metadata(config_json, provenance))
         final = self.chunk_path(c)
-        tmp = self.dir / f".{final.stem}.{os.getpid()}.tmp"
+        # pid plus a random token: two hosts' workers with the same pid (Dask retrying a
+        # chunk it wrongly thinks lost) never share a temporary
+        tmp = self.dir / f".{final.stem}.{os.getpid()}-{secrets.token_hex(4)}.tmp"
         try:
             with open(tmp, "wb") as f:
                 pq.write_table(table, f, compression=self.compression)
