@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
 from stoop.cli import app
+from tests.conftest import cli
 
 runner = CliRunner()
 
@@ -24,9 +23,6 @@ TRACE_KEYS = {
 }  # fmt: skip
 
 
-def _stoop(*args: str) -> subprocess.CompletedProcess:
-    code = "import sys; from stoop.cli import main; sys.argv = ['stoop', *sys.argv[1:]]; main()"
-    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
 
 
 def test_envelope_json_keys() -> None:
@@ -83,7 +79,7 @@ def test_trace_is_reproducible_by_seed() -> None:
     ],
 )
 def test_bad_input_exit_2_with_message(args: list[str], fragment: str) -> None:
-    r = _stoop(*args)
+    r = cli(*args)
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert fragment in r.stdout + r.stderr
     assert "Traceback" not in r.stderr

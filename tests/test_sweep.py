@@ -20,6 +20,7 @@ from stoop.kernel import OUTCOMES, kernel_hash
 from stoop.plan import Shard
 from stoop.store import MemoryStore
 from stoop.sweep import Sweep, calibrate
+from tests.conftest import cli
 
 REPO = Path(stoop.__file__).resolve().parent.parent
 
@@ -128,13 +129,6 @@ def test_shard_plans_partition_the_chunks(tmp_path):
 # --- the command line (a real subprocess: exit codes, nothing written) --------------------
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
-    env.update(PYTHONPATH=str(REPO), COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-c", "from stoop.cli import main; main()", *args],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
 
 
 TINY_TOML = """

@@ -10,8 +10,6 @@ from __future__ import annotations
 import os
 import re
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import dask
@@ -28,6 +26,7 @@ from stoop.store import MemoryStore
 from stoop.sweep import Sweep
 
 from stoop.distributed import DaskSweep, local_cluster  # isort: skip
+from tests.conftest import cli
 
 REPO = Path(stoop.__file__).resolve().parent.parent
 N, CHUNK = 240, 40  # 6 chunks of ~0.4 s (t_max = 1 s: mostly timeouts of 10^4 steps)
@@ -201,13 +200,6 @@ def test_workqueue_layer_with_two_dask_threads_is_refused(tmp_path):
             dsw.warm_up()
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
-    env.update(PYTHONPATH=str(REPO), COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-c", "from stoop.cli import main; main()", *args],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
 
 
 def test_cli_on_a_running_scheduler(client, tmp_path, reference):
