@@ -193,6 +193,21 @@ def closest_approach(r0, r1):
 
 
 @njit
+def near_miss(rule, r_d, ex, radius, cos_cone, exit_radius):
+    """The armed falcon has missed: MODEL §8 cone rule, or the original code's rule.
+
+    r_d = r_falcon - r_prey. Cone: farther than `radius` with the prey within the blind
+    cone about -e_x'. Original: farther than `exit_radius`, or the prey behind the
+    falcon's frontal plane.
+    """
+    d = norm(r_d)
+    behind = dot(r_d, ex)  # = -(r_prey - r_falcon)·e_x'
+    if rule == 0:
+        return d > radius and behind >= cos_cone * d
+    return d > exit_radius or behind > 0.0
+
+
+@njit
 def falcon_start(h, dist, psi, speed, heading_error):
     """Falcon position, velocity and e_z': pointing at the prey, zero bank (MODEL §8)."""
     x = (dist * math.cos(psi), dist * math.sin(psi), h)
@@ -466,23 +481,14 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         if v2 > vmax2:
             vmax2 = v2
 
-        # near miss (MODEL §8)
+        # near miss (MODEL §8): armed once the distance has been below the radius
         if d_step < nm_r:
             armed = True
-        if armed:
-            d_end = norm(r1)
-            rel = scale(r1, -1.0)  # falcon -> prey
-            if rule == 0:
-                if d_end > nm_r and -dot(rel, exf) >= nm_cos * d_end:
-                    outcome = NEAR_MISS
-                    t_end = t
-                    steps = n + 1
-                    break
-            elif d_end > orig_r or dot(rel, exf) < 0.0:
-                outcome = NEAR_MISS
-                t_end = t
-                steps = n + 1
-                break
+        if armed and near_miss(rule, r1, exf, nm_r, nm_cos, orig_r):
+            outcome = NEAR_MISS
+            t_end = t
+            steps = n + 1
+            break
 
     if not math.isfinite(min_d):
         outcome = ERROR
