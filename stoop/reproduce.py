@@ -221,6 +221,7 @@ class ScenarioStatus:
     first: str | None = None
     last: str | None = None
     commits: set[str] = field(default_factory=set)
+    kernels: set[str] = field(default_factory=set)
 
 
 def scenario_status(sc: Scenario, stem: str) -> ScenarioStatus:
@@ -242,6 +243,8 @@ def scenario_status(sc: Scenario, stem: str) -> ScenarioStatus:
         st.wall_s += float(prov.get("wall_s", 0.0))
         st.hosts.add(str(prov.get("host")))
         st.threads.add(int(prov.get("threads") or 0))
+        if prov.get("kernel_hash"):
+            st.kernels.add(str(prov["kernel_hash"]))
         if prov.get("git_commit"):
             st.commits.add(str(prov["git_commit"]))
         a, b = prov.get("started"), prov.get("finished")
@@ -495,9 +498,11 @@ def _opt_row(stem: str, r: Any, sc: Scenario) -> str:
         if o.intercept_speed is not None
         else "—"
     )
+    a_lo, a_hi = sc.ranges.altitude
+    alt = f"{o.altitude:.0f}" if a_hi > a_lo else f"{a_lo:g} (fixed)"
     return (
         f"| {stem} | {r.n_rows:,} | {r.n_catch / r.n_rows:.1%} | {o.N:.2f} | "
-        f"{o.altitude:.0f} | {o.distance:.0f} | {_pct(o.p, o.p_lo, o.p_hi)} | "
+        f"{alt} | {o.distance:.0f} | {_pct(o.p, o.p_lo, o.p_hi)} | "
         f"{_raw_text(sc, r)} | {v} |"
     )
 
@@ -664,6 +669,9 @@ def _fig6_section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
             return "too few scenarios analysed", "—"
         vals = [getattr(r.optimum, quantity) for _, r in pts]
         txt = ", ".join(f"{param}={v:g}: {x:.3g}" for (v, _), x in zip(pts, vals, strict=True))
+        axis = {"N": 0, "altitude": 1, "distance": 2}.get(quantity)
+        if axis is not None and all(_on_edge(r, axis) for _, r in pts):
+            return txt + " (all on the edge of the sampled range)", "cannot tell"
         d = np.diff(vals)
         if want == "down":
             ok = bool(np.all(d <= 1e-9))
@@ -890,6 +898,7 @@ def write_report(ctx: Context) -> tuple[Path, list[Path]]:
 
     hosts = sorted({h for st in statuses for h in st.hosts})
     commits = sorted({c for st in statuses for c in st.commits})
+    kernels = sorted({k for st in statuses for k in st.kernels})
     total_wall = sum(st.wall_s for st in statuses)
     lines += [
         f"- command: `{ctx.command}`",
@@ -898,7 +907,8 @@ def write_report(ctx: Context) -> tuple[Path, list[Path]]:
         f"scenario (x{SECONDARY_FRACTION}); chunks of `chunk_for(n)` engagements",
         f"- results directory: `{ctx.out}` (not committed)",
         f"- machine: {machine()}; hosts in the chunk provenance: {', '.join(hosts) or '—'}",
-        f"- stoop {stoop.__version__}, kernel hash {kernel_hash()}, chunk commits "
+        f"- stoop {stoop.__version__}; kernel hash of the chunks {', '.join(kernels) or '—'} "
+        f"(of this checkout: {kernel_hash()}); git commits of the chunks "
         f"{', '.join(commits) or '—'}",
         f"- compute wall time summed over all chunks: {total_wall:,.0f} s "
         f"({total_wall / 3600:.2f} h); this invocation: @SESSION_WALL@ s "
