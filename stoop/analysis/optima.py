@@ -181,6 +181,31 @@ def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float) -> dict:
     }
 
 
+EDGE = 0.01  # fraction of an axis range that counts as "on its edge"
+
+
+def edge_warnings(name: str, x: np.ndarray, ranges) -> list[str]:
+    """Warn where the optimum sits on the edge of a sampled range.
+
+    There the surface's maximum may lie outside the range, or on a plateau whose
+    drop at the edge is narrower than the smooth resolves (seen on real sweeps at
+    N = 1): the reported coordinate then says "at or beyond the edge", not "here".
+    """
+    out = []
+    for axis, v, (lo, hi) in zip(AXES, x, ranges, strict=True):
+        span = hi - lo
+        if span <= 0:
+            continue
+        side = "lower" if v - lo <= EDGE * span else "upper" if hi - v <= EDGE * span else None
+        if side:
+            out.append(
+                f"scenario {name}: the optimum {axis} = {v:.4g} is on the {side} edge of the "
+                f"sampled range [{lo:g}, {hi:g}]; the maximum may lie beyond it or on a plateau "
+                "the smooth cannot resolve: check the raw catch rates or widen the range"
+            )
+    return out
+
+
 def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> ScenarioResult:
     """Fit the catch and intercept-speed GAMs of one scenario and extract all optima.
 
@@ -232,6 +257,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         float(v[0]) for v in predict_interval(Xopt, fit, logit=True, level=settings.level)
     )
     opt = Optimum(float(x[0]), float(x[1]), float(x[2]), p, plo, phi)
+    warnings.extend(edge_warnings(name, x, data.ranges))
 
     speed_fit = None
     fig5 = None
