@@ -555,9 +555,10 @@ def _missing_row(stem: str, why: Mapping[str, str]) -> str:
 
 
 def _on_edge(r: Any, axis: int, frac: float = 0.03) -> bool:
-    lo, hi = r.fit["ranges"][axis]
+    from stoop.analysis.optima import edge_side
+
     x = (r.optimum.N, r.optimum.altitude, r.optimum.distance)[axis]
-    return x >= hi - frac * (hi - lo) or x <= lo + frac * (hi - lo)
+    return edge_side(x, *r.fit["ranges"][axis], frac=frac) is not None
 
 
 def _table1_section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,

@@ -184,6 +184,19 @@ def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float) -> dict:
 EDGE = 0.01  # fraction of an axis range that counts as "on its edge"
 
 
+def edge_side(v: float, lo: float, hi: float, frac: float = EDGE) -> str | None:
+    """'lower' / 'upper' when v is within `frac` of the range [lo, hi] of an end, else None.
+
+    A degenerate range (lo == hi, a fixed axis) has no edge.
+    """
+    span = hi - lo
+    if span <= 0:
+        return None
+    if v - lo <= frac * span:
+        return "lower"
+    return "upper" if hi - v <= frac * span else None
+
+
 def edge_warnings(name: str, x: np.ndarray, ranges) -> list[str]:
     """Warn where the optimum sits on the edge of a sampled range.
 
@@ -193,10 +206,7 @@ def edge_warnings(name: str, x: np.ndarray, ranges) -> list[str]:
     """
     out = []
     for axis, v, (lo, hi) in zip(AXES, x, ranges, strict=True):
-        span = hi - lo
-        if span <= 0:
-            continue
-        side = "lower" if v - lo <= EDGE * span else "upper" if hi - v <= EDGE * span else None
+        side = edge_side(v, lo, hi)
         if side:
             out.append(
                 f"scenario {name}: the optimum {axis} = {v:.4g} is on the {side} edge of the "
