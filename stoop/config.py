@@ -10,7 +10,9 @@ A scenario file maps onto `stoop.model.Model` section by section::
 
     [sampling]      N, altitude, distance, azimuth = [lo, hi]  (stoop.sampling.Ranges)
     [prey]          motion, c1..c9                             (PreyMotion)
-    [guidance]      law, tau, xi, chi, delay, pursuit_gain     (Guidance)
+    [guidance]      law, tau, xi, chi, delay, pursuit_gain,
+                    vision_noise, xi_time                      (Guidance)
+    [flight]        mode_rule, wing_area                       (Flight)
     [integration]   dt, t_max                                  (Integration)
     [termination]   catch_radius, near_miss_radius, ...        (Termination)
     [start]         falcon_speed, prey_speed                   (Start)
@@ -40,6 +42,7 @@ from typing import Any
 from stoop.errors import ConfigError
 from stoop.model import (
     PREY_MOTIONS,
+    Flight,
     Guidance,
     Integration,
     Model,
@@ -60,8 +63,8 @@ CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 RUN_KEYS = ("name", "n", "seed", "chunk", "out")
 SECTIONS = (
-    "run", "sampling", "prey", "guidance", "integration", "termination", "start", "model",
-    "atmosphere", "species",
+    "run", "sampling", "prey", "guidance", "flight", "integration", "termination", "start",
+    "model", "atmosphere", "species",
 )  # fmt: skip
 SPECIES_ROLES = {"falcon": FALCON, "prey": STARLING}
 CAP_AT_SPEED = {
@@ -149,6 +152,7 @@ class Scenario:
             "sampling": {k: list(getattr(self.ranges, k)) for k in _field_names(Ranges)},
             "prey": dataclasses.asdict(m.prey_motion),
             "guidance": dataclasses.asdict(m.guidance),
+            "flight": dataclasses.asdict(m.flight),
             "integration": dataclasses.asdict(m.integration),
             "termination": dataclasses.asdict(m.termination),
             "start": dataclasses.asdict(m.start),
@@ -358,6 +362,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
         falcon=birds["falcon"],
         prey=birds["prey"],
         guidance=Guidance(**_kwargs(Guidance, "guidance", sec["guidance"])),
+        flight=Flight(**_kwargs(Flight, "flight", sec["flight"])),
         prey_motion=prey_motion,
         integration=Integration(**_kwargs(Integration, "integration", sec["integration"])),
         termination=Termination(**_kwargs(Termination, "termination", sec["termination"])),

@@ -51,25 +51,37 @@ def _packed(species: Species, air: Atmosphere | None) -> np.ndarray:
     return pack_species(species, air)
 
 
-def level_acceleration(species: Species, v: float, air: Atmosphere | None = None) -> float:
+def _rule(mode_rule: str) -> int:
+    if mode_rule not in aero.MODE_RULE_CODES:
+        raise ValueError(f"mode_rule = {mode_rule!r}: one of {', '.join(aero.MODE_RULE_CODES)}")
+    return aero.MODE_RULE_CODES[mode_rule]
+
+
+def level_acceleration(
+    species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
+) -> float:
     """Forward acceleration in level flight with lift = weight (Fig 3a); NaN if unattainable."""
     p = _packed(species, air)
     w = p[S_M] * p[S_G]
-    lift, forward, _, _, _ = aero.lift_controller(p, v, w)
+    lift, forward, _, _, _ = aero.lift_controller(p, v, w, _rule(mode_rule))
     return forward / p[S_M] if lift >= w * (1 - 1e-12) else math.nan
 
 
-def dive_acceleration(species: Species, v: float, air: Atmosphere | None = None) -> float:
+def dive_acceleration(
+    species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
+) -> float:
     """Acceleration in a vertical dive, gravity included, zero lift (Fig 3b)."""
     p = _packed(species, air)
-    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0)
+    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0, _rule(mode_rule))
     return p[S_G] + forward / p[S_M]
 
 
-def max_load_factor(species: Species, v: float, air: Atmosphere | None = None) -> float:
+def max_load_factor(
+    species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
+) -> float:
     """Largest attainable lift / weight at airspeed v (Fig 3c), gravity not subtracted."""
     p = _packed(species, air)
-    return aero.max_lift(p, v) / (p[S_M] * p[S_G])
+    return aero.max_lift(p, v, _rule(mode_rule)) / (p[S_M] * p[S_G])
 
 
 def max_roll_acceleration(species: Species, v: float, air: Atmosphere | None = None) -> float:
@@ -77,10 +89,12 @@ def max_roll_acceleration(species: Species, v: float, air: Atmosphere | None = N
     return roll.max_roll_acceleration(_packed(species, air), v)
 
 
-def turning_radius(species: Species, v: float, air: Atmosphere | None = None) -> float:
+def turning_radius(
+    species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
+) -> float:
     """v² / a_n,max with a_n,max = sqrt((L_max/m)² - g²), a level turn (Fig 3e)."""
     p = _packed(species, air)
-    a = aero.max_lift(p, v) / p[S_M]
+    a = aero.max_lift(p, v, _rule(mode_rule)) / p[S_M]
     an2 = a * a - p[S_G] ** 2
     return v * v / math.sqrt(an2) if an2 > 0 else math.nan
 
@@ -126,10 +140,12 @@ def _roots(f, lo: float, hi: float, n: int = 2000) -> list[float]:
     return out
 
 
-def summary(species: Species, air: Atmosphere | None = None) -> dict[str, float]:
+def summary(
+    species: Species, air: Atmosphere | None = None, mode_rule: str = "code"
+) -> dict[str, float]:
     """The numbers of MODEL §10 for one species (keys as `stoop envelope --json`)."""
     vs = stall_speed(species, air)
-    level = np.vectorize(lambda v: level_acceleration(species, v, air))
+    level = np.vectorize(lambda v: level_acceleration(species, v, air, mode_rule))
     grid = np.linspace(vs, 200.0, 4000)
     acc = level(grid)
     positive = np.flatnonzero(np.nan_to_num(acc, nan=-1.0) > 0)
@@ -143,13 +159,13 @@ def summary(species: Species, air: Atmosphere | None = None) -> dict[str, float]
         max_acc = float(level(v_best))
     else:
         v_min = v_top = max_acc = math.nan
-    dive = _roots(lambda v: dive_acceleration(species, v, air), 1.0, 400.0)
+    dive = _roots(lambda v: dive_acceleration(species, v, air, mode_rule), 1.0, 400.0)
     return {
         "level_top_speed": float(v_top),
         "level_min_speed": float(v_min),
         "dive_terminal_speed": float(dive[-1]) if dive else math.nan,
         "max_level_accel": max_acc,
-        "load_factor_21": max_load_factor(species, 21.0, air),
+        "load_factor_21": max_load_factor(species, 21.0, air, mode_rule),
         "roll_acc_3": max_roll_acceleration(species, 3.0, air),
         "roll_acc_6": max_roll_acceleration(species, 6.0, air),
         "roll_acc_100": max_roll_acceleration(species, 100.0, air),

@@ -44,8 +44,9 @@ TARGET_CODES = {"prey": 0, "stationary": 1, "constant_velocity": 2}
     C_C1, C_C2, C_C3, C_C4, C_C5, C_C6, C_C7, C_C8, C_C9,
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
     C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
-) = range(34)  # fmt: skip
-N_CFG = 34
+    C_MODE_RULE, C_NOISE, C_XI_TIME,
+) = range(37)  # fmt: skip
+N_CFG = 37
 
 # Per-engagement float outputs.
 O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX = range(6)
@@ -118,8 +119,12 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_SWITCH_RATE] = -math.log1p(-pm.c5) / 1e-4 if pm.c5 < 1.0 else math.inf
     cfg[C_DELAY_STEPS] = round(g.tau / it.dt) if g.delay == "continuous" else 0
     cfg[C_FORWARD] = 1.0 if model.thrust_drag else 0.0
-    fp = pack_species(model.falcon, model.atmosphere)
-    pp = pack_species(model.prey, model.atmosphere)
+    cfg[C_MODE_RULE] = aero.MODE_RULE_CODES[model.flight.mode_rule]
+    cfg[C_NOISE] = vision.NOISE_CODES[g.vision_noise]
+    cfg[C_XI_TIME] = g.xi_time
+    falcon, prey_ = model.flown_species()
+    fp = pack_species(falcon, model.atmosphere)
+    pp = pack_species(prey_, model.atmosphere)
     return fp, pp, cfg
 
 
@@ -169,9 +174,9 @@ def flight_acceleration(p, lift, forward, ex, ez):
 
 
 @njit
-def prey_forcing(pp, cfg, motion, t, z, ex, ey, speed, heading, side, q):
+def prey_forcing(pp, cfg, motion, mode_rule, t, z, ex, ey, speed, heading, side, q):
     """The prey's commanded acceleration (MODEL §7)."""
-    a_max = prey.max_normal_acceleration(pp, speed)
+    a_max = prey.max_normal_acceleration(pp, speed, mode_rule)
     if motion == 0:
         return prey.straight_command(heading, ex, a_max)
     if motion == 1:
@@ -275,7 +280,9 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     dt = cfg[C_DT]
     n_steps = int(cfg[C_NSTEPS])
     tau = cfg[C_TAU]
-    xi = cfg[C_XI]
+    noise = int(cfg[C_NOISE])
+    xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
+    mode_rule = int(cfg[C_MODE_RULE])
     chi = cfg[C_CHI]
     law = int(cfg[C_LAW])
     continuous = cfg[C_DELAY] == 1.0
@@ -284,7 +291,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     catch_r = cfg[C_CATCH_R]
     nm_r = cfg[C_NM_R]
     nm_cos = cfg[C_NM_COS]
-    rule = int(cfg[C_RULE])
+    nm_rule = int(cfg[C_RULE])
     orig_r = cfg[C_ORIG_R]
     ideal = cfg[C_DYN] == 1.0
     target = int(cfg[C_TARGET])
@@ -322,7 +329,9 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
 
     # guidance memory: the first sample at t = 0, the first command at t = tau
     acmd_f = (0.0, 0.0, 0.0)
-    rt_prev, st_vis = vision.noisy_line_of_sight(vec.sub(xf, xp), xi, st_vis)
+    r_prev = vec.sub(xf, xp)
+    rt_prev, st_vis = vision.noisy_line_of_sight(r_prev, xi, st_vis)
+    xf_prev = xf
     t_prev = 0.0
     next_sample = tau
     head = 0
@@ -336,16 +345,17 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         cl_prev = 0.0
     else:
         ls, u = lift_demand(fp, acmd_f, exf, ezf)
-        lf, df, mf, lmax, span = aero.lift_controller(fp, v_f0, ls)
+        lf, df, mf, lmax, span = aero.lift_controller(fp, v_f0, ls, mode_rule)
         af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
         cl_prev = aero.lift_coefficient(fp, v_f0, lf, span)  # Δc_l of step 1 starts here
     acmd_p = (0.0, 0.0, 0.0)
     if target == 0:
         acmd_p = prey_forcing(
-            pp, cfg, motion, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading, side, q_jink
-        )
+            pp, cfg, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading,
+            side, q_jink,
+        )  # fmt: skip
         ls, u = lift_demand(pp, acmd_p, exp_, ezp)
-        lp, dp, mp, lmax, span = aero.lift_controller(pp, norm(vp), ls)
+        lp, dp, mp, lmax, span = aero.lift_controller(pp, norm(vp), ls, mode_rule)
         ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
     else:
         lp, mp = 0.0, 0
@@ -404,7 +414,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         # vision and guidance (Eq 9-12, MODEL §6)
         if continuous:
             rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
-            vd = vec.sub(vfh, vph)
+            vd = vfh if noise == vision.NOISE_OWN_VELOCITY else vec.sub(vfh, vph)
             lam = vision.line_of_sight_rate(rt, vd)
             if n_delay == 0:
                 acmd_f = guidance.guidance_command(law, n_gain, pursuit, lam, rt, vd, vfh)
@@ -422,10 +432,14 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                 head += 1
         elif t >= next_sample - 1e-9 * dt:
             rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
-            vd = scale(vec.sub(rt, rt_prev), 1.0 / (t - t_prev))
+            vd = vision.sampled_relative_velocity(
+                noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - t_prev
+            )
             lam = vision.line_of_sight_rate(rt, vd)
             acmd_f = guidance.guidance_command(law, n_gain, pursuit, lam, rt, vd, vfh)
             rt_prev = rt
+            r_prev = r1
+            xf_prev = xf
             t_prev = t
             next_sample = (math.floor(t / tau + 1e-9) + 1.0) * tau
 
@@ -436,7 +450,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             vf = scale(vf, v_f0 / norm(vf))
         else:
             ls, u = lift_demand(fp, acmd_f, exf, ezf)
-            lf, df, mf, lmax, span = aero.lift_controller(fp, speed_f, ls)
+            lf, df, mf, lmax, span = aero.lift_controller(fp, speed_f, ls, mode_rule)
             if chi > 0.0:
                 cl = aero.lift_coefficient(fp, speed_f, lf, span)
                 st_ctl, uc = next_uniform(st_ctl)
@@ -460,10 +474,11 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                     big_q, st_prey = prey.random_direction(st_prey, c9)
                     q_jink = unit(axpy(c8, q_jink, scale(big_q, 1.0 - c8)))
             acmd_p = prey_forcing(
-                pp, cfg, motion, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading, side, q_jink
-            )
+                pp, cfg, motion, mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading,
+                side, q_jink,
+            )  # fmt: skip
             ls, u = lift_demand(pp, acmd_p, exp_, ezp)
-            lp, dp, mp, lmax, span = aero.lift_controller(pp, speed_p, ls)
+            lp, dp, mp, lmax, span = aero.lift_controller(pp, speed_p, ls, mode_rule)
             ezp, wp, accp = roll_step(pp, speed_p, exp_, ezp, u, wp, dt)
             ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
             vp = axpy(0.5 * dt, ap, vph)
@@ -484,7 +499,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         # near miss (MODEL §8): armed once the distance has been below the radius
         if d_step < nm_r:
             armed = True
-        if armed and near_miss(rule, r1, exf, nm_r, nm_cos, orig_r):
+        if armed and near_miss(nm_rule, r1, exf, nm_r, nm_cos, orig_r):
             outcome = NEAR_MISS
             t_end = t
             steps = n + 1

@@ -8,6 +8,7 @@ into arrays (stoop.kernel.pack_model). Error keys follow the TOML layout.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -20,6 +21,36 @@ DELAYS = ("sample_hold", "continuous")
 NEAR_MISS_RULES = ("cone", "original")
 DYNAMICS = ("full", "ideal")
 TARGETS = ("prey", "stationary", "constant_velocity")
+MODE_RULES = ("code", "paper_text")
+VISION_NOISES = ("rate_bounded", "per_sample", "direction_only", "own_velocity")
+WING_AREAS = ("table", "effective")
+
+
+#: The model readings (docs/model.md, "Readings"): dotted config key -> the value that a
+#: results directory made before the key existed ran implicitly (None: it always existed).
+READINGS: dict[str, Any] = {
+    "flight.mode_rule": "paper_text",
+    "guidance.vision_noise": "per_sample",
+    "guidance.delay": None,
+    "guidance.law": None,
+    "termination.rule": None,
+    "flight.wing_area": "table",
+}
+#: Keys added with the readings that are not readings themselves.
+ADDED_KEYS: dict[str, Any] = {"guidance.xi_time": 0.05}
+
+
+def readings_of(config: Mapping[str, Any]) -> dict[str, str]:
+    """The readings of a resolved config (`Scenario.resolved()`), as text.
+
+    A key the config lacks is shown with the value it ran implicitly, marked so.
+    """
+    out = {}
+    for key, before in READINGS.items():
+        section, _, name = key.partition(".")
+        value = config.get(section, {}).get(name)
+        out[key] = str(value) if value is not None else f"{before} (before the key existed)"
+    return out
 
 
 def _positive(key: str, value: Any, allow_zero: bool = False) -> None:
@@ -45,16 +76,42 @@ class Guidance:
     chi: float = 0.0  # control error (MODEL §4.5, a reconstruction)
     delay: str = "sample_hold"  # [variant] sample_hold | continuous
     pursuit_gain: float = 0.0  # 1/s, pure-pursuit turn-rate gain (pursuit, ppn_pursuit)
+    # [variant] rate_bounded | per_sample | direction_only | own_velocity (docs/model.md §6)
+    vision_noise: str = "rate_bounded"
+    xi_time: float = 0.05  # τ₀, s: the differencing time over which ξ is defined
 
     def __post_init__(self) -> None:
         _choice("guidance.law", self.law, GUIDANCE_LAWS)
         _choice("guidance.delay", self.delay, DELAYS)
+        _choice("guidance.vision_noise", self.vision_noise, VISION_NOISES)
+        _positive("guidance.xi_time", self.xi_time)
         _positive("guidance.tau", self.tau, allow_zero=self.delay == "continuous")
         _positive("guidance.xi", self.xi, allow_zero=True)
         _positive("guidance.chi", self.chi, allow_zero=True)
         _positive("guidance.pursuit_gain", self.pursuit_gain, allow_zero=True)
         if self.xi > 1.0:
             raise ConfigError("guidance.xi", self.xi, "an angular error in rad, at most 1")
+
+
+@dataclass(frozen=True)
+class Flight:
+    """Readings of the flight controller (docs/model.md §4), for both birds.
+
+    Notes
+    -----
+    `mode_rule = "code"` (baseline): one lift L = min(L*, L_max) for both modes, L_max
+    the Eq 19-21 limit, and the mode with the larger forward force flies. `"paper_text"`:
+    flapping lift capped at L0, each mode its own lift, the lift closer to L* wins.
+    `wing_area = "effective"` scales each bird's S_w by 2 l_w / b_max, the original
+    code's "effective wing area" (0.65 falcon, 0.95 starling).
+    """
+
+    mode_rule: str = "code"  # [variant] code | paper_text
+    wing_area: str = "table"  # [variant] table | effective
+
+    def __post_init__(self) -> None:
+        _choice("flight.mode_rule", self.mode_rule, MODE_RULES)
+        _choice("flight.wing_area", self.wing_area, WING_AREAS)
 
 
 @dataclass(frozen=True)
@@ -157,6 +214,7 @@ class Model:
     falcon: Species = FALCON
     prey: Species = STARLING
     guidance: Guidance = field(default_factory=Guidance)
+    flight: Flight = field(default_factory=Flight)
     prey_motion: PreyMotion = field(default_factory=PreyMotion)
     integration: Integration = field(default_factory=Integration)
     termination: Termination = field(default_factory=Termination)
@@ -175,7 +233,20 @@ class Model:
         tv = self.target_velocity
         if len(tv) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in tv):
             raise ConfigError("model.target_velocity", tv, "three finite numbers [vx, vy, vz]")
+        if self.target == "stationary" and any(x != 0.0 for x in tv):
+            raise ConfigError(
+                "model.target_velocity", list(tv),
+                '[0, 0, 0] for target = "stationary" (use target = "constant_velocity")',
+            )  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (provenance, hashing)."""
         return asdict(self)
+
+    def flown_species(self) -> tuple[Species, Species]:
+        """(falcon, prey) as the kernel flies them: `flight.wing_area` applied."""
+        if self.flight.wing_area == "table":
+            return self.falcon, self.prey
+        return tuple(  # type: ignore[return-value]
+            s.with_overrides(S_w=s.S_w * 2.0 * s.l_w / s.b_max) for s in (self.falcon, self.prey)
+        )

@@ -140,6 +140,7 @@ class RunProgress:
     engagements: int
     catches: int
     wall_s: float
+    interrupted: bool = False
 
 
 def _phases(studies: Sequence[str], interleave: bool = False) -> list[list[str]]:
@@ -175,32 +176,51 @@ def run_studies(
     RunProgress
         After every chunk written.
     """
-    from stoop.sweep import Sweep
-
     check_scale(scale)
     for phase in _phases(studies, interleave):
         scen = {s: resolve(s, scale, out, overrides) for s in phase}
-        for s in phase:  # refuse a mismatched directory before running anything
-            Sweep(scen[s], threads=threads, dry_run=True)
-        rounds = max(sc.n_chunks for sc in scen.values())
-        for c in range(rounds):
-            for s in phase:
-                sc = scen[s]
-                if c >= sc.n_chunks:
-                    continue
-                sw = Sweep(sc, threads=threads, shard=Shard(c, sc.n_chunks))
-                if not sw.todo:
-                    continue
-                t0 = time.perf_counter()
-                catches = 0
-                for rep in sw.run(should_stop):
-                    catches += rep.outcomes[0]
-                if sw.interrupted:
-                    return
-                yield RunProgress(s, c, sc.n_chunks, sw.chunks[0].size, catches,
-                                  time.perf_counter() - t0)  # fmt: skip
-        for s in phase:  # every chunk exists now: record the manifests
-            Sweep(scen[s], threads=threads).store.finalize()
+        for p in run_round_robin(scen, threads=threads, should_stop=should_stop):
+            yield p
+            if p.interrupted:
+                return
+
+
+def run_round_robin(
+    scenarios: Mapping[str, Scenario],
+    *,
+    threads: int | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> Iterable[RunProgress]:
+    """Run scenarios chunk by chunk, round c running chunk c of each, through `Sweep`.
+
+    Each step builds a one-chunk `Sweep` (shard c of n_chunks), so files, provenance and
+    resume checks are exactly `stoop sweep`'s; finished chunks are skipped, and a stopped
+    run leaves each scenario an index prefix of about the same fraction of its n. The last
+    progress has `interrupted` set when `should_stop` ended it early.
+    """
+    from stoop.sweep import Sweep
+
+    for sc in scenarios.values():  # refuse a mismatched directory before running anything
+        Sweep(sc, threads=threads, dry_run=True)
+    rounds = max(sc.n_chunks for sc in scenarios.values())
+    for c in range(rounds):
+        for s, sc in scenarios.items():
+            if c >= sc.n_chunks:
+                continue
+            sw = Sweep(sc, threads=threads, shard=Shard(c, sc.n_chunks))
+            if not sw.todo:
+                continue
+            t0 = time.perf_counter()
+            catches = 0
+            for rep in sw.run(should_stop):
+                catches += rep.outcomes[0]
+            if sw.interrupted:
+                yield RunProgress(s, c, sc.n_chunks, 0, 0, time.perf_counter() - t0, True)
+                return
+            yield RunProgress(s, c, sc.n_chunks, sw.chunks[0].size, catches,
+                              time.perf_counter() - t0)  # fmt: skip
+    for sc in scenarios.values():  # every chunk exists now: record the manifests
+        Sweep(sc, threads=threads).store.finalize()
 
 
 # ----------------------------------------------------------------------------- analysis

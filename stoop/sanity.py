@@ -26,6 +26,12 @@ def stoop_top_speed(n: int = 8) -> np.ndarray:
     return run_batch(Model(), s, 1)["falcon_max_speed"]
 
 
+def intercept_speed(n: int = 16) -> np.ndarray:
+    """Falcon speed at the minimum distance (m/s), from 1500 m / 641 m at N = 2.8, n azimuths."""
+    s = strategies_from_arrays(np.full(n, 2.8), 1500.0, 641.0, np.linspace(0, 2 * np.pi, n))
+    return run_batch(Model(), s, 1)["falcon_speed_at_min"]
+
+
 def straight_elevation(seeds: range, t: float) -> np.ndarray:
     """|elevation| (deg) of straight-flying prey velocity at time t, one per seed."""
     out = []

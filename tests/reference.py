@@ -14,7 +14,7 @@ Vectors are numpy float64 arrays of length 3; scalars are Python floats.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -125,6 +125,7 @@ class Bird:
     sp: Species
     air: Atmosphere
     conv: Conventions
+    mode_rule: str = "code"  # flight.mode_rule (MODEL §4.2-4.4)
     b_min: float = field(init=False)
     L0: float = field(init=False)
 
@@ -257,6 +258,23 @@ class LiftChoice:
 
 
 def choose_mode(b: Bird, v: float, demand: float) -> LiftChoice:
+    """Flap or glide for the bird's mode rule (MODEL §4.2-4.4)."""
+    if b.mode_rule == "code":
+        return choose_mode_code(b, v, demand)
+    return choose_mode_paper_text(b, v, demand)
+
+
+def choose_mode_code(b: Bird, v: float, demand: float) -> LiftChoice:
+    """One lift min(L*, L_max) for both modes; larger forward force wins, a tie flaps (§4.4)."""
+    limit = glide_lift_limit(b, v)
+    lift = min(demand, limit)
+    flap = LiftChoice(lift, flap_forward_force(b, v, lift), FLAP, limit, b.sp.b_max)
+    span = optimal_span(b, v, lift)
+    glide = LiftChoice(lift, glide_forward_force(b, v, lift, span), GLIDE, limit, span)
+    return glide if glide.forward > flap.forward else flap
+
+
+def choose_mode_paper_text(b: Bird, v: float, demand: float) -> LiftChoice:
     """Flap or glide: achieved lift closer to L* wins, ties to the larger forward force (§4.4)."""
     lf_max, lg_max = flap_lift_limit(b, v), glide_lift_limit(b, v)
     lf, lg = min(demand, lf_max), min(demand, lg_max)
@@ -371,8 +389,11 @@ def ppn(n_gain: float, lam: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def prey_max_acceleration(b: Bird, v: float) -> float:
-    """a_max = √(max(0, (L_max/m)² − g²)), L_max the larger mode limit (MODEL §7)."""
-    a = max(flap_lift_limit(b, v), glide_lift_limit(b, v)) / b.sp.m
+    """a_max = √(max(0, (L_max/m)² − g²)), L_max of §4.2 (paper_text: the larger mode limit)."""
+    if b.mode_rule == "code":
+        a = glide_lift_limit(b, v) / b.sp.m
+    else:
+        a = max(flap_lift_limit(b, v), glide_lift_limit(b, v)) / b.sp.m
     return math.sqrt(max(0.0, a**2 - b.air.g**2))
 
 
@@ -551,8 +572,11 @@ def reference_engagement(
     conv = conv or Conventions()
     if model.guidance.law != "ppn":
         raise NotImplementedError(f"guidance.law = {model.guidance.law!r}: the oracle has ppn")
-    falcon = Bird(model.falcon, model.atmosphere, conv)
-    prey = Bird(model.prey, model.atmosphere, conv)
+    species = [model.falcon, model.prey]
+    if model.flight.wing_area == "effective":  # the original code's S_w · 2 l_w / b_max
+        species = [replace(sp, S_w=sp.S_w * 2.0 * sp.l_w / sp.b_max) for sp in species]
+    falcon = Bird(species[0], model.atmosphere, conv, model.flight.mode_rule)
+    prey = Bird(species[1], model.atmosphere, conv, model.flight.mode_rule)
     gd, pm, tm = model.guidance, model.prey_motion, model.termination
     dt = model.integration.dt
     n_model = math.ceil(model.integration.t_max / dt - 1e-9)  # t ≥ t_max ends it (timeout)
@@ -582,7 +606,10 @@ def reference_engagement(
     P = BirdState(ZERO.copy(), vp, ezp)
 
     # first vision sample at t = 0; the first command comes at t = τ (MODEL §6)
-    rt_prev = noisy_line_of_sight(F.x - P.x, gd.xi, vision)
+    noise = gd.vision_noise
+    xi = gd.xi * (gd.tau / gd.xi_time) if noise == "rate_bounded" else gd.xi
+    r_prev, xf_prev = F.x - P.x, F.x.copy()
+    rt_prev = noisy_line_of_sight(r_prev, xi, vision)
     next_sample = gd.tau
     delay_steps = round(gd.tau / dt) if gd.delay == "continuous" else 0
     lam_history: list[np.ndarray] = []
@@ -645,16 +672,23 @@ def reference_engagement(
         # vision and guidance at the end of the drift, with v½ (Eq 9-12, MODEL §6)
         exf = vfh / length(vfh)
         if gd.delay == "continuous":
-            rt = noisy_line_of_sight(r1, gd.xi, vision)
-            lam = line_of_sight_rate(rt, vfh - vph)  # exact relative velocity
+            rt = noisy_line_of_sight(r1, xi, vision)
+            v_rel = vfh if noise == "own_velocity" else vfh - vph  # exact relative velocity
+            lam = line_of_sight_rate(rt, v_rel)
             lam_history.append(lam)
             if n >= delay_steps:
                 F.a_cmd = ppn(N, lam_history[n - delay_steps], vfh)
         elif t >= next_sample - 1e-9 * dt:
-            rt = noisy_line_of_sight(r1, gd.xi, vision)
-            lam = line_of_sight_rate(rt, (rt - rt_prev) / gd.tau)  # Eq 11: divide by τ
+            rt = noisy_line_of_sight(r1, xi, vision)
+            if noise == "own_velocity":  # a stationary target's rate: the falcon's own motion
+                v_d = (F.x - xf_prev) / gd.tau
+            elif noise == "direction_only":  # noise in the sighting, not in the rate
+                v_d = (r1 - r_prev) / gd.tau
+            else:
+                v_d = (rt - rt_prev) / gd.tau  # Eq 11: divide by τ
+            lam = line_of_sight_rate(rt, v_d)
             F.a_cmd = ppn(N, lam, vfh)
-            rt_prev = rt
+            rt_prev, r_prev, xf_prev = rt, r1, F.x.copy()
             next_sample = (math.floor(t / gd.tau + 1e-9) + 1.0) * gd.tau
 
         # falcon: forces, roll, second kick

@@ -19,7 +19,7 @@ import pytest
 
 from stoop import kernel
 from stoop.kernel import OUTCOMES, REC_COLUMNS
-from stoop.model import Guidance, Integration, Model, PreyMotion, Start, Termination
+from stoop.model import Flight, Guidance, Integration, Model, PreyMotion, Start, Termination
 from stoop.species import FALCON, STARLING
 from tests.reference import KERNEL_CONVENTIONS, Conventions, Reference, reference_engagement
 
@@ -110,6 +110,21 @@ VARIANTS: dict[str, dict[str, object]] = {
     "fast_dive": {
         "start": Start(falcon_speed=80.0, heading_error=HEADING_ERROR)
     },  # gliding with retraction, fast roll
+    # the readings of docs/model.md §4.4 and §6, each at a τ where it differs from the baseline
+    "paper_text": {"flight": Flight(mode_rule="paper_text")},
+    "paper_text_fast": {
+        "flight": Flight(mode_rule="paper_text"),
+        "start": Start(falcon_speed=80.0, heading_error=HEADING_ERROR),
+    },
+    "effective_area": {"flight": Flight(wing_area="effective")},
+    "per_sample_tau10": {"guidance": Guidance(tau=0.01, vision_noise="per_sample")},
+    "rate_bounded_tau10": {"guidance": Guidance(tau=0.01, vision_noise="rate_bounded")},
+    "direction_only": {"guidance": Guidance(tau=0.01, vision_noise="direction_only")},
+    "own_velocity": {"guidance": Guidance(tau=0.01, vision_noise="own_velocity")},
+    "continuous_own_velocity": {
+        "guidance": Guidance(delay="continuous", vision_noise="own_velocity")
+    },
+    "continuous_tau10": {"guidance": Guidance(delay="continuous", tau=0.01)},
 }
 
 

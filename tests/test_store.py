@@ -197,3 +197,22 @@ def test_describe_and_find(tmp_path):
     assert (d["rows"], d["finished"], d["missing"], d["manifest"]) == (15, [0, 2], [1], False)
     with pytest.raises(DataError, match=r"no such directory"):
         find_scenarios(tmp_path / "nothing")
+
+
+def test_directory_of_the_old_baseline_is_refused_naming_the_reading(store):
+    """A directory made before the readings existed (no [flight], no vision_noise) ran the old
+    baseline; opening it under the new one names the readings that changed and offers --fresh."""
+    old = identity(scenario())
+    cfg = json.loads(json.dumps(old["config"]))
+    del cfg["flight"]
+    del cfg["guidance"]["vision_noise"]
+    del cfg["guidance"]["xi_time"]
+    old = dict(old, config=cfg, config_hash="f" * 64)
+    store.open(old)
+    msg = r"flight\.mode_rule: 'paper_text' \(before the key existed\) -> 'code'"
+    with pytest.raises(DataError, match=msg) as exc:
+        store.open(identity(scenario()))
+    text = str(exc.value)
+    assert "guidance.vision_noise: 'per_sample' (before the key existed) -> 'rate_bounded'" in text
+    assert "xi_time" not in text  # same value as before: not a change
+    assert "--fresh" in text

@@ -171,3 +171,69 @@ def converge(
         ref = PAPER_TABLE5.get(k, (None,) * 5)
         t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref, strict=True)))
     console.print(t)
+
+
+class PreyAllChoice(str, Enum):
+    straight = "straight"
+    smooth = "smooth"
+    jinking = "jinking"
+    all = "all"
+
+
+@app.command("prey")
+def prey_cmd(
+    prey: Annotated[PreyAllChoice, typer.Option(help="Prey motion.")] = PreyAllChoice.all,
+    seeds: Annotated[int, typer.Option(help="Flights per motion (engagement indices).")] = 8,
+    seed: Annotated[int, typer.Option(help="Seed of the random streams.")] = 0,
+    config: Annotated[Path | None, typer.Option(help="Scenario TOML for the model.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
+) -> None:
+    """40 s prey flights alone: the statistics the paper tuned its forcing to (Sec C.2-C.3)."""
+    from stoop.model import Model
+    from stoop.preystats import FIELDS, paper_value, prey_statistics
+
+    if seeds < 1:
+        raise ConfigError("--seeds", seeds, "an integer >= 1")
+    if not 0 <= seed < 2**63:
+        raise ConfigError("--seed", seed, "an integer in [0, 2**63)")
+    if config is not None:
+        from stoop.config import load_scenario
+
+        model = load_scenario(config).model
+    else:
+        model = Model()
+    motions = ["straight", "smooth", "jinking"] if prey is PreyAllChoice.all else [prey.value]
+    stats = {m: prey_statistics(model, m, seeds, seed) for m in motions}
+    readings = {
+        "flight.mode_rule": model.flight.mode_rule,
+        "flight.wing_area": model.flight.wing_area,
+    }
+    if as_json:
+        doc = {"readings": readings, "flight_s": 40.0, "motions": {}}
+        for m, s in stats.items():
+            doc["motions"][m] = {
+                k: {"stoop": getattr(s, k), "paper": paper_value(k, m)} for k in FIELDS
+            }
+            doc["motions"][m]["stall_speed"] = s.stall_speed
+            doc["motions"][m]["flights"] = s.flights
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    t = Table(
+        title=f"Prey alone, {seeds} × 40 s flights (mode_rule = {readings['flight.mode_rule']})"
+    )
+    t.add_column("statistic")
+    t.add_column("unit")
+    for m in motions:
+        t.add_column(f"{m}\nstoop | paper", justify="right")
+    for k, (label, unit) in FIELDS.items():
+        cells = []
+        for m in motions:
+            p = paper_value(k, m)
+            cells.append(f"{_fmt(getattr(stats[m], k))} | {'—' if p is None else _fmt(p)}")
+        t.add_row(label, unit, *cells)
+    console.print(t)
+    console.print(
+        f"Stall speed {_fmt(next(iter(stats.values())).stall_speed)} m/s (c_l,max, full span). "
+        "Roll acceleration: the paper's figure matches the roll rate differenced over 20-30 ms; "
+        "per step the bang-bang controller always applies ≈ ω̇_max (docs/model.md §5)."
+    )

@@ -54,6 +54,16 @@ SplinesOpt = Annotated[int | None, typer.Option(hidden=True, help="B-splines per
 DtsOpt = Annotated[
     str | None, typer.Option(hidden=True, help="Convergence dts, comma-separated.")
 ]
+ReadingsOpt = Annotated[
+    bool,
+    typer.Option("--readings", help="Run the readings study instead (every reading of the "
+                 "paper scored against its claims; writes readings.md)."),  # fmt: skip
+]
+ReadingsScaleOpt = Annotated[
+    float,
+    typer.Option(help="Readings study scale: 1 = 20 000 baseline and 5 000 other jinking "
+                 "engagements, 200 (60) azimuths per N profile."),  # fmt: skip
+]
 
 
 def _overrides(items: list[str] | None) -> dict[str, Any]:
@@ -82,12 +92,17 @@ def reproduce(
     bins: BinsOpt = None,
     splines: SplinesOpt = None,
     dts: DtsOpt = None,
+    readings: ReadingsOpt = False,
+    readings_scale: ReadingsScaleOpt = 1.0,
 ) -> None:
     """Run the paper's studies through the sweep machinery and write a side-by-side report."""
     from stoop import reproduce as rp
     from stoop.analysis import Settings
 
     t0 = time.perf_counter()
+    if readings:
+        _readings(out, report, readings_scale, threads, report_only, _overrides(set_), t0)
+        return
     studies = rp.parse_only(only)
     rp.check_scale(scale)
     ov = _overrides(set_)
@@ -102,22 +117,15 @@ def reproduce(
             raise ConfigError("--dts", dts, "comma-separated floats") from None
     for s in {x for st in studies for x in rp.STUDY_SCENARIOS[st]}:
         rp.resolve(s, scale, out, ov)  # every config error before anything is written
-    stopped: list[int] = []
-
-    def handle(signum: int, frame: object) -> None:
-        if stopped and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        stopped.append(signum)
-        console_err.print(f"{signal.Signals(signum).name}: stopping after the current "
-                          "kernel call...")  # fmt: skip
-
-    old = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
+    stopped, old = _stop_flag()
     try:
         if not report_only:
             for p in rp.run_studies(
                 studies, scale, out, threads=threads, overrides=ov,
                 should_stop=lambda: bool(stopped), interleave=interleave,
             ):  # fmt: skip
+                if p.interrupted:
+                    break
                 console.print(
                     f"{time.strftime('%H:%M:%S')} {p.scenario}: chunk {p.chunk + 1}/"
                     f"{p.n_chunks}, {p.engagements} engagements, {p.catches} catches, "
@@ -136,4 +144,51 @@ def reproduce(
     path, pngs = rp.write_report(ctx)
     console.print(f"wrote {path} and {len(pngs)} PNG(s)")
     if stopped:
+        raise typer.Exit(143 if stopped[0] == signal.SIGTERM else 130)
+
+
+def _stop_flag() -> tuple[list[int], dict[int, Any]]:
+    """SIGINT/SIGTERM set a flag (stop after the current kernel call); a second SIGINT raises."""
+    stopped: list[int] = []
+
+    def handle(signum: int, frame: object) -> None:
+        if stopped and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        stopped.append(signum)
+        console_err.print(f"{signal.Signals(signum).name}: stopping after the current "
+                          "kernel call...")  # fmt: skip
+
+    old = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
+    return stopped, old
+
+
+def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
+              report_only: bool, ov: dict[str, Any], t0: float) -> None:  # fmt: skip
+    from stoop import readings as rd
+    from stoop.reproduce import machine
+
+    if not (scale > 0 and scale == scale):
+        raise ConfigError("--readings-scale", scale, "a number > 0")
+    unknown = set(ov) - {"integration.t_max"}
+    if unknown:
+        raise ConfigError("--set", sorted(unknown), "only integration.t_max with --readings")
+    plan = rd.StudyPlan(out=out, scale=scale, threads=threads,
+                        t_max=ov.get("integration.t_max"))  # fmt: skip
+    for row in plan.rows:
+        plan.scenario(row)  # every config error before anything is written
+    stopped, old = _stop_flag()
+    try:
+        if not report_only:
+            for p in rd.run_study(plan, should_stop=lambda: bool(stopped)):
+                console.print(f"{time.strftime('%H:%M:%S')} {p.what}, {p.wall_s:.0f} s",
+                              highlight=False)  # fmt: skip
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    path = (report or out / "report") / "readings.md"
+    rd.write_markdown(plan, rd.collect(plan), path, command, time.perf_counter() - t0, machine())
+    console.print(f"wrote {path}")
+    if stopped:
+        console_err.print("stopped; rerun the same command to resume.")
         raise typer.Exit(143 if stopped[0] == signal.SIGTERM else 130)

@@ -26,6 +26,7 @@ from stoop.cli._app import app, console, console_err
 from stoop.config import Scenario, baseline_scenario, load_scenario
 from stoop.errors import ConfigError
 from stoop.kernel import OUTCOMES
+from stoop.model import readings_of
 from stoop.plan import Shard, ranges_text
 from stoop.store import find_scenarios
 from stoop.sweep import Sweep, calibrate
@@ -463,6 +464,7 @@ def info(
             ("missing", d["missing_text"]),
             ("seed", str(ident["seed"])),
             ("sampling", ", ".join(f"{k} {v}" for k, v in cfg["sampling"].items())),
+            ("readings", ", ".join(f"{k} = {v}" for k, v in readings_of(cfg).items())),
             ("config hash", ident["config_hash"]),
             ("kernel hash", ident["kernel_hash"]),
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "

@@ -18,10 +18,8 @@ from stoop.species import (
     S_CLMAX,
     S_DB,
     S_FRICTION,
-    S_G,
     S_L0,
     S_LCAP,
-    S_M,
     S_MU,
     S_RHO,
     S_SB,
@@ -32,6 +30,11 @@ from stoop.species import (
 
 MODE_FLAP = 0
 MODE_GLIDE = 1
+
+# flight.mode_rule (docs/model.md §4.4)
+RULE_CODE = 0
+RULE_PAPER_TEXT = 1
+MODE_RULE_CODES = {"code": RULE_CODE, "paper_text": RULE_PAPER_TEXT}
 
 
 @njit
@@ -125,13 +128,33 @@ def glide_forward_force(p, v, q, lift, span):
 
 
 @njit
-def lift_controller(p, v, lift_desired):
+def lift_controller(p, v, lift_desired, rule):
     """Choose flap or glide for a desired lift (MODEL §4.2-4.4).
 
     Returns (lift, forward force, mode, lift limit of the chosen mode, span).
-    The mode whose lift is closer to the desired lift wins; on a tie, the larger
-    forward force.
     """
+    if rule == RULE_PAPER_TEXT:
+        return lift_controller_paper_text(p, v, lift_desired)
+    return lift_controller_code(p, v, lift_desired)
+
+
+@njit
+def lift_controller_code(p, v, lift_desired):
+    """One lift L = min(L*, L_max) for both modes; the larger forward force wins, ties flap."""
+    q = dynamic_pressure(p, v)
+    l_max = glide_lift_limit(p, q)
+    lift = min(lift_desired, l_max)
+    df = flap_forward_force(p, v, q, lift)
+    bg = glide_span(p, v, q, lift)
+    dg = glide_forward_force(p, v, q, lift, bg)
+    if dg > df:
+        return lift, dg, MODE_GLIDE, l_max, bg
+    return lift, df, MODE_FLAP, l_max, p[S_BMAX]
+
+
+@njit
+def lift_controller_paper_text(p, v, lift_desired):
+    """Flapping capped at L0; the lift closer to L* wins, ties the larger forward force."""
     q = dynamic_pressure(p, v)
     lf_max = flap_lift_limit(p, q)
     lg_max = glide_lift_limit(p, q)
@@ -148,10 +171,13 @@ def lift_controller(p, v, lift_desired):
 
 
 @njit
-def max_lift(p, v):
-    """The larger lift limit of the two modes at airspeed v (MODEL §7)."""
+def max_lift(p, v, rule):
+    """The lift limit at airspeed v (MODEL §4.2, §7): L_max, or under "paper_text" the
+    larger of the two modes' limits."""
     q = dynamic_pressure(p, v)
-    return max(flap_lift_limit(p, q), glide_lift_limit(p, q))
+    if rule == RULE_PAPER_TEXT:
+        return max(flap_lift_limit(p, q), glide_lift_limit(p, q))
+    return glide_lift_limit(p, q)
 
 
 @njit
@@ -163,8 +189,3 @@ def lift_coefficient(p, v, lift, span):
         return 0.0
     return lift / (q * area)
 
-
-@njit
-def weight(p):
-    """m g."""
-    return p[S_M] * p[S_G]

@@ -12,9 +12,9 @@ from stoop.species import S_G, S_M
 
 
 @njit
-def max_normal_acceleration(p, v):
-    """a_max = sqrt(max(0, (L_max/m)² - g²)) (MODEL §7)."""
-    a = max_lift(p, v) / p[S_M]
+def max_normal_acceleration(p, v, rule):
+    """a_max = sqrt(max(0, (L_max/m)² - g²)), L_max of the mode rule (MODEL §7)."""
+    a = max_lift(p, v, rule) / p[S_M]
     g = p[S_G]
     return math.sqrt(max(0.0, a * a - g * g))
 

@@ -5,8 +5,28 @@ from __future__ import annotations
 import math
 
 from stoop.physics._jit import njit
-from stoop.physics.vec import any_perpendicular, axpy, cross, dot, norm, scale
+from stoop.physics.vec import any_perpendicular, axpy, cross, dot, norm, scale, sub
 from stoop.rng import next_uniform
+
+# guidance.vision_noise (docs/model.md §6)
+NOISE_RATE_BOUNDED = 0
+NOISE_PER_SAMPLE = 1
+NOISE_DIRECTION_ONLY = 2
+NOISE_OWN_VELOCITY = 3
+NOISE_CODES = {
+    "rate_bounded": NOISE_RATE_BOUNDED,
+    "per_sample": NOISE_PER_SAMPLE,
+    "direction_only": NOISE_DIRECTION_ONLY,
+    "own_velocity": NOISE_OWN_VELOCITY,
+}
+
+
+@njit
+def error_bound(xi, tau, tau0, noise):
+    """Bound on |ε|: ξ τ/τ₀ for "rate_bounded" (MODEL §6), ξ for every other reading."""
+    if noise == NOISE_RATE_BOUNDED:
+        return xi * (tau / tau0)
+    return xi
 
 
 @njit
@@ -37,3 +57,20 @@ def line_of_sight_rate(r_d, v_d):
     if r2 == 0.0:
         return (0.0, 0.0, 0.0)
     return scale(cross(r_d, v_d), 1.0 / r2)
+
+
+@njit
+def sampled_relative_velocity(noise, rt, rt_prev, r_d, r_prev, x_f, x_prev, interval):
+    """v_d over one sample interval (Eq 11, MODEL §6 readings).
+
+    From the two noisy sightings (rate_bounded, per_sample), from the true relative
+    positions (direction_only), or from the falcon's own displacement (own_velocity:
+    the line-of-sight rate of a stationary target).
+    """
+    if noise == NOISE_OWN_VELOCITY:
+        d = sub(x_f, x_prev)
+    elif noise == NOISE_DIRECTION_ONLY:
+        d = sub(r_d, r_prev)
+    else:
+        d = sub(rt, rt_prev)
+    return scale(d, 1.0 / interval)

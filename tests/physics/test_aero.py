@@ -16,16 +16,18 @@ G, RHO = 9.81, 1.2
 SPECIES = [FALCON, STARLING]
 
 
+@pytest.mark.parametrize("rule", ["code", "paper_text"])
 @pytest.mark.parametrize("sp", SPECIES, ids=lambda s: s.name)
-def test_lift_within_mode_limits_and_span_bounds(sp) -> None:
+def test_lift_within_mode_limits_and_span_bounds(sp, rule) -> None:
     """Over a grid of speeds and demands: 0 <= L <= mode limit, c_l <= c_l,max, b in range."""
+    code = aero.MODE_RULE_CODES[rule]
     p = pack_species(sp)
     w = sp.m * G
     b_min = sp.span_min
     for v in np.linspace(0.5, 150.0, 120):
         q = 0.5 * RHO * v * v
         for demand in np.linspace(0.0, 30.0, 61) * w:
-            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand)
+            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, code)
             assert 0.0 <= lift <= limit * (1 + 1e-12)
             assert lift <= demand * (1 + 1e-12)
             assert b_min - 1e-12 <= span <= sp.b_max + 1e-12
@@ -36,7 +38,12 @@ def test_lift_within_mode_limits_and_span_bounds(sp) -> None:
             lf_max = min(1.7 * w, q * sp.S_w * sp.cl_max)
             phi = min(1.0, math.sqrt(1.7 * w / (q * sp.S_w * sp.cl_max)))
             lg_max = q * sp.S_w * phi * sp.cl_max
-            assert limit == pytest.approx(lg_max if mode == aero.MODE_GLIDE else lf_max, rel=1e-12)
+            if rule == "code":  # one limit for both modes (MODEL §4.2)
+                assert limit == pytest.approx(lg_max, rel=1e-12)
+                assert lift == pytest.approx(min(demand, lg_max), rel=1e-12)
+            else:
+                want = lg_max if mode == aero.MODE_GLIDE else lf_max
+                assert limit == pytest.approx(want, rel=1e-12)
             # torque bound: φ L <= L0 in gliding flight (Eq 28)
             if mode == aero.MODE_GLIDE:
                 assert (span - b_min) / (sp.b_max - b_min) * lift <= 1.7 * w * (1 + 1e-9)
@@ -115,3 +122,46 @@ def test_glide_span_minimises_drag() -> None:
                 ok_torque = (other - b_min) / (b_max - b_min) * lift <= 1.7 * FALCON.m * G
                 if ok_cl and ok_torque:
                     assert aero.glide_forward_force(p, v, q, lift, other) <= best + 1e-9
+
+
+@pytest.mark.parametrize("sp", SPECIES, ids=lambda s: s.name)
+def test_code_rule_flies_the_mode_with_more_forward_force(sp) -> None:
+    """MODEL §4.4: at the one lift min(L*, L_max), D = max(D_flap, D_glide), a tie flaps."""
+    p = pack_species(sp)
+    w = sp.m * G
+    for v in np.linspace(2.0, 140.0, 70):
+        q = 0.5 * RHO * v * v
+        for demand in np.linspace(0.0, 20.0, 41) * w:
+            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, aero.RULE_CODE)
+            d_flap = aero.flap_forward_force(p, v, q, lift)
+            b = aero.glide_span(p, v, q, lift)
+            d_glide = aero.glide_forward_force(p, v, q, lift, b)
+            assert fwd == max(d_flap, d_glide)
+            assert mode == (aero.MODE_GLIDE if d_glide > d_flap else aero.MODE_FLAP)
+
+
+def test_code_rule_flaps_above_l0_at_speed() -> None:
+    """Unlike "paper_text", the code rule flaps with L > L0 when flapping pays (original code §2.4).
+
+    A starling at 20 m/s asked for 3 g: L0 = 1.7 m g caps a flapping lift under paper_text,
+    so that rule glides; the code rule gives both modes the same 3 m g.
+    """
+    p = pack_species(STARLING)
+    w = STARLING.m * G
+    v = 20.0
+    lift_c, _, mode_c, _, _ = aero.lift_controller(p, v, 3.0 * w, aero.RULE_CODE)
+    lift_p, _, mode_p, _, _ = aero.lift_controller(p, v, 3.0 * w, aero.RULE_PAPER_TEXT)
+    assert lift_c == pytest.approx(3.0 * w, rel=1e-12)
+    assert mode_c == aero.MODE_FLAP
+    assert mode_p == aero.MODE_GLIDE
+
+
+@pytest.mark.parametrize("sp", SPECIES, ids=lambda s: s.name)
+def test_envelope_does_not_depend_on_the_mode_rule(sp) -> None:
+    """Fig 3 (level flight at L = m g, zero-lift dive, maximum load factor) is the same under
+    both mode rules (MODEL §4.4: "the flight envelope is the same under both rules")."""
+    a = envelope.summary(sp, mode_rule="code")
+    b = envelope.summary(sp, mode_rule="paper_text")
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k] == pytest.approx(b[k], rel=1e-9, nan_ok=True), k

@@ -17,8 +17,10 @@ from stoop.model import Model, PreyMotion
 DTS = (1e-2, 1e-3, 1e-4)
 
 
-def _ratios(table: dict[str, dict[float, float]]) -> dict[str, tuple[float, float]]:
-    return {k: (v[1e-2] / v[1e-3], v[1e-3] / v[1e-4]) for k, v in table.items()}
+def _ratios(
+    table: dict[str, dict[float, float]], dts: tuple[float, float, float] = DTS
+) -> dict[str, tuple[float, float]]:
+    return {k: (v[dts[0]] / v[dts[1]], v[dts[1]] / v[dts[2]]) for k, v in table.items()}
 
 
 @pytest.mark.parametrize("motion", ["straight", "smooth"])
@@ -30,9 +32,15 @@ def test_full_stoop_converges_first_order(motion: str) -> None:
         assert min(r1, r2) >= 1.5, (label, r1, r2)
 
 
+# Jinking switches come at 80/s (c5 per 1e-4 s step, docs/model.md §7): a step must resolve
+# the 12.5 ms mean interval between switches, which dt = 1e-2 does not (several switches fall
+# into one step and are merged), so the asymptotic regime starts at 1e-3 for this prey.
+JINKING_DTS = (1e-3, 1e-4, 1e-5)
+
+
 def test_jinking_stoop_converges_over_first_second() -> None:
     """Table 5's jinking stoop, compared over t <= 1 s: each decade at least threefold."""
-    tab = convergence_table(Model(), DTS, seed=1, horizon=1.0)
-    for label, (r1, r2) in _ratios(tab).items():
+    tab = convergence_table(Model(), JINKING_DTS, seed=1, horizon=1.0)
+    for label, (r1, r2) in _ratios(tab, JINKING_DTS).items():
         assert r1 >= 3.0 and r2 >= 3.0, (label, r1, r2)
         assert r1 * r2 >= 30.0, (label, r1, r2)

@@ -1,0 +1,60 @@
+"""The readings study: its scoring rules, and a tiny end-to-end run (resumable, complete)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from stoop import readings as rd
+
+
+def _profile(rates: list[float], n: int = 200, block: str = "base-high") -> rd.Profile:
+    k = [round(r * n) for r in rates]
+    return rd.Profile(block, list(rd.PROFILE_N), [n] * len(rates), k, [100.0] * len(rates),
+                      0.0, "", "")  # fmt: skip
+
+
+def test_peak_set_holds_the_n_indistinguishable_from_the_best() -> None:
+    p = _profile([0.2, 0.5, 0.8, 0.78, 0.5, 0.3, 0.2, 0.1])
+    assert rd.peak_set(p) == [1.5, 2.0]
+    sharp = _profile([0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    assert rd.peak_set(sharp) == [2.8]
+
+
+def test_lowers_yes_no_and_cannot_tell() -> None:
+    base = _profile([0.1, 0.2, 0.3, 0.5, 0.9, 0.5, 0.3, 0.1])  # peak 2.8
+    lower = _profile([0.3, 0.9, 0.5, 0.3, 0.2, 0.1, 0.1, 0.1])  # peak 1.2
+    same = _profile([0.1, 0.2, 0.3, 0.5, 0.88, 0.5, 0.3, 0.1])
+    flat = _profile([0.5] * 8)
+    assert rd.lowers(base, lower) == rd.YES
+    assert rd.lowers(base, same) == rd.NO
+    assert rd.lowers(lower, base) == rd.NO
+    assert rd.lowers(base, flat) == rd.UNSURE
+    assert rd.lowers(base, None) == rd.UNSURE
+    assert rd.combine(rd.YES, rd.YES) == rd.YES
+    assert rd.combine(rd.NO, rd.NO) == rd.NO
+    assert rd.combine(rd.YES, rd.NO) == rd.UNSURE
+
+
+def test_every_reading_is_a_valid_distinct_scenario(tmp_path: Path) -> None:
+    plan = rd.StudyPlan(out=tmp_path)
+    hashes = {plan.scenario(r).config_hash() for r in plan.rows}
+    assert len(hashes) == len(rd.ROWS)
+    assert sum(r.baseline for r in rd.ROWS) == 1
+    assert plan.scenario(rd.ROWS[0]).n == 20000 and plan.scenario(rd.ROWS[1]).n == 5000
+
+
+def test_tiny_study_runs_resumes_and_reports(tmp_path: Path) -> None:
+    rows = (rd.ROWS[0], rd.ROWS[5])  # the baseline and the old baseline
+    plan = rd.StudyPlan(out=tmp_path, scale=0.002, rows=rows, t_max=0.5)
+    done = [p.what for p in rd.run_study(plan)]
+    assert any(w.startswith("sweep") for w in done)
+    assert sum(w.startswith("profile") for w in done) == len(rows) * len(rd.blocks())
+    assert list(rd.run_study(plan)) == []  # everything finished: a rerun does nothing
+    results = rd.collect(plan)
+    assert all(len(r.profiles) == len(rd.blocks()) for r in results)
+    assert results[0].prey["jinking"]["load_factor"] > results[1].prey["jinking"]["load_factor"]
+    path = rd.write_markdown(plan, results, tmp_path / "readings.md", "test", 1.0, "here")
+    text = path.read_text()
+    for r in rows:
+        assert f"| {r.name} |" in text
+    assert text.count("| code/rate_bounded |") == 2 + len(rd.blocks()) + 1
