@@ -8,13 +8,15 @@ memory flat.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from stoop.kernel import CATCH, REC_COLUMNS, run_batch, trace
 from stoop.model import Integration, Model
-from stoop.sampling import strategies_from_arrays
+from stoop.sampling import Ranges, draw_strategies, strategies_from_arrays
 
 MEASURES = {
     "distance predator to prey (m)": "distance",
@@ -105,3 +107,89 @@ def convergence_table(
         for dt in dts:
             table["catch success (%)"][dt] = abs(rate[dt / 10] - rate[dt])
     return table
+
+
+#: The dt of the catch-success row (each divides the baseline τ = 0.05 s).
+CATCH_DTS = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
+Z95 = 1.959964
+
+
+@dataclass(frozen=True)
+class CatchRow:
+    """Catch success at one dt on M paired strategies, against the finest dt of the row."""
+
+    dt: float
+    m: int
+    rate: float
+    rate_lo: float
+    rate_hi: float
+    diff: float  # rate(dt) - rate(finest)
+    diff_lo: float
+    diff_hi: float
+    same_outcome: float  # fraction of engagements with the same outcome as at the finest dt
+    steps_mean: float  # steps per engagement
+    wall_s: float
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain dict (JSON)."""
+        return dict(self.__dict__)
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float, float]:
+    """k/n with its Wilson score interval."""
+    p = k / n
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return p, max(0.0, c - h), min(1.0, c + h)
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray, z: float = Z95) -> tuple[float, float, float]:
+    """p_a - p_b of paired Bernoulli outcomes with its Wald interval (McNemar's variance).
+
+    With n10 = #(a and not b), n01 = #(b and not a): Δ = (n10 - n01)/n and
+    Var Δ = (n10 + n01 - (n10 - n01)²/n)/n² (Agresti, Categorical Data Analysis §10.1).
+    """
+    n = a.size
+    n10 = int(np.sum(a & ~b))
+    n01 = int(np.sum(~a & b))
+    d = (n10 - n01) / n
+    se = math.sqrt(max(0.0, n10 + n01 - (n10 - n01) ** 2 / n)) / n
+    return d, d - z * se, d + z * se
+
+
+def catch_row(
+    model: Model,
+    m: int,
+    seed: int = 1,
+    dts: tuple[float, ...] = CATCH_DTS,
+    ranges: Ranges | None = None,
+    threads: int | None = None,
+) -> list[CatchRow]:
+    """Table 5's catch-success row as a batch statistic (paper Section L).
+
+    The same `m` strategies, drawn uniformly from `ranges` (default: the paper's box),
+    with the same seeds, run at every dt; each dt is compared with the finest one by the
+    paired difference of catch rates (McNemar) and the fraction of identical outcomes.
+    Single jinking paths do not converge in dt, but the rate the paper optimises does.
+    """
+    if m < 1:
+        raise ValueError(f"m = {m}: must be >= 1")
+    strat = draw_strategies(ranges or Ranges(), seed, 0, m)
+    runs = {}
+    for dt in sorted(dts):
+        t0 = time.perf_counter()
+        r = run_batch(_with_dt(model, dt), strat, seed, threads=threads)
+        runs[dt] = (r, time.perf_counter() - t0)
+    finest = min(dts)
+    ref = runs[finest][0]
+    ref_catch = ref["outcome"] == CATCH
+    rows = []
+    for dt in dts:
+        r, wall = runs[dt]
+        caught = r["outcome"] == CATCH
+        p, lo, hi = wilson(int(caught.sum()), m)
+        d, dlo, dhi = paired_difference(caught, ref_catch)
+        rows.append(CatchRow(dt, m, p, lo, hi, d, dlo, dhi,
+                             float(np.mean(r["outcome"] == ref["outcome"])),
+                             float(r["n_steps"].mean()), wall))  # fmt: skip
+    return rows

@@ -75,6 +75,19 @@ ROWS: tuple[Row, ...] = (
         "the baseline with the original code's wing area (S_w · 2 l_w / b_max)"),
 )  # fmt: skip
 
+#: Quick probes of other differences of the original code (original-code notes §2.2, §7.1):
+#: the paper's-optimum profile only, at PROBE_AZIMUTHS; rows of their own if they move it.
+PROBES: tuple[Row, ...] = (
+    Row("probe: stroke angle π/2", {"species.falcon.theta": math.pi / 2,
+                                     "species.prey.theta": math.pi / 2},
+        "both birds' stroke amplitude θ = π/2, the original code's value (paper 0.4π, 0.47π)"),
+    Row("probe: prey start 8.7 m/s", {"start.prey_speed": 8.7},
+        "prey start speed 8.7 m/s, the mean of the original code's 11.62·|h| (paper 11 m/s)"),
+    Row("probe: falcon start 15.33 m/s", {"start.falcon_speed": 15.33},
+        "falcon start speed 15.33 m/s, the original code's cruise speed (paper 16 m/s)"),
+)  # fmt: skip
+PROBE_AZIMUTHS = 100
+
 PROFILE_N = (1.0, 1.2, 1.5, 2.0, 2.8, 4.0, 5.6, 8.0)
 GEOMETRIES = {"high": (1500.0, 641.0), "low": (150.0, 100.0)}
 CONDITIONS: dict[str, dict[str, Any]] = {
@@ -109,7 +122,8 @@ CLAIMS = (
 
 def slug(name: str) -> str:
     """A scenario/file name for a row name (letters, digits, '.', '_', '-')."""
-    return name.replace("/", "--").replace("+", "-")
+    out = name.replace("/", "--").replace("+", "-").replace(": ", "-").replace(" ", "_")
+    return out.replace("π", "pi")
 
 
 def scenario_for(row: Row, out: Path, scale: float, configs: Path) -> Scenario:
@@ -180,8 +194,11 @@ def scenario_with(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     raw = sc.resolved()
     raw.pop("derived", None)
     for k, v in overrides.items():
-        section, _, key = k.partition(".")
-        raw[section][key] = v
+        *path, key = k.split(".")
+        table = raw
+        for part in path:
+            table = table.setdefault(part, {})
+        table[key] = v
     return scenario_from_dict(raw)
 
 
@@ -202,6 +219,7 @@ class StudyPlan:
     configs: Path = field(default_factory=lambda: Path(__file__).resolve().parent.parent
                           / "configs")  # fmt: skip
     rows: tuple[Row, ...] = ROWS
+    probes: tuple[Row, ...] = PROBES
     threads: int | None = None
     t_max: float | None = None  # tests: shorter engagements
 
@@ -210,6 +228,13 @@ class StudyPlan:
         if self.t_max is not None:
             sc = scenario_with(sc, {"integration.t_max": self.t_max})
         return sc
+
+    def probe_scenario(self, probe: Row) -> Scenario:
+        base = scenario_for(ROWS[0], self.out, self.scale, self.configs)
+        ov = dict(probe.overrides)
+        if self.t_max is not None:
+            ov["integration.t_max"] = self.t_max
+        return scenario_with(base, ov)
 
     def profile_path(self, row: Row, block: str) -> Path:
         return self.out / "profiles" / slug(row.name) / f"{block}.json"
@@ -272,6 +297,26 @@ def run_study(plan: StudyPlan, should_stop: Callable[[], bool] | None = None
         yield from _profiles(plan, block, stop)
         if stop():
             return
+    for probe in plan.probes:
+        if stop():
+            return
+        if load_probe(plan, probe) is not None:
+            continue
+        az = max(4, int(round(PROBE_AZIMUTHS * plan.scale)))
+        p = run_profile(plan.probe_scenario(probe), "base-high", az, plan.threads)
+        _write(plan.profile_path(probe, "base-high"), p.__dict__)
+        yield Progress(f"{probe.name}", p.wall_s)
+
+
+def load_probe(plan: StudyPlan, probe: Row) -> Profile | None:
+    """A finished probe profile of the current kernel and config, else None."""
+    doc = _load_json(plan.profile_path(probe, "base-high"))
+    if doc is None:
+        return None
+    p = Profile(**doc)
+    if p.kernel_hash != kernel_hash() or p.config_hash != plan.probe_scenario(probe).config_hash():
+        return None
+    return p
 
 
 def _profiles(plan: StudyPlan, block: str, stop: Callable[[], bool]) -> Iterable[Progress]:
@@ -492,6 +537,19 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
         lines += [f"### {cond} from {h:g} m / {d:g} m", "", "| reading | catch % by N |",
                   "|---|---|"]  # fmt: skip
         lines += [f"| {r.row.name} | {_profile_cells(r.profiles.get(block))} |" for r in results]
+        lines.append("")
+    probes = [(pr, load_probe(plan, pr)) for pr in plan.probes]
+    if any(p is not None for _, p in probes):
+        lines += [
+            "### Probes: other differences of the original code (baseline otherwise)",
+            "",
+            f"Catch rate (%) against N from 1500 m / 641 m, {PROBE_AZIMUTHS} azimuths at scale 1, "
+            "beside the baseline row above.",
+            "",
+            "| probe | catch % by N | what |",
+            "|---|---|---|",
+        ]
+        lines += [f"| {pr.name} | {_profile_cells(p)} | {pr.label} |" for pr, p in probes]
         lines.append("")
     lines += [
         "## Prey statistics (8 × 40 s flights, `stoop prey`)",

@@ -146,22 +146,41 @@ def converge(
     distance: Annotated[float, typer.Option(help="m")] = 600.0,
     seed: Annotated[int, typer.Option(help="Seed.")] = 1,
     horizon: Annotated[float, typer.Option(help="Compare only t <= horizon, s.")] = math.inf,
-    catch_n: Annotated[int, typer.Option(help="Engagements for the catch-success row.")] = 0,
+    catch_n: Annotated[
+        int,
+        typer.Option(help="Also Table 5's catch-success row: M uniform strategies over the "
+                     "paper's box, the same strategies and seeds at every dt."),  # fmt: skip
+    ] = 0,
+    config: Annotated[Path | None, typer.Option(help="Scenario TOML for the model.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
 ) -> None:
-    """Convergence in dt (paper Table 5): e_dt of dt against dt/10."""
-    from stoop.converge import PAPER_TABLE5, convergence_table
+    """Convergence in dt (paper Table 5): e_dt of dt against dt/10, and the catch row."""
+    from dataclasses import replace
+
+    from stoop.converge import CATCH_DTS, PAPER_TABLE5, catch_row, convergence_table
     from stoop.model import Model, PreyMotion
 
     if catch_n < 0:
         raise ConfigError("--catch-n", catch_n, "an integer >= 0")
     if not horizon > 0:
         raise ConfigError("--horizon", horizon, "a number > 0 (seconds)")
+    ranges = None
+    if config is not None:
+        from stoop.config import load_scenario
+
+        sc = load_scenario(config)
+        model = replace(sc.model, prey_motion=replace(sc.model.prey_motion, motion=prey.value))
+        ranges = sc.ranges
+    else:
+        model = Model(prey_motion=PreyMotion(motion=prey.value))
     dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
-    model = Model(prey_motion=PreyMotion(motion=prey.value))
-    tab = convergence_table(model, dts, N, altitude, distance, 0.0, seed, catch_n, horizon)
+    tab = convergence_table(model, dts, N, altitude, distance, 0.0, seed, 0, horizon)
+    rows = catch_row(model, catch_n, seed, ranges=ranges) if catch_n else []
     if as_json:
-        typer.echo(json.dumps({k: {str(d): v for d, v in row.items()} for k, row in tab.items()}))
+        doc = {k: {str(d): v for d, v in row.items()} for k, row in tab.items()}
+        if rows:
+            doc["catch_row"] = [r.as_dict() for r in rows]
+        typer.echo(json.dumps(doc))
         return
     t = Table(title=f"e_dt (Eq 100), stoop from {altitude:g} m / {distance:g} m, {prey.value}")
     t.add_column("measure")
@@ -171,6 +190,21 @@ def converge(
         ref = PAPER_TABLE5.get(k, (None,) * 5)
         t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref, strict=True)))
     console.print(t)
+    if rows:
+        ct = Table(title=f"Catch success against dt: {catch_n} uniform strategies, {prey.value} "
+                   f"(paired with dt = {min(CATCH_DTS):g})")  # fmt: skip
+        for c in ("dt (s)", "catch rate [95 %]", "Δ to finest [95 %, McNemar]",
+                  "same outcome", "steps/engagement", "wall (s)"):  # fmt: skip
+            ct.add_column(c, justify="right")
+        for r in rows:
+            ct.add_row(
+                f"{r.dt:g}", f"{100 * r.rate:.2f} [{100 * r.rate_lo:.2f}, {100 * r.rate_hi:.2f}]",
+                f"{100 * r.diff:+.2f} [{100 * r.diff_lo:+.2f}, {100 * r.diff_hi:+.2f}]",
+                f"{100 * r.same_outcome:.1f} %", f"{r.steps_mean:,.0f}", f"{r.wall_s:.1f}",
+            )  # fmt: skip
+        console.print(ct)
+        console.print("Paper Table 5, catch success e_dt (%): 1e-1 63.2, 1e-2 1.2, 1e-3 0.22, "
+                      "1e-4 0.13, 1e-5 0.14 (dt against dt/10).")  # fmt: skip
 
 
 class PreyAllChoice(str, Enum):

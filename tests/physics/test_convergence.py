@@ -44,3 +44,30 @@ def test_jinking_stoop_converges_over_first_second() -> None:
     for label, (r1, r2) in _ratios(tab, JINKING_DTS).items():
         assert r1 >= 3.0 and r2 >= 3.0, (label, r1, r2)
         assert r1 * r2 >= 30.0, (label, r1, r2)
+
+
+def test_paired_difference_matches_mcnemar_by_hand() -> None:
+    """n = 10, n10 = 3, n01 = 1: Δ = 0.2, Var = (4 - 0.4)/100, half-width 1.96·0.18974."""
+    import numpy as np
+
+    from stoop.converge import paired_difference
+
+    a = np.array([1, 1, 1, 0, 1, 0, 0, 1, 0, 0], bool)
+    b = np.array([0, 0, 0, 1, 1, 0, 0, 1, 0, 0], bool)
+    d, lo, hi = paired_difference(a, b)
+    assert d == pytest.approx(0.2)
+    assert hi - d == pytest.approx(1.959964 * (3.6**0.5) / 10)
+    assert paired_difference(a, a) == (0.0, 0.0, 0.0)
+
+
+def test_catch_row_pairs_every_dt_with_the_finest() -> None:
+    """Same strategies at every dt: the finest row is identical to itself; costs scale 1/dt."""
+    from stoop.converge import catch_row
+    from stoop.model import Integration
+
+    model = Model(prey_motion=PreyMotion(motion="straight"), integration=Integration(t_max=3.0))
+    rows = catch_row(model, 60, seed=2, dts=(1e-3, 1e-4))
+    fine = rows[-1]
+    assert fine.dt == 1e-4 and fine.diff == 0.0 and fine.same_outcome == 1.0
+    assert 0.0 <= fine.rate_lo <= fine.rate <= fine.rate_hi <= 1.0
+    assert rows[0].steps_mean < fine.steps_mean / 5
