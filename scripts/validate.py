@@ -17,8 +17,8 @@ import numpy as np
 
 from stoop import envelope, sanity
 from stoop.converge import PAPER_TABLE5, convergence_table
-from stoop.kernel import roll_step
 from stoop.model import Model, PreyMotion
+from stoop.physics.flight import roll_step
 from stoop.species import BUILTIN, FALCON, pack_species
 
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "validation.json"

@@ -13,7 +13,8 @@ from functools import lru_cache
 from pathlib import Path
 
 _ROOT = Path(__file__).parent
-_JIT_FILES = ("kernel.py", "rng.py", "species.py", "sampling.py")
+#: Top-level files that numba compiles or freezes constants from (besides physics/).
+_JIT_FILES = ("_jit.py", "codes.py", "kernel.py", "rng.py", "species.py", "sampling.py")
 
 
 @lru_cache(maxsize=1)

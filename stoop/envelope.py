@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from stoop.codes import MODE_RULE_CODES
 from stoop.physics import aero, roll
 from stoop.species import S_G, S_M, Atmosphere, Species, pack_species
 
@@ -52,9 +53,9 @@ def _packed(species: Species, air: Atmosphere | None) -> np.ndarray:
 
 
 def _rule(mode_rule: str) -> int:
-    if mode_rule not in aero.MODE_RULE_CODES:
-        raise ValueError(f"mode_rule = {mode_rule!r}: one of {', '.join(aero.MODE_RULE_CODES)}")
-    return aero.MODE_RULE_CODES[mode_rule]
+    if mode_rule not in MODE_RULE_CODES:
+        raise ValueError(f"mode_rule = {mode_rule!r}: one of {', '.join(MODE_RULE_CODES)}")
+    return MODE_RULE_CODES[mode_rule]
 
 
 def level_acceleration(

@@ -1,5 +1,10 @@
 """One engagement (MODEL §2, §8) as one @njit loop, and the prange batch driver.
 
+The physics it strings together lives in stoop/physics/ (flight: one bird's step;
+encounter: start states, closest approach, near miss; prey: the forcing; vision and
+guidance: the falcon's command); the variant and outcome codes in stoop.codes, the
+result format in stoop.schema.
+
 Three layers, as in stumpy/stump.py: `_engage` runs one engagement serially;
 `_batch_parallel` (prange) and its `_batch_serial` twin write row i of
 preallocated outputs; `run_batch` / `trace` validate, pack and unpack.
@@ -14,29 +19,42 @@ import numpy as np
 from numba import prange
 
 from stoop import _cache
+from stoop._jit import JIT, njit
+from stoop.codes import (
+    CATCH,
+    DELAY_CODES,
+    DELAY_CONTINUOUS,
+    DYNAMICS_CODES,
+    DYNAMICS_IDEAL,
+    ERROR,
+    LAW_CODES,
+    MODE_RULE_CODES,
+    MOTION_CODES,
+    MOTION_JINKING,
+    NEAR_MISS,
+    NEAR_MISS_CODES,
+    NOISE_CODES,
+    NOISE_OWN_VELOCITY,
+    OUTCOME_CODES,
+    TARGET_CODES,
+    TARGET_PREY,
+    TIMEOUT,
+)  # fmt: skip
 from stoop.model import Model
-from stoop.physics import aero, guidance, prey, roll, vec, vision
-from stoop.physics._jit import JIT, njit
+from stoop.physics import guidance, prey, vec, vision
+from stoop.physics.encounter import closest_approach, falcon_start, near_miss, prey_start
+from stoop.physics.flight import bird_step, carry_frame, start_acceleration
 from stoop.physics.vec import axpy, cross, dot, norm, reject, scale, unit
 from stoop.rng import (
     STREAM_CONTROL,
     STREAM_PREY_FORCING,
     STREAM_PREY_INIT,
     STREAM_VISION,
-    next_uniform,
     stream_key,
 )  # fmt: skip
 from stoop.sampling import STRATEGY_DTYPE
-from stoop.species import S_G, S_M, pack_species
-
-OUTCOMES = ("catch", "near_miss", "timeout", "error")
-CATCH, NEAR_MISS, TIMEOUT, ERROR = 0, 1, 2, 3
-
-MOTION_CODES = {"straight": 0, "smooth": 1, "jinking": 2}
-DELAY_CODES = {"sample_hold": 0, "continuous": 1}
-RULE_CODES = {"cone": 0, "original": 1}
-DYNAMICS_CODES = {"full": 0, "ideal": 1}
-TARGET_CODES = {"prey": 0, "stationary": 1, "constant_velocity": 2}
+from stoop.schema import OUTCOMES, RESULT_DTYPE
+from stoop.species import pack_species
 
 # Named indices into the packed model array `cfg`.
 (
@@ -51,30 +69,6 @@ N_CFG = 37
 # Per-engagement float outputs.
 O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX = range(6)
 N_OUT = 6
-
-RESULT_DTYPE = np.dtype(
-    [
-        ("index", np.int64),
-        ("N", np.float64),
-        ("altitude", np.float64),
-        ("distance", np.float64),
-        ("azimuth", np.float64),
-        ("outcome", np.int8),
-        ("t_end", np.float64),
-        ("min_distance", np.float64),
-        ("t_min_distance", np.float64),
-        ("falcon_speed_at_min", np.float64),
-        ("prey_speed_at_min", np.float64),
-        ("falcon_max_speed", np.float64),
-        ("n_steps", np.int64),
-    ]
-)
-UNITS = {
-    "index": "", "N": "1", "altitude": "m", "distance": "m", "azimuth": "rad", "outcome": "",
-    "catch": "", "t_end": "s", "min_distance": "m", "t_min_distance": "s",
-    "falcon_speed_at_min": "m/s", "prey_speed_at_min": "m/s", "falcon_max_speed": "m/s",
-    "n_steps": "1",
-}  # fmt: skip
 
 # Trajectory record columns (`trace`): time, then the same 16 columns per bird.
 BIRD_COLUMNS = (
@@ -98,7 +92,7 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_TAU] = g.tau
     cfg[C_XI] = g.xi
     cfg[C_CHI] = g.chi
-    cfg[C_LAW] = guidance.LAW_CODES[g.law]
+    cfg[C_LAW] = LAW_CODES[g.law]
     cfg[C_DELAY] = DELAY_CODES[g.delay]
     cfg[C_PURSUIT] = g.pursuit_gain
     cfg[C_MOTION] = MOTION_CODES[pm.motion]
@@ -107,7 +101,7 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_CATCH_R] = tm.catch_radius
     cfg[C_NM_R] = tm.near_miss_radius
     cfg[C_NM_COS] = math.cos(math.radians(tm.near_miss_angle))
-    cfg[C_RULE] = RULE_CODES[tm.rule]
+    cfg[C_RULE] = NEAR_MISS_CODES[tm.rule]
     cfg[C_ORIG_R] = tm.original_exit_radius
     cfg[C_VF0] = model.start.falcon_speed
     cfg[C_VP0] = model.start.prey_speed
@@ -119,131 +113,13 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_SWITCH_RATE] = -math.log1p(-pm.c5) / 1e-4 if pm.c5 < 1.0 else math.inf
     cfg[C_DELAY_STEPS] = round(g.tau / it.dt) if g.delay == "continuous" else 0
     cfg[C_FORWARD] = 1.0 if model.thrust_drag else 0.0
-    cfg[C_MODE_RULE] = aero.MODE_RULE_CODES[model.flight.mode_rule]
-    cfg[C_NOISE] = vision.NOISE_CODES[g.vision_noise]
+    cfg[C_MODE_RULE] = MODE_RULE_CODES[model.flight.mode_rule]
+    cfg[C_NOISE] = NOISE_CODES[g.vision_noise]
     cfg[C_XI_TIME] = g.xi_time
     falcon, prey_ = model.flown_species()
     fp = pack_species(falcon, model.atmosphere)
     pp = pack_species(prey_, model.atmosphere)
     return fp, pp, cfg
-
-
-@njit
-def lift_demand(p, a_cmd, ex, ez):
-    """Weight support: L* = m |a_p|, direction u, a_p ⊥ e_x' of a* + g e_z (Eq 17-18)."""
-    a_s = (a_cmd[0], a_cmd[1], a_cmd[2] + p[S_G])
-    a_p = reject(a_s, ex)
-    n = norm(a_p)
-    if n <= 1e-9:
-        return 0.0, ez
-    return p[S_M] * n, scale(a_p, 1.0 / n)
-
-
-@njit
-def roll_step(p, speed, ex, ez, u, omega, dt):
-    """Bang-bang roll towards u, ω += ω̇ dt, e_z' turned by ω dt (Eq 6-7, 30-36)."""
-    gamma = roll.roll_error(ez, u, ex)
-    acc = roll.bang_bang(gamma, omega, roll.max_roll_acceleration(p, speed))
-    omega = omega + acc * dt
-    return vec.rotate(ez, ex, omega * dt), omega, acc
-
-
-@njit
-def carry_frame(ez, ex):
-    """Carry e_z' onto the new e_x' by minimal rotation (MODEL §1)."""
-    w = reject(ez, ex)
-    n = norm(w)
-    if n < 1e-12:
-        return vec.any_perpendicular(ex)
-    return scale(w, 1.0 / n)
-
-
-@njit
-def control_error(lift, lift_max, cl, cl_prev, chi, u, dt):
-    """L (1 + χ u |Δc_l|/dt · 1 s), within [0, mode limit] (MODEL §4.5, reconstruction)."""
-    lift = lift * (1.0 + chi * u * abs(cl - cl_prev) / dt)
-    return min(max(lift, 0.0), lift_max)
-
-
-@njit
-def flight_acceleration(p, lift, forward, ex, ez):
-    """a = (D e_x' + L e_z')/m - g e_z (Eq 4-5)."""
-    m = p[S_M]
-    a = axpy(forward / m, ex, scale(ez, lift / m))
-    return (a[0], a[1], a[2] - p[S_G])
-
-
-@njit
-def prey_forcing(pp, cfg, motion, mode_rule, t, z, ex, ey, speed, heading, side, q):
-    """The prey's commanded acceleration (MODEL §7)."""
-    a_max = prey.max_normal_acceleration(pp, speed, mode_rule)
-    if motion == 0:
-        return prey.straight_command(heading, ex, a_max)
-    if motion == 1:
-        return prey.smooth_command(
-            side, t, z, ex, ey, a_max, cfg[C_C1], cfg[C_C2], cfg[C_C3], cfg[C_C4]
-        )
-    return prey.jinking_command(q, z, a_max, cfg[C_C6], cfg[C_C7])
-
-
-@njit
-def closest_approach(r0, r1):
-    """Minimum of |r0 + s (r1 - r0)| over s in [0, 1], and s (MODEL §8)."""
-    d = (r1[0] - r0[0], r1[1] - r0[1], r1[2] - r0[2])
-    dd = dot(d, d)
-    s = 0.0
-    if dd > 0.0:
-        s = min(1.0, max(0.0, -dot(r0, d) / dd))
-    return norm(axpy(s, d, r0)), s
-
-
-@njit
-def near_miss(rule, r_d, ex, radius, cos_cone, exit_radius):
-    """The armed falcon has missed: MODEL §8 cone rule, or the original code's rule.
-
-    r_d = r_falcon - r_prey. Cone: farther than `radius` with the prey within the blind
-    cone about -e_x'. Original: farther than `exit_radius`, or the prey behind the
-    falcon's frontal plane.
-    """
-    d = norm(r_d)
-    behind = dot(r_d, ex)  # = -(r_prey - r_falcon)·e_x'
-    if rule == 0:
-        return d > radius and behind >= cos_cone * d
-    return d > exit_radius or behind > 0.0
-
-
-@njit
-def falcon_start(h, dist, psi, speed, heading_error):
-    """Falcon position, velocity and e_z': pointing at the prey, zero bank (MODEL §8)."""
-    x = (dist * math.cos(psi), dist * math.sin(psi), h)
-    r = norm(x)
-    ex = scale(x, -1.0 / r) if r > 0.0 else (-math.cos(psi), -math.sin(psi), 0.0)
-    ey = cross((0.0, 0.0, 1.0), ex)
-    if norm(ey) < 1e-12:  # straight above or below: e_y' normal to the azimuth
-        ey = (-math.sin(psi), math.cos(psi), 0.0)
-    ey = unit(ey)
-    ez = cross(ex, ey)
-    d = axpy(math.cos(heading_error), ex, scale(ey, math.sin(heading_error)))
-    ex = unit(d)
-    ez = carry_frame(ez, ex)
-    return x, scale(ex, speed), ez
-
-
-@njit
-def prey_start(state, speed):
-    """Prey velocity and e_z': forward uniform on the sphere, bank uniform (MODEL §8)."""
-    state, u1 = next_uniform(state)
-    state, u2 = next_uniform(state)
-    state, u3 = next_uniform(state)
-    cz = 2.0 * u1 - 1.0
-    sz = math.sqrt(max(0.0, 1.0 - cz * cz))
-    az = 2.0 * math.pi * u2
-    ex = (sz * math.cos(az), sz * math.sin(az), cz)
-    n1 = vec.any_perpendicular(ex)
-    n2 = cross(ex, n1)
-    b = 2.0 * math.pi * u3
-    ez = axpy(math.cos(b), n1, scale(n2, math.sin(b)))
-    return scale(ex, speed), ez, state
 
 
 @njit
@@ -285,7 +161,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     mode_rule = int(cfg[C_MODE_RULE])
     chi = cfg[C_CHI]
     law = int(cfg[C_LAW])
-    continuous = cfg[C_DELAY] == 1.0
+    continuous = cfg[C_DELAY] == DELAY_CONTINUOUS
     pursuit = cfg[C_PURSUIT]
     motion = int(cfg[C_MOTION])
     catch_r = cfg[C_CATCH_R]
@@ -293,12 +169,13 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     nm_cos = cfg[C_NM_COS]
     nm_rule = int(cfg[C_RULE])
     orig_r = cfg[C_ORIG_R]
-    ideal = cfg[C_DYN] == 1.0
+    ideal = cfg[C_DYN] == DYNAMICS_IDEAL
     target = int(cfg[C_TARGET])
     tv = (cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ])
     switch_rate = cfg[C_SWITCH_RATE]
     n_delay = int(cfg[C_DELAY_STEPS])
     fwd = cfg[C_FORWARD]
+    coef = cfg[C_C1 : C_C9 + 1]  # Table 3 c1..c9, read by stoop.physics.prey
     c8 = cfg[C_C8]
     c9 = cfg[C_C9]
 
@@ -311,16 +188,10 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     v_f0 = cfg[C_VF0]
     xf, vf, ezf = falcon_start(h, dist, psi, v_f0, cfg[C_HE])
     vp, ezp, st_init = prey_start(st_init, cfg[C_VP0])
-    heading, st_init = prey.random_direction(st_init, 2.5)
-    st_init, u_side = next_uniform(st_init)
-    side = 1.0 if u_side < 0.5 else -1.0
-    q_jink, st_init = prey.random_direction(st_init, c9)
-    if switch_rate > 0.0 and math.isfinite(switch_rate):
-        t_switch, st_prey = prey.first_switch_time(st_prey, switch_rate)
-    else:
-        t_switch = 0.0 if switch_rate > 0.0 else math.inf
+    heading, side, q_jink, st_init = prey.forcing_start(st_init, c9)
+    t_switch, st_prey = prey.switch_start(st_prey, switch_rate)
     xp = (0.0, 0.0, 0.0)
-    if target != 0:
+    if target != TARGET_PREY:
         vp = tv
     wf = 0.0
     wp = 0.0
@@ -344,19 +215,15 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         lf, mf = 0.0, 0
         cl_prev = 0.0
     else:
-        ls, u = lift_demand(fp, acmd_f, exf, ezf)
-        lf, df, mf, lmax, span = aero.lift_controller(fp, v_f0, ls, mode_rule)
-        af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
-        cl_prev = aero.lift_coefficient(fp, v_f0, lf, span)  # Δc_l of step 1 starts here
+        # Δc_l of step 1 starts from the c_l of this force
+        af, lf, mf, cl_prev = start_acceleration(fp, acmd_f, v_f0, exf, ezf, mode_rule, fwd)
     acmd_p = (0.0, 0.0, 0.0)
-    if target == 0:
-        acmd_p = prey_forcing(
-            pp, cfg, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading,
+    if target == TARGET_PREY:
+        acmd_p = prey.prey_command(
+            pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading,
             side, q_jink,
         )  # fmt: skip
-        ls, u = lift_demand(pp, acmd_p, exp_, ezp)
-        lp, dp, mp, lmax, span = aero.lift_controller(pp, norm(vp), ls, mode_rule)
-        ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
+        ap, lp, mp, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd)
     else:
         lp, mp = 0.0, 0
         ap = (0.0, 0.0, 0.0)
@@ -385,7 +252,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         if ideal:
             vfh = scale(vfh, v_f0 / norm(vfh))
         xf = axpy(dt, vfh, xf)
-        if target == 0:
+        if target == TARGET_PREY:
             vph = axpy(0.5 * dt, ap, vp)
             xp = axpy(dt, vph, xp)
         else:
@@ -414,7 +281,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         # vision and guidance (Eq 9-12, MODEL §6)
         if continuous:
             rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
-            vd = vfh if noise == vision.NOISE_OWN_VELOCITY else vec.sub(vfh, vph)
+            vd = vfh if noise == NOISE_OWN_VELOCITY else vec.sub(vfh, vph)
             lam = vision.line_of_sight_rate(rt, vd)
             if n_delay == 0:
                 acmd_f = guidance.guidance_command(law, n_gain, pursuit, lam, rt, vd, vfh)
@@ -449,39 +316,26 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             vf = axpy(0.5 * dt, af, vfh)
             vf = scale(vf, v_f0 / norm(vf))
         else:
-            ls, u = lift_demand(fp, acmd_f, exf, ezf)
-            lf, df, mf, lmax, span = aero.lift_controller(fp, speed_f, ls, mode_rule)
-            if chi > 0.0:
-                cl = aero.lift_coefficient(fp, speed_f, lf, span)
-                st_ctl, uc = next_uniform(st_ctl)
-                lf = control_error(lf, lmax, cl, cl_prev, chi, 2.0 * uc - 1.0, dt)
-                cl_prev = cl
-            ezf, wf, accf = roll_step(fp, speed_f, exf, ezf, u, wf, dt)
-            af = flight_acceleration(fp, lf, fwd * df, exf, ezf)
-            vf = axpy(0.5 * dt, af, vfh)
+            vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = bird_step(
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, dt, chi, cl_prev, st_ctl
+            )
 
         # prey forcing, forces, roll, kick (MODEL §7)
-        if target == 0:
+        if target == TARGET_PREY:
             speed_p = norm(vph)
             exp_ = scale(vph, 1.0 / speed_p)
             ezp = carry_frame(ezp, exp_)
-            if motion == 2:
-                if math.isfinite(switch_rate):
-                    q_jink, st_prey, t_switch = prey.jink_update(
-                        q_jink, st_prey, t, t_switch, switch_rate, c8, c9
-                    )
-                else:  # c5 = 1: a switch every step
-                    big_q, st_prey = prey.random_direction(st_prey, c9)
-                    q_jink = unit(axpy(c8, q_jink, scale(big_q, 1.0 - c8)))
-            acmd_p = prey_forcing(
-                pp, cfg, motion, mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading,
+            if motion == MOTION_JINKING:
+                q_jink, st_prey, t_switch = prey.jink_step(
+                    q_jink, st_prey, t, t_switch, switch_rate, c8, c9
+                )
+            acmd_p = prey.prey_command(
+                pp, coef, motion, mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading,
                 side, q_jink,
             )  # fmt: skip
-            ls, u = lift_demand(pp, acmd_p, exp_, ezp)
-            lp, dp, mp, lmax, span = aero.lift_controller(pp, speed_p, ls, mode_rule)
-            ezp, wp, accp = roll_step(pp, speed_p, exp_, ezp, u, wp, dt)
-            ap = flight_acceleration(pp, lp, fwd * dp, exp_, ezp)
-            vp = axpy(0.5 * dt, ap, vph)
+            vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, dt, 0.0, 0.0, st_ctl
+            )
         else:
             vp = tv
 
@@ -657,3 +511,10 @@ def trace(
 def kernel_hash() -> str:
     """SHA-256 (16 hex) of the physics sources; keys the numba cache and provenance."""
     return _cache.kernel_hash()
+
+
+__all__ = [
+    "CATCH", "DELAY_CODES", "DYNAMICS_CODES", "ERROR", "MOTION_CODES", "NEAR_MISS", "OUTCOMES",
+    "OUTCOME_CODES", "REC_COLUMNS", "RESULT_DTYPE", "TARGET_CODES", "TIMEOUT", "kernel_hash",
+    "pack_model", "run_batch", "trace",
+]  # fmt: skip

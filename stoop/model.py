@@ -12,18 +12,20 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from stoop import codes
 from stoop.errors import ConfigError
 from stoop.species import FALCON, STARLING, Atmosphere, Species
 
-PREY_MOTIONS = ("straight", "smooth", "jinking")
-GUIDANCE_LAWS = ("ppn", "tpn", "pursuit", "ppn_pursuit")
-DELAYS = ("sample_hold", "continuous")
-NEAR_MISS_RULES = ("cone", "original")
-DYNAMICS = ("full", "ideal")
-TARGETS = ("prey", "stationary", "constant_velocity")
-MODE_RULES = ("code", "paper_text")
-VISION_NOISES = ("rate_bounded", "per_sample", "direction_only", "own_velocity")
-WING_AREAS = ("table", "effective")
+# The choices of each [variant] are the names of its kernel codes (stoop.codes).
+PREY_MOTIONS = tuple(codes.MOTION_CODES)
+GUIDANCE_LAWS = tuple(codes.LAW_CODES)
+DELAYS = tuple(codes.DELAY_CODES)
+NEAR_MISS_RULES = tuple(codes.NEAR_MISS_CODES)
+DYNAMICS = tuple(codes.DYNAMICS_CODES)
+TARGETS = tuple(codes.TARGET_CODES)
+MODE_RULES = tuple(codes.MODE_RULE_CODES)
+VISION_NOISES = tuple(codes.NOISE_CODES)
+WING_AREAS = ("table", "effective")  # applied to the species in Python: no kernel code
 
 
 #: The model readings (docs/model.md, "Readings"): dotted config key -> the value that a

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
 
 GAMMA = np.uint64(0x9E3779B97F4A7C15)
 M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -26,7 +26,6 @@ STREAM_PREY_INIT = 1
 STREAM_PREY_FORCING = 2
 STREAM_VISION = 3
 STREAM_CONTROL = 4
-STREAM_FALCON_INIT = 5
 
 
 @njit

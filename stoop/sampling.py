@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stoop._jit import njit
 from stoop.errors import ConfigError
-from stoop.physics._jit import njit
 from stoop.rng import STREAM_STRATEGY, next_uniform, stream_key
 
 STRATEGY_DTYPE = np.dtype(

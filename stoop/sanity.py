@@ -1,5 +1,6 @@
-"""Physical sanity measurements of the model (issue: kernel checks), used by tests and
-scripts/sanity.py. Each returns numbers; the caller decides what they must satisfy.
+"""Physical sanity measurements of the model (issue: kernel checks), used by
+tests/test_sanity.py and scripts/validate.py. Each returns numbers; the caller decides
+what they must satisfy.
 """
 
 from __future__ import annotations

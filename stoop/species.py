@@ -13,15 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from stoop.codes import FRICTION_CODES
 from stoop.errors import ConfigError
 
 G = 9.81  # m/s², MODEL §1
 RHO = 1.2  # kg/m³, MODEL §1
 MU = 1.8e-5  # Pa s, MODEL §1 (Blasius variant only)
 
-FRICTION_CONSTANT = 0
-FRICTION_BLASIUS = 1
-FRICTION_CODES = {"constant": FRICTION_CONSTANT, "blasius": FRICTION_BLASIUS}
 
 
 @dataclass(frozen=True)

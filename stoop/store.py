@@ -13,6 +13,11 @@ A chunk is written under a temporary name, fsynced and atomically renamed, so a 
 file exists only complete. Files starting with "." or "_" are skipped by
 `pyarrow.dataset`. Which chunks are finished is read from the file names and checked
 against each footer (config hash, index range, rows), never from modification times.
+
+`open_results` is the one reader of a results tree (`stoop analyze`, `stoop info`,
+`stoop reproduce`, a notebook): the file layout comes from stoop.schema, and it refuses
+unknown format versions. A directory written by a kernel that stoop.compat records as
+proven equivalent to this one is resumed and read with a one-line note naming both.
 """
 
 from __future__ import annotations
@@ -22,102 +27,37 @@ import os
 import re
 import secrets
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from stoop import _cache, compat
 from stoop.errors import DataError
-from stoop.kernel import OUTCOMES, UNITS
 from stoop.model import ADDED_KEYS, READINGS
 from stoop.plan import chunk_of, n_chunks, ranges_text
+from stoop.schema import (
+    COLUMNS,
+    FORMAT_VERSION,
+    arrow_schema,
+    check_format,
+    decode_metadata,
+    file_metadata,
+    results_to_table,
+)  # fmt: skip
 
-FORMAT_VERSION = 1
 SCENARIO_FILE = "_scenario.json"
 MANIFEST_FILE = "_manifest.json"
 CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
 TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)(?:-[0-9a-f]+)?\.tmp$")
 
-#: Column order of a results file (MODEL §8 record).
-COLUMNS = (
-    "index", "N", "altitude", "distance", "azimuth", "outcome", "catch", "t_end",
-    "min_distance", "t_min_distance", "falcon_speed_at_min", "prey_speed_at_min",
-    "falcon_max_speed", "n_steps",
-)  # fmt: skip
-DESCRIPTIONS = {
-    "index": "engagement index i in [0, n)",
-    "N": "navigation constant",
-    "altitude": "initial falcon height above the prey",
-    "distance": "initial horizontal distance",
-    "azimuth": "initial azimuth of the falcon about the prey",
-    "outcome": "catch | near_miss | timeout | error",
-    "catch": "outcome == catch",
-    "t_end": "time the engagement ended",
-    "min_distance": "minimum falcon-prey distance",
-    "t_min_distance": "time of the minimum distance",
-    "falcon_speed_at_min": "falcon speed at the minimum distance (speed at intercept)",
-    "prey_speed_at_min": "prey speed at the minimum distance",
-    "falcon_max_speed": "falcon maximum speed",
-    "n_steps": "integration steps taken",
-}
-OUTCOME_TYPE = pa.dictionary(pa.int8(), pa.string())
-
-
-def _field(name: str, typ: pa.DataType) -> pa.Field:
-    return pa.field(
-        name, typ, nullable=False,
-        metadata={"unit": UNITS.get(name, ""), "description": DESCRIPTIONS[name]},
-    )  # fmt: skip
-
 
 def schema() -> pa.Schema:
-    """Arrow schema of a results file, units in the field metadata."""
-    types = {"index": pa.int64(), "outcome": OUTCOME_TYPE, "catch": pa.bool_(),
-             "n_steps": pa.int64()}  # fmt: skip
-    return pa.schema([_field(c, types.get(c, pa.float64())) for c in COLUMNS])
-
-
-def results_to_table(results: np.ndarray) -> pa.Table:
-    """RESULT_DTYPE rows -> an Arrow table of `schema()` (outcome as a dictionary column)."""
-    codes = np.ascontiguousarray(results["outcome"], dtype=np.int8)
-    if codes.size and (codes.min() < 0 or codes.max() >= len(OUTCOMES)):
-        raise DataError(f"kernel returned outcome codes outside 0..{len(OUTCOMES) - 1}")
-    cols = {}
-    for c in COLUMNS:
-        if c == "outcome":
-            cols[c] = pa.DictionaryArray.from_arrays(pa.array(codes), pa.array(OUTCOMES))
-        elif c == "catch":
-            cols[c] = pa.array(codes == OUTCOMES.index("catch"))
-        else:
-            cols[c] = pa.array(np.ascontiguousarray(results[c]))
-    return pa.Table.from_pydict(cols, schema=schema())
-
-
-def file_metadata(config_json: str, provenance: Mapping[str, Any]) -> dict[bytes, bytes]:
-    """Key-value metadata of a results file: format, resolved config, provenance."""
-    return {
-        b"stoop.format": str(FORMAT_VERSION).encode(),
-        b"stoop.config": config_json.encode(),
-        b"stoop.provenance": json.dumps(dict(provenance), sort_keys=True).encode(),
-    }
-
-
-def decode_metadata(meta: Mapping[bytes, bytes] | None, where: str) -> dict[str, Any]:
-    """Provenance of a results file, refusing unknown format versions (openmc statepoint)."""
-    meta = meta or {}
-    fmt = meta.get(b"stoop.format")
-    if fmt is None:
-        raise DataError(f"{where}: not a stoop results file (no stoop.format metadata)")
-    if fmt.decode() != str(FORMAT_VERSION):
-        raise DataError(
-            f"{where}: results format {fmt.decode()}, this stoop reads format {FORMAT_VERSION}"
-        )
-    prov = json.loads(meta[b"stoop.provenance"])
-    prov["config"] = json.loads(meta[b"stoop.config"])
-    return prov
+    """Arrow schema of a results file (`stoop.schema.arrow_schema`)."""
+    return arrow_schema()
 
 
 #: Keys added after results directories existed, with the value a config without the key
@@ -177,6 +117,8 @@ class Store(ABC):
     """
 
     identity: dict[str, Any]
+    #: Lines worth showing the user about what was accepted (e.g. an equivalent kernel).
+    notes: list[str]
 
     @abstractmethod
     def open(self, identity: Mapping[str, Any], fresh: bool = False) -> None:
@@ -225,6 +167,12 @@ class Store(ABC):
                 f"{FORMAT_VERSION}. Use another --out, or --fresh to discard them."
             )
         for key, what in (("config_hash", "config"), ("kernel_hash", "kernel (physics code)")):
+            if key == "kernel_hash" and old.get(key) != new.get(key):
+                line = compat.note(str(old.get(key)), str(new.get(key)))
+                if line is not None:  # proven bit-identical: resumable (stoop.compat)
+                    if line not in self.notes:
+                        self.notes.append(line)
+                    continue
             if old.get(key) != new.get(key):
                 diff = describe_difference(old.get("config", {}), new.get("config", {}))
                 raise DataError(
@@ -239,6 +187,7 @@ class MemoryStore(Store):
 
     def __init__(self) -> None:
         self.identity: dict[str, Any] = {}
+        self.notes: list[str] = []
         self.chunks: dict[int, tuple[pa.Table, dict[str, Any]]] = {}
         self.manifest: dict[str, Any] | None = None
 
@@ -313,6 +262,7 @@ class ParquetStore(Store):
         self.dir = Path(directory)
         self.compression = compression
         self.identity = {}
+        self.notes = []
 
     def chunk_path(self, c: int) -> Path:
         """Final path of chunk `c`."""
@@ -377,6 +327,10 @@ class ParquetStore(Store):
             self._check_footer(c)
             done.add(c)
         return done
+
+    def read_provenance(self, c: int) -> dict[str, Any]:
+        """The provenance in chunk `c`'s footer, checked against the plan (no row data)."""
+        return self._check_footer(c)
 
     def _check_footer(self, c: int) -> dict[str, Any]:
         path = self.chunk_path(c)
@@ -470,6 +424,7 @@ class ParquetStore(Store):
             rows += chunk_of(c, ident["n"], ident["chunk"]).size
         missing = [c for c in range(ident["n_chunks"]) if c not in done]
         return {
+            "kernel": kernel_status(str(ident.get("kernel_hash"))),
             "directory": str(self.dir), "identity": ident, "rows": rows,
             "finished": sorted(done), "missing": missing,
             "finished_text": ranges_text(done), "missing_text": ranges_text(missing),
@@ -479,6 +434,19 @@ class ParquetStore(Store):
             "stoop_versions": sorted(v for v in versions if v),
             "git_commits": sorted(g for g in commits if g),
         }  # fmt: skip
+
+
+def kernel_status(found: str) -> dict[str, Any]:
+    """How a directory's kernel hash relates to this checkout's kernel (for `info`, `analyze`).
+
+    Returns ``{"hash", "current", "same", "equivalent", "note"}``; `note` is the one line
+    of `stoop.compat.note` when the two differ but are proven equivalent, else None.
+    """
+    current = _cache.kernel_hash()
+    return {
+        "hash": found, "current": current, "same": found == current,
+        "equivalent": compat.equivalent(found, current), "note": compat.note(found, current),
+    }  # fmt: skip
 
 
 def find_scenarios(root: str | Path) -> list[ParquetStore]:
@@ -494,8 +462,240 @@ def find_scenarios(root: str | Path) -> list[ParquetStore]:
     return found
 
 
+# ----------------------------------------------------------------------------- the reader
+
+
+@dataclass(frozen=True)
+class DataFile:
+    """One finished Parquet chunk and the labels its directory path carries."""
+
+    path: Path
+    labels: tuple[tuple[str, str], ...]
+
+
+@dataclass
+class ScenarioDir:
+    """A scenario directory (one with a `_scenario.json`) as the reader found it."""
+
+    directory: Path
+    labels: dict[str, str]
+    identity: dict[str, Any]
+    finished: list[int]
+    missing: list[int]
+    manifest: dict[str, Any] | None
+    kernel: dict[str, Any]
+    #: `ParquetStore.describe()` of the directory (what `stoop info` shows).
+    description: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """Every chunk of the plan is there."""
+        return not self.missing
+
+    @property
+    def rows(self) -> int:
+        """Engagements in the finished chunks."""
+        ident = self.identity
+        return sum(chunk_of(c, ident["n"], ident["chunk"]).size for c in self.finished)
+
+    def provenance(self) -> list[dict[str, Any]]:
+        """The footer provenance of every finished chunk, in chunk order (no row data)."""
+        st = ParquetStore(self.directory)
+        st.identity = self.identity
+        return [st.read_provenance(c) for c in self.finished]
+
+
+@dataclass
+class Results:
+    """What `open_results` found under a results directory.
+
+    Attributes
+    ----------
+    root : Path
+    files : list of DataFile
+        Every finished ``*.parquet`` file, in path order, with its ``key=value`` labels.
+    label_keys : list of str
+        The partition keys (the same for every file).
+    temporary : list of Path
+        Files and directories being written (``.*``, ``_*`` directories, ``*.tmp``).
+    scenarios : list of ScenarioDir
+        The stoop scenario directories among them (files without a `_scenario.json`
+        above them are foreign Parquet: read, format-checked if they carry stoop metadata).
+    warnings, notes : list of str
+        Problems worth a warning; facts worth a line (an equivalent kernel).
+    """
+
+    root: Path
+    files: list[DataFile]
+    label_keys: list[str]
+    temporary: list[Path]
+    scenarios: list[ScenarioDir] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def read(self, columns: Sequence[str] | None = None,
+             files: Sequence[DataFile] | None = None) -> pa.Table:  # fmt: skip
+        """The rows of `files` (default all) as one table, refusing unknown formats."""
+        tables = [read_file(f.path, columns) for f in (self.files if files is None else files)]
+        if not tables:
+            return arrow_schema().empty_table().select(list(columns or COLUMNS))
+        return pa.concat_tables(tables)
+
+
+def file_columns(path: Path) -> tuple[set[str], dict[bytes, bytes] | None]:
+    """Column names and key-value metadata of a results file (its footer only)."""
+    try:
+        sch = pq.read_schema(path)
+    except Exception as exc:  # pyarrow raises several types for a damaged file
+        raise DataError(f"{path}: cannot read as Parquet ({exc})") from None
+    check_format(sch.metadata, str(path))
+    return set(sch.names), sch.metadata
+
+
+def read_file(path: Path, columns: Sequence[str] | None = None) -> pa.Table:
+    """One results file's columns, without metadata; DataError if unreadable or unknown."""
+    try:
+        pf = pq.ParquetFile(path)
+    except Exception as exc:  # pyarrow raises several types for a damaged file
+        raise DataError(f"{path}: cannot read as Parquet ({exc})") from None
+    check_format(pf.schema_arrow.metadata, str(path))
+    names = set(pf.schema_arrow.names)
+    missing = [c for c in columns or () if c not in names]
+    if missing:
+        raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
+    try:
+        table = pf.read(columns=list(columns) if columns is not None else None)
+    except Exception as exc:
+        raise DataError(f"{path}: cannot read columns ({exc})") from None
+    return table.replace_schema_metadata(None)
+
+
+def _is_temporary(name: str) -> bool:
+    return name.endswith(".tmp") or name.startswith((".", "_"))
+
+
+def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
+    labels = []
+    for part in rel_dir.parts:
+        if "=" not in part:
+            raise DataError(
+                f"{where}: directory level {part!r} is not a Hive partition "
+                "'key=value'; expected DIR/scenario=<name>/prey=<...>/.../chunk-*.parquet"
+            )
+        key, value = part.split("=", 1)
+        labels.append((key, value))
+    return tuple(labels)
+
+
+def open_results(root: str | os.PathLike, require_files: bool = True) -> Results:
+    """Open a results directory: the one reader behind `analyze`, `info` and `reproduce`.
+
+    Walks ``root`` for finished Parquet files (``key=value`` directory levels are labels;
+    ``.*``, ``_*`` and ``*.tmp`` are a writer's scratch space), checks every stoop
+    scenario directory (identity, chunk footers, format version) and records how its
+    kernel relates to this one.
+
+    Parameters
+    ----------
+    root : path
+        A results directory written by ``stoop sweep`` (any level), or any Hive-partitioned
+        Parquet dataset with the analysis columns.
+
+    require_files : bool
+        Refuse a tree without finished Parquet files (the analysis); False for `info`,
+        which also describes scenario directories whose first chunk is still running.
+
+    Returns
+    -------
+    Results
+
+    Raises
+    ------
+    DataError
+        If ``root`` is missing, not a directory, empty, holds no finished Parquet file,
+        its files disagree on the partition keys, or a file has an unknown format.
+    """
+    root = Path(root)
+    if not root.exists():
+        raise DataError(f"results directory {str(root)!r} does not exist")
+    if not root.is_dir():
+        raise DataError(f"results directory {str(root)!r} is not a directory")
+    files: list[DataFile] = []
+    temporary: list[Path] = []
+    scenarios: list[ScenarioDir] = []
+    notes: list[str] = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        # hidden / underscore directories are scratch space of a writer, not data
+        temporary.extend(Path(dirpath, d) for d in dirnames if _is_temporary(d))
+        dirnames[:] = sorted(d for d in dirnames if not _is_temporary(d))
+        rel = Path(dirpath).relative_to(root)
+        if SCENARIO_FILE in filenames:
+            sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))))
+            scenarios.append(sd)
+            if sd.kernel["note"] and sd.kernel["note"] not in notes:
+                notes.append(sd.kernel["note"])
+        for name in sorted(filenames):
+            path = Path(dirpath, name)
+            if _is_temporary(name):
+                temporary.append(path)
+            elif name.endswith(".parquet"):
+                files.append(DataFile(path, _parse_labels(rel, path)))
+    if not files and not require_files:
+        return Results(root, files, [], temporary, scenarios, notes=notes)
+    if not files and not temporary and not any(root.iterdir()):
+        raise DataError(f"results directory {str(root)!r} is empty")
+    if not files:
+        if temporary:
+            raise DataError(
+                f"results directory {str(root)!r} has no finished Parquet file, only "
+                f"{len(temporary)} temporary file(s) such as {temporary[0].name!r}: "
+                "is a sweep still writing it?"
+            )
+        raise DataError(
+            f"results directory {str(root)!r} holds no Parquet files (*.parquet); "
+            "expected DIR/scenario=<name>/.../chunk-*.parquet"
+        )
+    keysets = {tuple(k for k, _ in f.labels) for f in files}
+    if len(keysets) > 1:
+        shown = ", ".join("/".join(ks) or "(none)" for ks in sorted(keysets))
+        raise DataError(
+            f"results directory {str(root)!r}: files disagree on partition keys ({shown}); "
+            "every chunk must sit at the same depth of key=value directories"
+        )
+    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios, notes=notes)
+    if temporary:
+        res.warnings.append(
+            f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "
+            f"{temporary[0].name!r}): a sweep may still be running; analysing the "
+            f"{len(files)} finished file(s) only"
+        )
+    return res
+
+
+def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
+    st = ParquetStore(directory)
+    ident = st.read_identity()
+    assert ident is not None
+    if ident.get("format") != FORMAT_VERSION:
+        raise DataError(
+            f"{directory / SCENARIO_FILE}: results format {ident.get('format')!r}, this stoop "
+            f"reads format {FORMAT_VERSION}"
+        )
+    desc = st.describe()  # checks every footer against the plan
+    done = desc["finished"]
+    manifest = None
+    if (directory / MANIFEST_FILE).is_file():
+        try:
+            manifest = json.loads((directory / MANIFEST_FILE).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise DataError(f"{directory / MANIFEST_FILE}: unreadable ({exc})") from None
+    return ScenarioDir(directory, labels, ident, done, desc["missing"], manifest, desc["kernel"],
+                       desc)  # fmt: skip
+
+
 __all__ = [
-    "COLUMNS", "FORMAT_VERSION", "MANIFEST_FILE", "SCENARIO_FILE", "MemoryStore",
-    "ParquetStore", "Store", "decode_metadata", "find_scenarios", "n_chunks",
+    "COLUMNS", "FORMAT_VERSION", "MANIFEST_FILE", "SCENARIO_FILE", "DataFile", "MemoryStore",
+    "ParquetStore", "Results", "ScenarioDir", "Store", "decode_metadata", "file_metadata",
+    "file_columns", "find_scenarios", "kernel_status", "n_chunks", "open_results", "read_file",
     "results_to_table", "schema",
 ]  # fmt: skip

@@ -112,4 +112,13 @@ def test_non_finite_state_is_error_outcome() -> None:
 
 
 def test_outcome_codes_match_names() -> None:
+    # the kernel's integer codes, the names they index and the file's dictionary agree
+    from stoop.kernel import CATCH, NEAR_MISS, TIMEOUT
+    from stoop.schema import results_to_table
+
     assert OUTCOMES == ("catch", "near_miss", "timeout", "error")
+    assert (CATCH, NEAR_MISS, TIMEOUT, ERROR) == (0, 1, 2, 3)
+    rows = np.zeros(4, RESULT_DTYPE)
+    rows["outcome"] = [ERROR, TIMEOUT, NEAR_MISS, CATCH]
+    assert results_to_table(rows)["outcome"].to_pylist() == ["error", "timeout", "near_miss",
+                                                            "catch"]  # fmt: skip

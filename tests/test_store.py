@@ -14,8 +14,8 @@ import pytest
 
 from stoop.config import scenario_from_dict
 from stoop.errors import DataError
-from stoop.kernel import OUTCOMES, RESULT_DTYPE, UNITS
 from stoop.plan import chunk_of
+from stoop.schema import OUTCOMES, RESULT_DTYPE, UNITS
 from stoop.store import (
     COLUMNS,
     MANIFEST_FILE,

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
+from stoop.codes import MODE_RULE_PAPER_TEXT
 from stoop.species import (
     S_AR,
     S_BMAX,
@@ -31,10 +32,6 @@ from stoop.species import (
 MODE_FLAP = 0
 MODE_GLIDE = 1
 
-# flight.mode_rule (docs/model.md §4.4)
-RULE_CODE = 0
-RULE_PAPER_TEXT = 1
-MODE_RULE_CODES = {"code": RULE_CODE, "paper_text": RULE_PAPER_TEXT}
 
 
 @njit
@@ -133,7 +130,7 @@ def lift_controller(p, v, lift_desired, rule):
 
     Returns (lift, forward force, mode, lift limit of the chosen mode, span).
     """
-    if rule == RULE_PAPER_TEXT:
+    if rule == MODE_RULE_PAPER_TEXT:
         return lift_controller_paper_text(p, v, lift_desired)
     return lift_controller_code(p, v, lift_desired)
 
@@ -175,7 +172,7 @@ def max_lift(p, v, rule):
     """The lift limit at airspeed v (MODEL §4.2, §7): L_max, or under "paper_text" the
     larger of the two modes' limits."""
     q = dynamic_pressure(p, v)
-    if rule == RULE_PAPER_TEXT:
+    if rule == MODE_RULE_PAPER_TEXT:
         return max(flap_lift_limit(p, q), glide_lift_limit(p, q))
     return glide_lift_limit(p, q)
 

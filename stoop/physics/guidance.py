@@ -2,14 +2,9 @@
 
 from __future__ import annotations
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
+from stoop.codes import LAW_PPN, LAW_PURSUIT, LAW_TPN
 from stoop.physics.vec import add, cross, dot, norm, reject, scale
-
-LAW_PPN = 0
-LAW_TPN = 1
-LAW_PURSUIT = 2
-LAW_PPN_PURSUIT = 3
-LAW_CODES = {"ppn": LAW_PPN, "tpn": LAW_TPN, "pursuit": LAW_PURSUIT, "ppn_pursuit": LAW_PPN_PURSUIT}
 
 
 @njit

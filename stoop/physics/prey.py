@@ -1,10 +1,16 @@
-"""Prey forcing functions: straight, smooth, jinking (Eq 13-16, Table 3, MODEL §7)."""
+"""Prey forcing functions: straight, smooth, jinking (Eq 13-16, Table 3, MODEL §7).
+
+`coef` is the packed c1..c9 of Table 3 (a view of the kernel's model array), read
+through the indices K_C1..K_C9. The forcing state of one engagement is the heading d
+(straight), the side s (smooth), the jinking direction q and the next switch time.
+"""
 
 from __future__ import annotations
 
 import math
 
-from stoop.physics._jit import njit
+from stoop._jit import INLINE, njit
+from stoop.codes import MOTION_SMOOTH, MOTION_STRAIGHT
 from stoop.physics.aero import max_lift
 from stoop.physics.vec import axpy, cross, dot, norm, scale, unit
 from stoop.rng import next_uniform
@@ -68,6 +74,36 @@ def first_switch_time(state, rate):
 
 
 @njit
+def switch_start(state, rate):
+    """(first switch time, state): drawn for a finite rate; 0 for c5 = 1; never for c5 = 0."""
+    if rate > 0.0 and math.isfinite(rate):
+        return first_switch_time(state, rate)
+    return (0.0 if rate > 0.0 else math.inf), state
+
+
+@njit
+def forcing_start(state, c9):
+    """Heading d (Sec C.1), side s = ±1 (Eq 13) and jinking q (Eq 16) at t = 0 (MODEL §8).
+
+    Returns (d, s, q, state); the draws follow the prey's start velocity on its stream.
+    """
+    heading, state = random_direction(state, 2.5)
+    state, u_side = next_uniform(state)
+    side = 1.0 if u_side < 0.5 else -1.0
+    q, state = random_direction(state, c9)
+    return heading, side, q, state
+
+
+@njit(**INLINE)
+def mix_direction(q, big_q, c8):
+    """normalise(c8 q + (1 - c8) Q) (Eq 16); q unchanged when the mix has no direction."""
+    m = axpy(c8, q, scale(big_q, 1.0 - c8))
+    if norm(m) > 1e-12:
+        return unit(m)
+    return q
+
+
+@njit
 def jink_update(q, state, t, t_switch, rate, c8, c9):
     """Eq 16: q <- normalise(c8 q + (1 - c8) Q) when a switch falls in the step ending at t.
 
@@ -85,10 +121,19 @@ def jink_update(q, state, t, t_switch, rate, c8, c9):
         big_q, state = random_direction(state, c9)
         state, u = next_uniform(state)
         t_switch += -math.log(1.0 - u) / rate
-    m = axpy(c8, q, scale(big_q, 1.0 - c8))
-    if norm(m) > 1e-12:
-        q = unit(m)
-    return q, state, t_switch
+    return mix_direction(q, big_q, c8), state, t_switch
+
+
+@njit(**INLINE)
+def jink_step(q, state, t, t_switch, rate, c8, c9):
+    """Eq 16 in the step ending at t: Poisson switches (`jink_update`), or every step if c5 = 1.
+
+    Returns (q, state, next switch time).
+    """
+    if math.isfinite(rate):
+        return jink_update(q, state, t, t_switch, rate, c8, c9)
+    big_q, state = random_direction(state, c9)  # c5 = 1: a switch every step
+    return mix_direction(q, big_q, c8), state, t_switch
 
 
 @njit
@@ -96,3 +141,19 @@ def jinking_command(q, kappa, a_max, c6, c7):
     """Non-smooth turning a* = c6 a_max q - c7 κ e_z (Eq 15)."""
     a = scale(q, c6 * a_max)
     return (a[0], a[1], a[2] - c7 * kappa)
+
+
+K_C1, K_C2, K_C3, K_C4, K_C5, K_C6, K_C7, K_C8, K_C9 = range(9)
+
+
+@njit
+def prey_command(pp, coef, motion, mode_rule, t, z, ex, ey, speed, heading, side, q):
+    """The prey's commanded acceleration a* of its motion (Eq 13-16, MODEL §7)."""
+    a_max = max_normal_acceleration(pp, speed, mode_rule)
+    if motion == MOTION_STRAIGHT:
+        return straight_command(heading, ex, a_max)
+    if motion == MOTION_SMOOTH:
+        return smooth_command(
+            side, t, z, ex, ey, a_max, coef[K_C1], coef[K_C2], coef[K_C3], coef[K_C4]
+        )
+    return jinking_command(q, z, a_max, coef[K_C6], coef[K_C7])

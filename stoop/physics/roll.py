@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
 from stoop.physics.aero import dynamic_pressure, glide_lift_limit_uncapped, max_lift_fraction
 from stoop.physics.vec import cross, dot
 from stoop.species import S_BMIN, S_DB, S_IB, S_ICONST, S_IJ, S_IWING, S_RCAP

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
 
 
 @njit

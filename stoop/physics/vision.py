@@ -4,21 +4,10 @@ from __future__ import annotations
 
 import math
 
-from stoop.physics._jit import njit
+from stoop._jit import njit
+from stoop.codes import NOISE_DIRECTION_ONLY, NOISE_OWN_VELOCITY, NOISE_RATE_BOUNDED
 from stoop.physics.vec import any_perpendicular, axpy, cross, dot, norm, scale, sub
 from stoop.rng import next_uniform
-
-# guidance.vision_noise (docs/model.md §6)
-NOISE_RATE_BOUNDED = 0
-NOISE_PER_SAMPLE = 1
-NOISE_DIRECTION_ONLY = 2
-NOISE_OWN_VELOCITY = 3
-NOISE_CODES = {
-    "rate_bounded": NOISE_RATE_BOUNDED,
-    "per_sample": NOISE_PER_SAMPLE,
-    "direction_only": NOISE_DIRECTION_ONLY,
-    "own_velocity": NOISE_OWN_VELOCITY,
-}
 
 
 @njit

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from stoop.envelope import max_roll_acceleration
-from stoop.kernel import roll_step
 from stoop.physics import roll
+from stoop.physics.flight import roll_step
 from stoop.species import FALCON, STARLING, pack_species
 
 

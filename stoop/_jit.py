@@ -13,6 +13,13 @@ FASTMATH = {"nsz", "arcp", "contract", "afn"}
 JIT = dict(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 
 
+#: For the few helpers that only group other calls, inlined at numba IR level:
+#: the kernel then compiles to the same expression sequence as the
+#: hand-written code it replaced, so fastmath `contract` fuses the same multiply-adds and
+#: the results stay bit-identical to the kernels recorded in stoop.compat. Compiled as
+#: separate functions they changed last bits (measured: ~1e-15 relative, tests/test_compat.py).
+INLINE = dict(inline="always")
+
 
 def njit(fn=None, **kw):
     """`numba.njit` with the project's options (overridable per function)."""
