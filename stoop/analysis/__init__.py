@@ -27,6 +27,8 @@ class AnalysisRun:
     settings: Settings
     scenarios: list[ScenarioResult]
     warnings: list[str] = field(default_factory=list)
+    #: Lines about what was accepted, e.g. a proven-equivalent kernel (stoop.compat).
+    notes: list[str] = field(default_factory=list)
 
 
 def analyze_path(
@@ -71,4 +73,4 @@ def analyze_path(
         raise DataError("; ".join(skipped))
     warnings.extend(f"skipped {s}" for s in skipped)
     keys = list(by) if by else ds.label_keys
-    return AnalysisRun(Path(root), keys, settings, results, warnings)
+    return AnalysisRun(Path(root), keys, settings, results, warnings, list(ds.notes))

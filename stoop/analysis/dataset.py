@@ -1,26 +1,22 @@
-"""Read a sweep's Hive-partitioned Parquet results, validate them, group and bin them.
+"""The analysis' view of a results directory: scenarios grouped by label, binned rows.
 
-Layout (the sweep's contract)::
-
-    DIR/scenario=<name>/prey=<...>/tau=<x>/xi=<x>/chi=<x>/chunk-000123.parquet
-
-Every ``key=value`` directory level is a scenario label; files still being written are
-``*.tmp`` or start with ``.`` / ``_``.
+Files are found and read through the one reader, `stoop.store.open_results` (layout,
+format version and labels from stoop.schema and stoop.store); this module only picks
+the analysis columns, drops error rows and pools rows into cells.
 """
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from stoop.errors import DataError
+from stoop.schema import decode_config
+from stoop.store import DataFile, Results, file_columns, open_results, read_file
 
 #: The strategy axes in model order (MODEL §8).
 AXES = ("N", "altitude", "distance")
@@ -28,27 +24,8 @@ AXES = ("N", "altitude", "distance")
 REQUIRED_COLUMNS = (*AXES, "catch")
 #: Falcon speed at the closest approach: the paper's "speed at intercept" for catches.
 SPEED_COLUMN = "falcon_speed_at_min"
-#: Key-value metadata holding the resolved sweep config (optional).
-CONFIG_KEY = b"stoop.config"
-
-
-@dataclass(frozen=True)
-class DataFile:
-    """One finished Parquet chunk and the labels its directory path carries."""
-
-    path: Path
-    labels: tuple[tuple[str, str], ...]
-
-
-@dataclass
-class Dataset:
-    """The finished files of a results directory plus what was found beside them."""
-
-    root: Path
-    files: list[DataFile]
-    label_keys: list[str]
-    temporary: list[Path]
-    warnings: list[str] = field(default_factory=list)
+#: What `scan_dataset` returns (the reader's `Results`).
+Dataset = Results
 
 
 @dataclass
@@ -92,87 +69,9 @@ class Cells:
         return np.column_stack([a.ravel() for a in g])
 
 
-def _is_temporary(name: str) -> bool:
-    return name.endswith(".tmp") or name.startswith((".", "_"))
-
-
-def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
-    labels = []
-    for part in rel_dir.parts:
-        if "=" not in part:
-            raise DataError(
-                f"{where}: directory level {part!r} is not a Hive partition "
-                "'key=value'; expected DIR/scenario=<name>/prey=<...>/.../chunk-*.parquet"
-            )
-        key, value = part.split("=", 1)
-        labels.append((key, value))
-    return tuple(labels)
-
-
-def scan_dataset(root: str | os.PathLike) -> Dataset:
-    """Find the finished Parquet files under ``root`` and their partition labels.
-
-    Parameters
-    ----------
-    root : path
-        A results directory written by ``stoop sweep``.
-
-    Returns
-    -------
-    Dataset
-
-    Raises
-    ------
-    DataError
-        If ``root`` is missing, not a directory, empty, holds no finished Parquet file,
-        or its files disagree on the partition keys.
-    """
-    root = Path(root)
-    if not root.exists():
-        raise DataError(f"results directory {str(root)!r} does not exist")
-    if not root.is_dir():
-        raise DataError(f"results directory {str(root)!r} is not a directory")
-    files: list[DataFile] = []
-    temporary: list[Path] = []
-    for dirpath, dirnames, filenames in os.walk(root):
-        # Hidden / underscore directories are scratch space of a writer, not data.
-        temporary.extend(Path(dirpath, d) for d in dirnames if _is_temporary(d))
-        dirnames[:] = sorted(d for d in dirnames if not _is_temporary(d))
-        for name in sorted(filenames):
-            path = Path(dirpath, name)
-            if _is_temporary(name):
-                temporary.append(path)
-            elif name.endswith(".parquet"):
-                rel = path.parent.relative_to(root)
-                files.append(DataFile(path, _parse_labels(rel, path)))
-    if not files and not temporary and not any(root.iterdir()):
-        raise DataError(f"results directory {str(root)!r} is empty")
-    if not files:
-        if temporary:
-            raise DataError(
-                f"results directory {str(root)!r} has no finished Parquet file, only "
-                f"{len(temporary)} temporary file(s) such as {temporary[0].name!r}: "
-                "is a sweep still writing it?"
-            )
-        raise DataError(
-            f"results directory {str(root)!r} holds no Parquet files (*.parquet); "
-            "expected DIR/scenario=<name>/.../chunk-*.parquet"
-        )
-    keysets = {tuple(k for k, _ in f.labels) for f in files}
-    if len(keysets) > 1:
-        shown = ", ".join("/".join(ks) or "(none)" for ks in sorted(keysets))
-        raise DataError(
-            f"results directory {str(root)!r}: files disagree on partition keys ({shown}); "
-            "every chunk must sit at the same depth of key=value directories"
-        )
-    ds = Dataset(root, files, list(next(iter(keysets))), temporary)
-    if temporary:
-        ds.warnings.append(
-            f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "
-            f"{temporary[0].name!r}): a sweep may still be running; analysing the "
-            f"{len(files)} finished file(s) only"
-        )
-    return ds
+def scan_dataset(root: str | os.PathLike) -> Results:
+    """The finished Parquet files under ``root`` and their labels (`stoop.store.open_results`)."""
+    return open_results(root)
 
 
 def group_files(ds: Dataset, by: Sequence[str] | None = None) -> dict[tuple, list[DataFile]]:
@@ -209,10 +108,8 @@ def group_files(ds: Dataset, by: Sequence[str] | None = None) -> dict[tuple, lis
 
 
 def _config_ranges(meta: dict | None) -> list[tuple[float, float]] | None:
-    if not meta or CONFIG_KEY not in meta:
-        return None
     try:
-        sampling = json.loads(meta[CONFIG_KEY])["sampling"]
+        sampling = (decode_config(meta) or {})["sampling"]
         ranges = [(float(sampling[a][0]), float(sampling[a][1])) for a in AXES]
     except (ValueError, KeyError, TypeError, IndexError):
         return None  # metadata is optional: fall back to the data's own range
@@ -246,11 +143,7 @@ def load_scenario(labels: dict[str, str], files: Sequence[DataFile]) -> Scenario
     n_error = 0
     ranges = None
     for f in files:
-        try:
-            pf = pq.ParquetFile(f.path)
-        except Exception as exc:  # pyarrow raises several types for a damaged file
-            raise DataError(f"{f.path}: cannot read as Parquet ({exc})") from None
-        names = set(pf.schema_arrow.names)
+        names, meta = file_columns(f.path)
         missing = [c for c in REQUIRED_COLUMNS if c not in names]
         if missing:
             raise DataError(
@@ -258,14 +151,11 @@ def load_scenario(labels: dict[str, str], files: Sequence[DataFile]) -> Scenario
                 f"required: {', '.join(REQUIRED_COLUMNS)}"
             )
         have_speed = have_speed and SPEED_COLUMN in names
-        ranges = ranges or _config_ranges(pf.schema_arrow.metadata)
+        ranges = ranges or _config_ranges(meta)
         want = [*REQUIRED_COLUMNS, *([SPEED_COLUMN] if SPEED_COLUMN in names else [])]
         if "outcome" in names:
             want.append("outcome")
-        try:
-            table = pf.read(columns=want)
-        except Exception as exc:
-            raise DataError(f"{f.path}: cannot read columns ({exc})") from None
+        table = read_file(f.path, want)
         if "outcome" in names:
             is_err = pc.fill_null(pc.equal(pc.cast(table["outcome"], "string"), "error"), False)
             n_err_file = int(pc.sum(is_err).as_py() or 0)

@@ -105,6 +105,7 @@ def run_document(run: AnalysisRun) -> dict:
             "by": run.by,
             "settings": asdict(run.settings),
             "warnings": run.warnings,
+            "notes": run.notes,
             "scenarios": [scenario_document(r) for r in run.scenarios],
         }
     )

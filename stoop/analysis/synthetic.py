@@ -1,11 +1,17 @@
 """Synthetic sweep results with a known catch surface, in the sweep's exact file format.
 
+`write_synthetic` writes through `stoop.store.ParquetStore` (identity, chunk footers,
+`stoop.schema` layout), so the reader and a resume check treat the files as a sweep's;
+only the kernel hash says "synthetic". `metadata=False` writes bare Parquet instead, as
+a user's own data would be.
+
 Used by the tests and the benchmark: the true optimum and the true catch probability
 there are known in closed form, so a fitted optimum can be scored.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Mapping
@@ -13,8 +19,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.parquet as pq
+
+from stoop.codes import OUTCOME_CODES
+from stoop.schema import FORMAT_VERSION, RESULT_DTYPE, results_to_table
+from stoop.store import ParquetStore
+
+#: The kernel hash recorded for synthetic results (no kernel ran).
+SYNTHETIC_KERNEL = "synthetic"
 
 DEFAULT_RANGES = {"N": (1.0, 20.0), "altitude": (-200.0, 1500.0), "distance": (0.0, 800.0)}
 
@@ -102,7 +114,19 @@ def synthetic_columns(
         "falcon_speed_at_min": v,
         "prey_speed_at_min": rng.normal(11.0, 1.0, n_rows),
         "falcon_max_speed": v + rng.uniform(0, 10, n_rows),
+        "n_steps": np.rint(t_end / 1e-4).astype(np.int64),
     }
+
+
+def _rows(cols: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Columns of `synthetic_columns` as RESULT_DTYPE rows (outcome names -> codes)."""
+    out = np.empty(len(cols["index"]), RESULT_DTYPE)
+    for name in RESULT_DTYPE.names:
+        if name == "outcome":
+            out[name] = [OUTCOME_CODES[o] for o in cols["outcome"]]
+        else:
+            out[name] = cols[name]
+    return out
 
 
 def write_synthetic(
@@ -128,7 +152,8 @@ def write_synthetic(
     chunk_rows : int
         Rows per file.
     metadata : bool
-        Attach ``stoop.config`` key-value metadata with the sampling ranges.
+        Write a stoop results directory (identity, manifest, footers with the config and
+        its sampling ranges); False: bare Parquet files with the same columns.
     ranges : mapping, optional
         Sampling ranges; default MODEL §8.
 
@@ -148,17 +173,32 @@ def write_synthetic(
     r = dict(DEFAULT_RANGES if ranges is None else ranges)
     d = Path(root).joinpath(*[f"{k}={v}" for k, v in labels.items()])
     d.mkdir(parents=True, exist_ok=True)
-    cfg = json.dumps({"sampling": {k: list(v) for k, v in r.items()}, "seed": seed})
+    config = {"sampling": {k: list(v) for k, v in r.items()}, "seed": seed}
+    n_files = -(-n_rows // chunk_rows)
+    store = ParquetStore(d)
+    if metadata:
+        text = json.dumps(config, sort_keys=True)
+        store.open({
+            "format": FORMAT_VERSION, "name": labels.get("scenario", "synthetic"),
+            "labels": dict(labels), "partition": "/".join(f"{k}={v}" for k, v in labels.items()),
+            "n": n_rows, "chunk": chunk_rows, "n_chunks": n_files, "seed": seed,
+            "config_hash": hashlib.sha256(text.encode()).hexdigest(),
+            "kernel_hash": SYNTHETIC_KERNEL, "config": config,
+        }, fresh=True)  # fmt: skip
     paths = []
     for i, start in enumerate(range(0, n_rows, chunk_rows)):
         n = min(chunk_rows, n_rows - start)
         cols = synthetic_columns(n, seed * 1_000_003 + i, surface, r, start)
-        arrays = {k: pa.array(v) for k, v in cols.items()}
-        arrays["outcome"] = pa.array(cols["outcome"]).dictionary_encode()
-        table = pa.table(arrays)
+        table = results_to_table(_rows(cols))
         if metadata:
-            table = table.replace_schema_metadata({"stoop.config": cfg})
-        path = d / f"chunk-{i:06d}.parquet"
-        pq.write_table(table, path)
+            prov = {"config_hash": store.identity["config_hash"], "index_start": start,
+                    "index_stop": start + n, "kernel_hash": SYNTHETIC_KERNEL,
+                    "chunk": i}  # fmt: skip
+            path = Path(store.write_chunk(i, table, prov))
+        else:
+            path = d / f"chunk-{i:06d}.parquet"
+            pq.write_table(table, path)
         paths.append(path)
+    if metadata:
+        store.finalize()
     return paths
