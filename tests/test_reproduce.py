@@ -88,7 +88,8 @@ def test_interrupted_run_resumes(tmp_path: Path) -> None:
     assert max(per.values()) - min(per.values()) <= 1
     kept = _chunks(tmp_path)
     rest = list(rp.run_studies(["table1"], 40, tmp_path, threads=1, overrides=ov))
-    assert len(done) + len(rest) == 30
+    assert done[-1].interrupted and not any(d.interrupted for d in done[:-1] + rest)
+    assert len(done) - 1 + len(rest) == 30  # the last of `done` wrote no chunk
     after = _chunks(tmp_path)
     assert all(after[p] == t for p, t in kept.items())  # finished chunks were not redone
     for s in rp.BASELINES:

@@ -1,0 +1,51 @@
+"""Reproduce the paper's studies (issue #5): run them through `Sweep`, write REPORT.md.
+
+The studies and what each compares (Mills et al. 2018):
+
+* ``envelope``: flight performance (Fig 3, Section K) from `stoop.envelope.summary`.
+* ``convergence``: Table 5 (Section L, Eq 100) from `stoop.converge.convergence_table`.
+* ``table1``: the three baseline optimisations (Table 1, Figs 4 and 5).
+* ``fig6``: robustness to the response delay τ, visual error ξ and control error χ.
+* ``mechanisms``: horizontal 112 m/s attack, capped roll acceleration / load factor.
+
+Modules: `plan` (which configs each study runs, at which n; their τ, ξ, χ read from the
+configs), `run` (round robin over scenarios, chunk by chunk, through `Sweep`: an
+interrupted run leaves every scenario of a phase an index prefix of about the same
+fraction of its n), `data` (status, fits and raw counts through
+`stoop.store.open_results`), `markdown` (the report's helpers), one module per study, and
+`report` (REPORT.md from whatever chunks exist).
+"""
+
+from __future__ import annotations
+
+from stoop.paper import paper_range
+from stoop.reproduce.data import ScenarioStatus, analyze_one, raw_near, scenario_status
+from stoop.reproduce.markdown import Context, machine, range_difference, wilson
+from stoop.reproduce.mechanisms import PAPER_MECH
+from stoop.reproduce.plan import (
+    BASELINES,
+    FIG6,
+    MAX_CHUNK,
+    MECHANISMS,
+    SECONDARY_FRACTION,
+    STUDIES,
+    STUDY_SCENARIOS,
+    base_params,
+    check_scale,
+    chunk_for,
+    configs_dir,
+    fig6_params,
+    n_for,
+    parse_only,
+    resolve,
+)  # fmt: skip
+from stoop.reproduce.report import write_report
+from stoop.reproduce.run import RunProgress, run_round_robin, run_studies
+
+__all__ = [
+    "BASELINES", "FIG6", "MAX_CHUNK", "MECHANISMS", "PAPER_MECH", "SECONDARY_FRACTION",
+    "STUDIES", "STUDY_SCENARIOS", "Context", "RunProgress", "ScenarioStatus", "analyze_one",
+    "base_params", "check_scale", "chunk_for", "configs_dir", "fig6_params", "machine",
+    "n_for", "paper_range", "parse_only", "range_difference", "raw_near", "resolve",
+    "run_round_robin", "run_studies", "scenario_status", "wilson", "write_report",
+]  # fmt: skip

@@ -1,0 +1,46 @@
+"""Study `envelope`: flight performance (Fig 3, Section K) against the paper's numbers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from stoop.envelope import PAPER, UNITS, plot_envelope, summary
+from stoop.paper import difference_text
+from stoop.reproduce.markdown import Context
+from stoop.species import BUILTIN
+
+
+def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
+    lines += ["## Flight envelope (Fig 3, Section K)", ""]
+    lines += [
+        "`stoop.envelope.summary` of the MODEL.md birds against the paper's numbers "
+        "(`stoop.envelope.PAPER`); difference = ours minus the nearest end of the paper's "
+        "range, relative.", "",
+        "| bird | quantity | unit | paper | ours | difference |",
+        "|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for bird in ("falcon", "starling"):
+        s = summary(BUILTIN[bird])
+        for k, v in s.items():
+            p = PAPER[bird].get(k)
+            if p is None:
+                continue
+            lo, hi = p
+            ptxt = f"{lo:g}" if lo == hi else f"{lo:g}–{hi:g}"
+            dtxt = difference_text(v, lo, hi, relative=True)
+            lines.append(f"| {bird} | {k} | {UNITS[k]} | {ptxt} | {v:.3g} | {dtxt} |")
+    png = ctx.report_dir / "fig3-envelope.png"
+    plot_envelope([BUILTIN["falcon"], BUILTIN["starling"]], png)
+    pngs.append(png)
+    lines += [
+        "", f"![Fig 3]({png.name})", "",
+        "Known causes (README, Validation): the spec's drag and power constants give a "
+        "level top speed 8 % under the paper's and a dive terminal speed 2 % under it; the "
+        "paper's minimum level speeds lie below the stall speeds that c_l,max = 1.6 "
+        "implies, so they cannot be met. The load factor 2.5 'excluding gravity' is read as "
+        "L/W = 3.5. The paper's roll acceleration (~400 and ~1200 rad/s²) is one value for "
+        "'3–6 m/s'; ours grows as v² over that band (compare the 3 and 6 m/s rows). "
+        "Nothing was tuned.", "",
+    ]  # fmt: skip
+

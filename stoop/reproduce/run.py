@@ -1,0 +1,107 @@
+"""Running the studies' sweeps: round robin over scenarios, chunk by chunk, via `Sweep`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from stoop.config import Scenario
+from stoop.plan import Shard
+from stoop.reproduce.plan import BASELINES, FIG6, MECHANISMS, STUDY_SCENARIOS, check_scale, resolve
+from stoop.sweep import Sweep
+
+
+@dataclass
+class RunProgress:
+    """One finished chunk, as `run_studies` yields it."""
+
+    scenario: str
+    chunk: int
+    n_chunks: int
+    engagements: int
+    catches: int
+    wall_s: float
+    interrupted: bool = False
+
+
+def phases(studies: Sequence[str], interleave: bool = False) -> list[list[str]]:
+    need = [s for st in studies for s in STUDY_SCENARIOS[st]]
+    first = [s for s in BASELINES if s in need]
+    rest = [s for s in (*MECHANISMS, *FIG6) if s in need]
+    if interleave:
+        return [first + rest] if first or rest else []
+    return [p for p in (first, rest) if p]
+
+
+def run_studies(
+    studies: Sequence[str],
+    scale: int,
+    out: Path,
+    *,
+    threads: int | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    interleave: bool = False,
+) -> Iterable[RunProgress]:
+    """Run the sweeps of `studies` through `Sweep`, chunk by chunk, round robin per phase.
+
+    Each step builds a one-chunk `Sweep` (shard c of n_chunks selects chunk c), so the
+    work, files, provenance and resume checks are exactly `stoop sweep`'s. Finished chunks
+    are skipped. Stops early (after the current kernel call) when `should_stop` is true.
+    Phases: the baselines, then the rest; with `interleave`, one phase of all of them, so
+    that every scenario advances by the same fraction of its n (round c runs chunk c of
+    each), the lagging ones first.
+
+    Yields
+    ------
+    RunProgress
+        After every chunk written.
+    """
+    check_scale(scale)
+    for phase in phases(studies, interleave):
+        scen = {s: resolve(s, scale, out, overrides) for s in phase}
+        for p in run_round_robin(scen, threads=threads, should_stop=should_stop):
+            yield p
+            if p.interrupted:
+                return
+
+
+def run_round_robin(
+    scenarios: Mapping[str, Scenario],
+    *,
+    threads: int | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> Iterable[RunProgress]:
+    """Run scenarios chunk by chunk, round c running chunk c of each, through `Sweep`.
+
+    Each step builds a one-chunk `Sweep` (shard c of n_chunks), so files, provenance and
+    resume checks are exactly `stoop sweep`'s; finished chunks are skipped, and a stopped
+    run leaves each scenario an index prefix of about the same fraction of its n. The last
+    progress has `interrupted` set when `should_stop` ended it early.
+    """
+    for sc in scenarios.values():  # refuse a mismatched directory before running anything
+        Sweep(sc, threads=threads, dry_run=True)
+    rounds = max(sc.n_chunks for sc in scenarios.values())
+    for c in range(rounds):
+        for s, sc in scenarios.items():
+            if c >= sc.n_chunks:
+                continue
+            sw = Sweep(sc, threads=threads, shard=Shard(c, sc.n_chunks))
+            if not sw.todo:
+                continue
+            t0 = time.perf_counter()
+            catches = 0
+            for rep in sw.run(should_stop):
+                catches += rep.outcomes[0]
+            if sw.interrupted:
+                yield RunProgress(s, c, sc.n_chunks, 0, 0, time.perf_counter() - t0, True)
+                return
+            yield RunProgress(s, c, sc.n_chunks, sw.chunks[0].size, catches,
+                              time.perf_counter() - t0)  # fmt: skip
+    for sc in scenarios.values():  # every chunk exists now: record the manifests
+        Sweep(sc, threads=threads).store.finalize()
+
