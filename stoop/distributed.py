@@ -27,6 +27,7 @@ already on workqueue is refused.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import time
@@ -336,3 +337,42 @@ __all__ = [
     "DaskSweep", "available_cores", "chunk_task", "configure_worker", "connect",
     "local_cluster", "warm_up", "worker_env",
 ]  # fmt: skip
+
+
+@contextlib.contextmanager
+def cluster_sweep(
+    scenario: Scenario,
+    *,
+    threads: int | None = None,
+    fresh: bool = False,
+    scheduler: str | None = None,
+    local_cluster_workers: int | None = None,
+    return_tables: bool = False,
+) -> Iterator[DaskSweep]:
+    """A prepared `DaskSweep` of `scenario`: on a running scheduler, or a LocalCluster.
+
+    The cluster (if started here) and the client are closed on exit. `stoop sweep
+    --scheduler / --local-cluster` renders `DaskSweep.run`; a script can drive it alike.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    threads : int, optional
+        Numba threads per worker.
+    fresh : bool
+        Discard a directory holding another config (as `Sweep`).
+    scheduler : str, optional
+        Address of a running scheduler; else `local_cluster_workers` processes are started.
+    local_cluster_workers : int, optional
+        Worker processes of a LocalCluster.
+    return_tables : bool
+        Workers send tables back and the client writes them.
+    """
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(local_cluster(local_cluster_workers or 1, threads))
+            client = stack.enter_context(Client(cluster))
+        else:
+            client = stack.enter_context(connect(scheduler))
+        sw = Sweep(scenario, threads=threads, fresh=fresh)
+        yield DaskSweep(sw, client, threads=threads, return_tables=return_tables)

@@ -6,17 +6,12 @@ Each command lives in its own module and registers itself on `app`; every
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import sys
 
+# Importing the command modules registers their commands on `app`.
+from stoop.cli import analyze, physics, reproduce, sweep  # noqa: F401
 from stoop.cli._app import app, console_err
 from stoop.errors import StoopError
-
-# Importing the command modules registers their commands on `app`.
-for _name in ("physics", "sweep", "analyze", "reproduce"):
-    if importlib.util.find_spec(f"stoop.cli.{_name}") is not None:
-        importlib.import_module(f"stoop.cli.{_name}")
 
 
 def main() -> None:

@@ -49,6 +49,8 @@ def analyze(
 
     keys = [k.strip() for k in by.split(",") if k.strip()] if by else None
     run = analyze_path(results, keys, Settings(bins=bins, n_splines=splines))
+    for n in run.notes:
+        console_err.print(f"note: {n}", highlight=False)
     for w in run.warnings + [w for r in run.scenarios for w in r.warnings]:
         console_err.print(f"[yellow]warning:[/] {w}", highlight=False)
     if plot is not None:

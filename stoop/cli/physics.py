@@ -12,19 +12,16 @@ import typer
 from rich.table import Table
 
 from stoop.cli._app import app, console
+from stoop.cli._options import Prey, PreyOpt, PreyOrAll
+from stoop.codes import MOTION_CODES
 from stoop.errors import ConfigError
+from stoop.paper import difference_text
 
 
 class SpeciesChoice(str, Enum):
     falcon = "falcon"
     starling = "starling"
     all = "all"
-
-
-class PreyChoice(str, Enum):
-    straight = "straight"
-    smooth = "smooth"
-    jinking = "jinking"
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -61,8 +58,7 @@ def envelope(
             else:
                 lo, hi = ref
                 paper_s = _fmt(lo) if lo == hi else f"{_fmt(lo)}–{_fmt(hi)}"
-                mid = 0.5 * (lo + hi)
-                diff_s = f"{100 * (v - mid) / mid:+.1f} %"
+                diff_s = difference_text(v, lo, hi, relative=True)
             t.add_row(k, UNITS[k], _fmt(v, 4), paper_s, diff_s)
         console.print(t)
     console.print(
@@ -74,7 +70,7 @@ def envelope(
 
 @app.command("trace")
 def trace_cmd(
-    prey: Annotated[PreyChoice, typer.Option(help="Prey motion.")] = PreyChoice.jinking,
+    prey: PreyOpt = Prey.jinking,
     N: Annotated[float, typer.Option("--N", help="Navigation constant.")] = 2.8,
     altitude: Annotated[float, typer.Option(help="Falcon altitude above prey, m.")] = 1500.0,
     distance: Annotated[float, typer.Option(help="Horizontal distance, m.")] = 641.0,
@@ -140,7 +136,7 @@ def trace_cmd(
 
 @app.command()
 def converge(
-    prey: Annotated[PreyChoice, typer.Option(help="Prey motion.")] = PreyChoice.jinking,
+    prey: PreyOpt = Prey.jinking,
     N: Annotated[float, typer.Option("--N", help="Navigation constant.")] = 2.8,
     altitude: Annotated[float, typer.Option(help="m")] = 800.0,
     distance: Annotated[float, typer.Option(help="m")] = 600.0,
@@ -173,16 +169,9 @@ def converge(
     console.print(t)
 
 
-class PreyAllChoice(str, Enum):
-    straight = "straight"
-    smooth = "smooth"
-    jinking = "jinking"
-    all = "all"
-
-
 @app.command("prey")
 def prey_cmd(
-    prey: Annotated[PreyAllChoice, typer.Option(help="Prey motion.")] = PreyAllChoice.all,
+    prey: Annotated[PreyOrAll, typer.Option(help="Prey motion.")] = PreyOrAll.all,
     seeds: Annotated[int, typer.Option(help="Flights per motion (engagement indices).")] = 8,
     seed: Annotated[int, typer.Option(help="Seed of the random streams.")] = 0,
     config: Annotated[Path | None, typer.Option(help="Scenario TOML for the model.")] = None,
@@ -202,7 +191,7 @@ def prey_cmd(
         model = load_scenario(config).model
     else:
         model = Model()
-    motions = ["straight", "smooth", "jinking"] if prey is PreyAllChoice.all else [prey.value]
+    motions = list(MOTION_CODES) if prey is PreyOrAll.all else [prey.value]
     stats = {m: prey_statistics(model, m, seeds, seed) for m in motions}
     readings = {
         "flight.mode_rule": model.flight.mode_rule,

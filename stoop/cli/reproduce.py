@@ -6,7 +6,6 @@ Only parsing, progress lines and signal handling; the work is `stoop.reproduce`.
 from __future__ import annotations
 
 import shlex
-import signal
 import sys
 import time
 from pathlib import Path
@@ -16,15 +15,13 @@ import tomllib
 import typer
 
 from stoop.cli._app import app, console, console_err
+from stoop.cli._options import OutOpt, StopSignal, ThreadsOpt
 from stoop.errors import ConfigError
 
 ScaleOpt = Annotated[
     int,
     typer.Option(help="Engagements per baseline scenario; robustness and mechanism "
                  "scenarios get a quarter of it."),  # fmt: skip
-]
-OutOpt = Annotated[
-    Path, typer.Option(help="Results directory of the sweeps (resumed when rerun).")
 ]
 ReportOpt = Annotated[
     Path | None,
@@ -35,7 +32,6 @@ OnlyOpt = Annotated[
     typer.Option(help="Run only these studies: envelope, convergence, table1, fig6, "
                  "mechanisms (repeat or comma-separate)."),  # fmt: skip
 ]
-ThreadsOpt = Annotated[int | None, typer.Option(help="Numba threads (default all).")]
 ReportOnlyOpt = Annotated[
     bool, typer.Option("--report-only", help="Run no sweep; report what the directory holds.")
 ]
@@ -117,12 +113,11 @@ def reproduce(
             raise ConfigError("--dts", dts, "comma-separated floats") from None
     for s in {x for st in studies for x in rp.STUDY_SCENARIOS[st]}:
         rp.resolve(s, scale, out, ov)  # every config error before anything is written
-    stopped, old = _stop_flag()
-    try:
+    with StopSignal() as stop:
         if not report_only:
             for p in rp.run_studies(
-                studies, scale, out, threads=threads, overrides=ov,
-                should_stop=lambda: bool(stopped), interleave=interleave,
+                studies, scale, out, threads=threads, overrides=ov, should_stop=stop,
+                interleave=interleave,
             ):  # fmt: skip
                 if p.interrupted:
                     break
@@ -132,10 +127,7 @@ def reproduce(
                     f"{p.wall_s:.0f} s",
                     highlight=False,
                 )
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-    if stopped:
+    if stop():
         console_err.print("stopped; rerun the same command to resume. Writing the report of "
                           "what has finished.")  # fmt: skip
     command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
@@ -143,23 +135,8 @@ def reproduce(
                      t0, ov, settings, conv_dts)  # fmt: skip
     path, pngs = rp.write_report(ctx)
     console.print(f"wrote {path} and {len(pngs)} PNG(s)")
-    if stopped:
-        raise typer.Exit(143 if stopped[0] == signal.SIGTERM else 130)
-
-
-def _stop_flag() -> tuple[list[int], dict[int, Any]]:
-    """SIGINT/SIGTERM set a flag (stop after the current kernel call); a second SIGINT raises."""
-    stopped: list[int] = []
-
-    def handle(signum: int, frame: object) -> None:
-        if stopped and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        stopped.append(signum)
-        console_err.print(f"{signal.Signals(signum).name}: stopping after the current "
-                          "kernel call...")  # fmt: skip
-
-    old = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
-    return stopped, old
+    if stop():
+        raise typer.Exit(stop.exit_code)
 
 
 def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
@@ -176,19 +153,15 @@ def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
                         t_max=ov.get("integration.t_max"))  # fmt: skip
     for row in plan.rows:
         plan.scenario(row)  # every config error before anything is written
-    stopped, old = _stop_flag()
-    try:
+    with StopSignal() as stop:
         if not report_only:
-            for p in rd.run_study(plan, should_stop=lambda: bool(stopped)):
+            for p in rd.run_study(plan, should_stop=stop):
                 console.print(f"{time.strftime('%H:%M:%S')} {p.what}, {p.wall_s:.0f} s",
                               highlight=False)  # fmt: skip
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
     command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     path = (report or out / "report") / "readings.md"
     rd.write_markdown(plan, rd.collect(plan), path, command, time.perf_counter() - t0, machine())
     console.print(f"wrote {path}")
-    if stopped:
+    if stop():
         console_err.print("stopped; rerun the same command to resume.")
-        raise typer.Exit(143 if stopped[0] == signal.SIGTERM else 130)
+        raise typer.Exit(stop.exit_code)

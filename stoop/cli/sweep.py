@@ -5,16 +5,13 @@ The commands only parse, render and handle signals; the work is `stoop.sweep.Swe
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import json
 import os
 import shlex
-import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
-from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -23,22 +20,14 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from rich.table import Table
 
 from stoop.cli._app import app, console, console_err
+from stoop.cli._options import OutOpt, Prey, StopSignal, ThreadsOpt
 from stoop.config import Scenario, baseline_scenario, load_scenario
-from stoop.errors import ConfigError
+from stoop.errors import ConfigError, DataError
 from stoop.kernel import OUTCOMES
 from stoop.model import readings_of
 from stoop.plan import Shard, ranges_text
-from stoop.store import find_scenarios
+from stoop.store import open_results
 from stoop.sweep import Sweep, calibrate
-
-
-class Prey(str, Enum):
-    """Prey motions (MODEL §7)."""
-
-    straight = "straight"
-    smooth = "smooth"
-    jinking = "jinking"
-
 
 ConfigArg = Annotated[
     Path | None,
@@ -48,14 +37,10 @@ ConfigArg = Annotated[
     ),
 ]
 NOpt = Annotated[int | None, typer.Option("--n", help="Engagements (overrides the file).")]
-PreyOpt = Annotated[Prey | None, typer.Option(help="Prey motion (overrides prey.motion).")]
+PreyOverrideOpt = Annotated[
+    Prey | None, typer.Option("--prey", help="Prey motion (overrides prey.motion).")
+]
 SeedOpt = Annotated[int | None, typer.Option(help="Scenario seed (overrides the file).")]
-OutOpt = Annotated[Path | None, typer.Option(help="Results directory (overrides `out`).")]
-ThreadsOpt = Annotated[
-    int | None,
-    typer.Option(help="Numba threads (default all; per worker with Dask: cores // W for "
-                 "--local-cluster W); results do not depend on it."),
-]  # fmt: skip
 ChunkOpt = Annotated[int | None, typer.Option(help="Engagements per output file.")]
 ShardOpt = Annotated[
     str | None, typer.Option(help="Run only chunks c = I (mod M), as I/M with 0 <= I < M.")
@@ -87,39 +72,6 @@ ReturnTablesOpt = Annotated[
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
-
-
-class _Stop:
-    """SIGINT/SIGTERM -> finish the current kernel call, drop the open chunk, stop.
-
-    A second SIGINT raises KeyboardInterrupt at once (a partial temporary file, if any,
-    is removed on the way out or by the next run).
-    """
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        self._old: dict[int, Any] = {}
-
-    def __enter__(self) -> _Stop:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-    def _handle(self, signum: int, frame: object) -> None:
-        if self.signal is not None and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.signal = signum
-        console_err.print(
-            f"\n{signal.Signals(signum).name}: stopping after the current kernel call...",
-            highlight=False,
-        )
-
-    def __call__(self) -> bool:
-        return self.signal is not None
 
 
 def resolve_scenario(
@@ -215,7 +167,7 @@ def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
     console.print(t)
 
 
-def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
+def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
     t = Table(title="outcomes (this session)")
     t.add_column("outcome")
     t.add_column("count", justify="right")
@@ -233,7 +185,7 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
     )
     if sw.interrupted:
         console.print(
-            f"[yellow]stopped by {signal.Signals(stop.signal).name}[/]: {len(sw.todo)} chunks "
+            f"[yellow]stopped by {stop.name}[/]: {len(sw.todo)} chunks "
             f"of this shard left, nothing half-written. Resume with:\n  {_resume_command()}",
             highlight=False,
         )
@@ -243,8 +195,8 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: _Stop) -> None:
         console.print(f"shard {sw.shard} done; other shards still have chunks to run")
 
 
-def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, log_every: float,
-             run: Callable[[_Stop], Iterator[Any]]) -> None:  # fmt: skip
+def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: bool,
+             log_every: float, run: Callable[[StopSignal], Iterator[Any]]) -> None:  # fmt: skip
     """Drive the sweep generator, rendering progress (rich bar, plain lines or nothing)."""
     if quiet or not sw.todo:
         for rep in run(stop):
@@ -278,12 +230,26 @@ def _consume(sw: Sweep, stop: _Stop, tally: _Tally, quiet: bool, plain: bool, lo
                 prog.update(task, advance=rep.engagements, **tally.fields())
 
 
+def _kernel_text(k: dict[str, Any]) -> str:
+    if k["same"]:
+        return f"{k['hash']} (this kernel)"
+    if k["equivalent"]:
+        return f"{k['hash']} (proven equivalent to this kernel {k['current']}, stoop.compat)"
+    return f"{k['hash']} (not this kernel {k['current']}: cannot be resumed here)"
+
+
+def _print_notes(sw: Sweep) -> None:
+    for line in sw.store.notes:
+        console_err.print(f"note: {line}", highlight=False)
+
+
 def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
-             run: Callable[[_Stop], Iterator[Any]] | None = None) -> int:  # fmt: skip
+             run: Callable[[StopSignal], Iterator[Any]] | None = None) -> int:  # fmt: skip
     tally = _Tally(sum(c.size for c in sw.chunks), sum(c.size for c in sw.done))
+    _print_notes(sw)
     if sw.removed:
         console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
-    with _Stop() as stop:
+    with StopSignal() as stop:
         try:
             _consume(sw, stop, tally, quiet, plain, log_every, run or sw.run)
         except KeyboardInterrupt:
@@ -294,16 +260,14 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
             )
             return 130
     _print_summary(sw, tally, stop)
-    if sw.interrupted:
-        return 143 if stop.signal == signal.SIGTERM else 130
-    return 0
+    return stop.exit_code if sw.interrupted else 0
 
 
 @app.command()
 def sweep(
     config: ConfigArg = None,
     n: NOpt = None,
-    prey: PreyOpt = None,
+    prey: PreyOverrideOpt = None,
     seed: SeedOpt = None,
     out: OutOpt = None,
     threads: ThreadsOpt = None,
@@ -331,6 +295,7 @@ def sweep(
     if dry_run:
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh, dry_run=True)
         calib = calibrate(scenario, threads=threads) if sw.todo else None
+        _print_notes(sw)
         _print_plan(sw, calib)
         return
     if scheduler is not None or local_cluster is not None:
@@ -372,19 +337,13 @@ def _check_executor(scheduler: str | None, local_cluster: int | None, return_tab
 def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                   log_every: float, scheduler: str | None, local_cluster: int | None,
                   return_tables: bool) -> int:  # fmt: skip
-    """The sweep on a Dask cluster (running, or a LocalCluster started and stopped here)."""
-    from distributed import Client
-
+    """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
     from stoop import distributed as sd
 
-    with contextlib.ExitStack() as stack:
-        if local_cluster is not None:
-            cluster = stack.enter_context(sd.local_cluster(local_cluster, threads))
-            client = stack.enter_context(Client(cluster))
-        else:
-            client = stack.enter_context(sd.connect(scheduler or ""))
-        sw = Sweep(scenario, threads=threads, fresh=fresh)
-        dsw = sd.DaskSweep(sw, client, threads=threads, return_tables=return_tables)
+    with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
+                          local_cluster_workers=local_cluster,
+                          return_tables=return_tables) as dsw:  # fmt: skip
+        sw = dsw.sweep
         if not quiet:
             _print_plan(sw, None)
         if sw.todo:
@@ -393,7 +352,7 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
             if not quiet:
                 w0, each = workers[0], ", ".join(f"{w['warm_s']:.1f}" for w in workers)
                 console_err.print(
-                    f"{len(workers)} Dask workers ({client.scheduler.address}): numba "
+                    f"{len(workers)} Dask workers ({dsw.client.scheduler.address}): numba "
                     f"{w0['threads']} threads each, {w0['layer']} layer; kernel ready in "
                     f"{time.perf_counter() - t0:.1f} s (per worker "
                     f"{each} s)",
@@ -441,12 +400,12 @@ def info(
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output.")] = False,
 ) -> None:
     """What a results directory holds: scenarios, rows, finished and missing chunks, provenance."""
-    stores = find_scenarios(directory)
-    if not stores:
-        from stoop.errors import DataError
-
+    res = open_results(directory, require_files=False)
+    if not res.scenarios:
         raise DataError(f"{directory}: no stoop scenario directories (no _scenario.json) found")
-    infos = [s.describe() for s in stores]
+    infos = [s.description for s in res.scenarios]
+    for line in res.notes:
+        console_err.print(f"note: {line}", highlight=False)
     if as_json:
         console.print_json(json.dumps(infos, default=str))
         return
@@ -466,7 +425,7 @@ def info(
             ("sampling", ", ".join(f"{k} {v}" for k, v in cfg["sampling"].items())),
             ("readings", ", ".join(f"{k} = {v}" for k, v in readings_of(cfg).items())),
             ("config hash", ident["config_hash"]),
-            ("kernel hash", ident["kernel_hash"]),
+            ("kernel hash", _kernel_text(d["kernel"])),
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
