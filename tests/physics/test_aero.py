@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from stoop import envelope
+from stoop import codes, envelope
 from stoop.physics import aero
 from stoop.species import FALCON, S_CLMAX, S_SW, STARLING, pack_species
 
@@ -20,7 +20,7 @@ SPECIES = [FALCON, STARLING]
 @pytest.mark.parametrize("sp", SPECIES, ids=lambda s: s.name)
 def test_lift_within_mode_limits_and_span_bounds(sp, rule) -> None:
     """Over a grid of speeds and demands: 0 <= L <= mode limit, c_l <= c_l,max, b in range."""
-    code = aero.MODE_RULE_CODES[rule]
+    code = codes.MODE_RULE_CODES[rule]
     p = pack_species(sp)
     w = sp.m * G
     b_min = sp.span_min
@@ -132,7 +132,7 @@ def test_code_rule_flies_the_mode_with_more_forward_force(sp) -> None:
     for v in np.linspace(2.0, 140.0, 70):
         q = 0.5 * RHO * v * v
         for demand in np.linspace(0.0, 20.0, 41) * w:
-            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, aero.RULE_CODE)
+            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, codes.MODE_RULE_CODE)
             d_flap = aero.flap_forward_force(p, v, q, lift)
             b = aero.glide_span(p, v, q, lift)
             d_glide = aero.glide_forward_force(p, v, q, lift, b)
@@ -149,8 +149,8 @@ def test_code_rule_flaps_above_l0_at_speed() -> None:
     p = pack_species(STARLING)
     w = STARLING.m * G
     v = 20.0
-    lift_c, _, mode_c, _, _ = aero.lift_controller(p, v, 3.0 * w, aero.RULE_CODE)
-    lift_p, _, mode_p, _, _ = aero.lift_controller(p, v, 3.0 * w, aero.RULE_PAPER_TEXT)
+    lift_c, _, mode_c, _, _ = aero.lift_controller(p, v, 3.0 * w, codes.MODE_RULE_CODE)
+    lift_p, _, mode_p, _, _ = aero.lift_controller(p, v, 3.0 * w, codes.MODE_RULE_PAPER_TEXT)
     assert lift_c == pytest.approx(3.0 * w, rel=1e-12)
     assert mode_c == aero.MODE_FLAP
     assert mode_p == aero.MODE_GLIDE
