@@ -49,6 +49,18 @@ def test_fixture_reproduced_bit_for_bit(path: Path, current) -> None:
         assert a.tobytes() == b.tobytes(), f"{k}: differs from kernel {old}"
 
 
+@pytest.mark.parametrize("path", FIXTURES, ids=[p.stem for p in FIXTURES])
+def test_fixture_reproduced_by_the_parallel_driver(path: Path) -> None:
+    from stoop.kernel import run_batch
+
+    stored = np.load(path)
+    for k, (name, model) in enumerate(equivalence.cases().items()):
+        if name in ("jinking", "chi_0.01", "delay_continuous"):
+            got = run_batch(model, equivalence.strategies(k), seed=equivalence.SEED,
+                            threads=2, parallel=True)  # fmt: skip
+            assert got.tobytes() == stored[f"batch/{name}"].tobytes(), name
+
+
 def test_every_entry_has_a_fixture_and_reaches_this_kernel() -> None:
     stored = {p.stem.removeprefix("equivalence-") for p in FIXTURES}
     assert compat.EQUIVALENT, "no entries"
