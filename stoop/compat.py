@@ -16,7 +16,7 @@ from __future__ import annotations
 EQUIVALENT: dict[str, str] = {
     # 30ae13d -> issue #12 (physics moved to physics/flight.py, encounter.py, prey.py;
     # variant codes to stoop/codes.py): no arithmetic changed
-    "5d5fbc8fba5c0e29": "de0bf80bb9df08eb",
+    "5d5fbc8fba5c0e29": "dfc8e8d16c577502",
 }
 
 

@@ -181,3 +181,14 @@ def test_analyze_notes_an_equivalent_kernel(tmp_path: Path) -> None:
         f"kernel {OLD} of these results is proven equivalent to this kernel {kernel_hash()} "
         "(stoop.compat: bit-identical results): accepted"
     ]
+
+
+def test_sweep_command_resumes_an_old_directory_with_a_note(tmp_path: Path) -> None:
+    from tests.conftest import cli
+
+    root, part = _old_copy(tmp_path)
+    r = cli("sweep", str(OLD_CONFIG), "--out", str(root), "--quiet")
+    assert r.returncode == 0, r.stderr
+    err = " ".join(r.stderr.split())
+    assert f"note: kernel {OLD} of these results is proven equivalent to this kernel" in err
+    assert kernel_hash() in err and (part / "_manifest.json").is_file()

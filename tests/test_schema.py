@@ -53,3 +53,20 @@ def test_metadata_round_trip_and_version_check() -> None:
 def test_outcome_array_dictionary() -> None:
     a = schema.outcome_array(np.array([0, 3], np.int8))
     assert a.type == schema.OUTCOME_TYPE and isinstance(a, pa.DictionaryArray)
+
+
+def test_synthetic_data_is_a_valid_results_directory(tmp_path) -> None:
+    from stoop.analysis.synthetic import SYNTHETIC_KERNEL, write_synthetic
+    from stoop.store import ParquetStore, open_results
+
+    paths = write_synthetic(tmp_path, 2500, seed=1, chunk_rows=1000)
+    assert len(paths) == 3
+    res = open_results(tmp_path)
+    (sd,) = res.scenarios
+    assert sd.complete and sd.rows == 2500 and sd.manifest is not None
+    assert sd.identity["kernel_hash"] == SYNTHETIC_KERNEL and not res.notes
+    desc = ParquetStore(sd.directory).describe()  # a store reads (and checks) its footers
+    assert desc["rows"] == 2500 and desc["missing"] == []
+    t = res.read(["outcome", "catch", "n_steps"])
+    assert t.num_rows == 2500 and t.schema.field("outcome").type == schema.OUTCOME_TYPE
+    assert t["catch"].to_pylist() == [o == "catch" for o in t["outcome"].to_pylist()]

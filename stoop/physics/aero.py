@@ -1,4 +1,4 @@
-"""Wingbeat-averaged aerodynamics and the lift controller (Eq 17-29, MODEL §3-4).
+"""Wingbeat-averaged aerodynamics and the lift controller (Eq 19-29, MODEL §3-4).
 
 `p` is a packed species array (stoop.species.pack_species); v is airspeed (m/s),
 q = ½ ρ v² the dynamic pressure, L a lift (N). Forward forces are thrust minus drag.
