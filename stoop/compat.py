@@ -17,6 +17,9 @@ EQUIVALENT: dict[str, str] = {
     # 30ae13d -> issue #12 (physics moved to physics/flight.py, encounter.py, prey.py;
     # variant codes to stoop/codes.py): no arithmetic changed
     "5d5fbc8fba5c0e29": "dfc8e8d16c577502",
+    # issue #14: the range-adaptive step (integration.dt_far, off by default); the fixed
+    # step computes time as t_base + (n - n_base) dt with t_base = 0, n_base = 0: same bits
+    "dfc8e8d16c577502": "dc440dfd31aeee01",
 }
 
 

@@ -13,7 +13,7 @@ A scenario file maps onto `stoop.model.Model` section by section::
     [guidance]      law, tau, xi, chi, delay, pursuit_gain,
                     vision_noise, xi_time                      (Guidance)
     [flight]        mode_rule, wing_area                       (Flight)
-    [integration]   dt, t_max                                  (Integration)
+    [integration]   dt, t_max, dt_far, switch_distance          (Integration)
     [termination]   catch_radius, near_miss_radius, ...        (Termination)
     [start]         falcon_speed, prey_speed                   (Start)
     [model]         dynamics, target, target_velocity          (Model)
@@ -153,7 +153,7 @@ class Scenario:
             "prey": dataclasses.asdict(m.prey_motion),
             "guidance": dataclasses.asdict(m.guidance),
             "flight": dataclasses.asdict(m.flight),
-            "integration": dataclasses.asdict(m.integration),
+            "integration": _integration(m),
             "termination": dataclasses.asdict(m.termination),
             "start": dataclasses.asdict(m.start),
             "model": {"dynamics": m.dynamics, "target": m.target,
@@ -169,6 +169,15 @@ class Scenario:
         d = self.resolved()
         del d["run"]["out"]
         return hashlib.sha256(canonical_json(d).encode()).hexdigest()
+
+
+def _integration(m: Model) -> dict[str, Any]:
+    """[integration] as resolved; the adaptive-step keys only when it is on, so that the
+    configs of every fixed-step run keep the hash they had before the keys existed."""
+    d = dataclasses.asdict(m.integration)
+    if m.integration.dt_far is None:
+        del d["dt_far"], d["switch_distance"]
+    return d
 
 
 def canonical_json(obj: Any) -> str:

@@ -62,13 +62,13 @@ from stoop.species import pack_species
     C_C1, C_C2, C_C3, C_C4, C_C5, C_C6, C_C7, C_C8, C_C9,
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
     C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
-    C_MODE_RULE, C_NOISE, C_XI_TIME,
-) = range(37)  # fmt: skip
-N_CFG = 37
+    C_MODE_RULE, C_NOISE, C_XI_TIME, C_DT_FAR, C_SWITCH_D, C_T_MAX,
+) = range(40)  # fmt: skip
+N_CFG = 40
 
-# Per-engagement float outputs.
-O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX = range(6)
-N_OUT = 6
+# Per-engagement float outputs (O_T_SWITCH: when the adaptive step went fine; NaN: never).
+O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX, O_T_SWITCH = range(7)
+N_OUT = 7
 
 # Trajectory record columns (`trace`): time, then the same 16 columns per bird.
 BIRD_COLUMNS = (
@@ -116,6 +116,10 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_MODE_RULE] = MODE_RULE_CODES[model.flight.mode_rule]
     cfg[C_NOISE] = NOISE_CODES[g.vision_noise]
     cfg[C_XI_TIME] = g.xi_time
+    # range-adaptive step (MODEL §2): off means dt_far = dt and no switch to make
+    cfg[C_DT_FAR] = it.dt_far if it.adaptive else it.dt
+    cfg[C_SWITCH_D] = it.switch_distance if it.adaptive else 0.0
+    cfg[C_T_MAX] = it.t_max
     falcon, prey_ = model.flown_species()
     fp = pack_species(falcon, model.atmosphere)
     pp = pack_species(prey_, model.atmosphere)
@@ -178,6 +182,16 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     coef = cfg[C_C1 : C_C9 + 1]  # Table 3 c1..c9, read by stoop.physics.prey
     c8 = cfg[C_C8]
     c9 = cfg[C_C9]
+    # the step: hs = dt_far until the birds first come closer than switch_d, then dt; time is
+    # t_base + (steps since the switch) hs, so with no switch it is exactly n dt
+    adaptive = cfg[C_DT_FAR] != dt
+    far = adaptive
+    hs = cfg[C_DT_FAR]
+    switch_d = cfg[C_SWITCH_D]
+    t_max = cfg[C_T_MAX]
+    t_base = 0.0
+    n_base = 0
+    out[O_T_SWITCH] = math.nan
 
     st_vis = stream_key(seed, index, STREAM_VISION)
     st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
@@ -239,22 +253,23 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     for n in range(n_steps):
         if rec_every > 0:
             if rec_count == 0:
-                _record(rec, rows, n * dt, (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
+                _record(rec, rows, t_base + (n - n_base) * hs,
+                        (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
                         (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))  # fmt: skip
                 rows += 1
                 rec_count = rec_every
             rec_count -= 1
-        t = (n + 1) * dt
+        t = t_base + (n + 1 - n_base) * hs
         r0 = vec.sub(xf, xp)
 
         # kick and drift (Eq 2-3)
-        vfh = axpy(0.5 * dt, af, vf)
+        vfh = axpy(0.5 * hs, af, vf)
         if ideal:
             vfh = scale(vfh, v_f0 / norm(vfh))
-        xf = axpy(dt, vfh, xf)
+        xf = axpy(hs, vfh, xf)
         if target == TARGET_PREY:
-            vph = axpy(0.5 * dt, ap, vp)
-            xp = axpy(dt, vph, xp)
+            vph = axpy(0.5 * hs, ap, vp)
+            xp = axpy(hs, vph, xp)
         else:
             vph = tv
             xp = scale(tv, t)
@@ -264,12 +279,12 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         if d_step < min_d:
             min_d = d_step
             out[O_MIN_D] = d_step
-            out[O_T_MIN] = (n + s) * dt
+            out[O_T_MIN] = t_base + (n - n_base + s) * hs
             out[O_VF_MIN] = norm(vfh)
             out[O_VP_MIN] = norm(vph)
         if d_step <= catch_r:
             outcome = CATCH
-            t_end = (n + s) * dt
+            t_end = t_base + (n - n_base + s) * hs
             vf, vp = vfh, vph  # the end row shows the velocities of the drift
             steps = n + 1
             break
@@ -297,7 +312,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                     delay_buf[slot, 3 + k] = rt[k]
                     delay_buf[slot, 6 + k] = vd[k]
                 head += 1
-        elif t >= next_sample - 1e-9 * dt:
+        elif t >= next_sample - 1e-9 * hs:
             rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
             vd = vision.sampled_relative_velocity(
                 noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - t_prev
@@ -313,11 +328,11 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         # falcon forces, roll, kick (Eq 4-8, 17-36)
         if ideal:
             af = reject(acmd_f, exf)
-            vf = axpy(0.5 * dt, af, vfh)
+            vf = axpy(0.5 * hs, af, vfh)
             vf = scale(vf, v_f0 / norm(vf))
         else:
             vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = bird_step(
-                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, dt, chi, cl_prev, st_ctl
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, hs, chi, cl_prev, st_ctl
             )
 
         # prey forcing, forces, roll, kick (MODEL §7)
@@ -334,7 +349,7 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                 side, q_jink,
             )  # fmt: skip
             vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
-                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, dt, 0.0, 0.0, st_ctl
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, hs, 0.0, 0.0, st_ctl
             )
         else:
             vp = tv
@@ -358,6 +373,17 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             t_end = t
             steps = n + 1
             break
+        if adaptive:
+            if t >= t_max - 1e-9 * hs:  # the fixed step ends by the loop count instead
+                t_end = t
+                steps = n + 1
+                break
+            if far and norm(r1) < switch_d:  # from the next step on, the baseline dt
+                far = False
+                t_base = t
+                n_base = n + 1
+                hs = dt
+                out[O_T_SWITCH] = t
 
     if not math.isfinite(min_d):
         outcome = ERROR

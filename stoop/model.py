@@ -149,6 +149,10 @@ class Integration:
 
     dt: float = 1e-4  # s
     t_max: float = 40.0  # s
+    # range-adaptive step (docs/model.md §2): dt_far while the birds are at least
+    # switch_distance apart, dt from the first step closer than that on; None: fixed dt
+    dt_far: float | None = None  # s
+    switch_distance: float = 100.0  # m
 
     def __post_init__(self) -> None:
         _positive("integration.dt", self.dt)
@@ -157,6 +161,18 @@ class Integration:
             raise ConfigError("integration.dt", self.dt, f"must be <= t_max = {self.t_max}")
         if self.t_max / self.dt > 2**40:
             raise ConfigError("integration.dt", self.dt, "too many steps (t_max/dt > 2**40)")
+        _positive("integration.switch_distance", self.switch_distance)
+        if self.dt_far is not None:
+            _positive("integration.dt_far", self.dt_far)
+            if not self.dt <= self.dt_far <= self.t_max:
+                raise ConfigError(
+                    "integration.dt_far", self.dt_far, f"in [dt = {self.dt}, t_max = {self.t_max}]"
+                )
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the range-adaptive step is on (dt_far given and coarser than dt)."""
+        return self.dt_far is not None and self.dt_far != self.dt
 
 
 @dataclass(frozen=True)
@@ -240,6 +256,29 @@ class Model:
                 "model.target_velocity", list(tv),
                 '[0, 0, 0] for target = "stationary" (use target = "constant_velocity")',
             )  # fmt: skip
+        self._check_adaptive_step()
+
+    def _check_adaptive_step(self) -> None:
+        """The range-adaptive step keeps the guidance samples at exactly k τ (MODEL §2, §6)."""
+        it, g = self.integration, self.guidance
+        if it.dt_far is None:
+            return
+        if g.delay == "continuous":
+            raise ConfigError(
+                "integration.dt_far", it.dt_far,
+                'not with guidance.delay = "continuous" (its delay line counts steps)',
+            )  # fmt: skip
+        for name, step in (("dt_far", it.dt_far), ("dt", it.dt)):
+            k = g.tau / step
+            if abs(k - round(k)) > 1e-9 * max(1.0, k):
+                raise ConfigError(
+                    f"integration.{name}", step,
+                    f"a step that divides guidance.tau = {g.tau} s (τ/{name} = {k:.6g} is not "
+                    "an integer), so guidance samples stay at k τ",
+                )  # fmt: skip
+        if self.prey_motion.c5 >= 1.0:
+            raise ConfigError("integration.dt_far", it.dt_far, "not with prey.c5 = 1 (a jink "
+                              "every step depends on the step); remove dt_far")  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (provenance, hashing)."""

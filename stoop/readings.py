@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from stoop.compat import equivalent
 from stoop.config import Scenario, load_scenario
 from stoop.kernel import kernel_hash, run_batch
 from stoop.preystats import prey_statistics
@@ -263,7 +264,7 @@ def load_profile(plan: StudyPlan, row: Row, block: str) -> Profile | None:
     p = Profile(**doc)
     cond = block.rsplit("-", 1)[0]
     want = scenario_with(plan.scenario(row), CONDITIONS[cond]).config_hash()
-    if p.kernel_hash != kernel_hash() or p.config_hash != want:
+    if not equivalent(p.kernel_hash, kernel_hash()) or p.config_hash != want:
         return None
     return p
 
@@ -314,9 +315,9 @@ def load_probe(plan: StudyPlan, probe: Row) -> Profile | None:
     if doc is None:
         return None
     p = Profile(**doc)
-    if p.kernel_hash != kernel_hash() or p.config_hash != plan.probe_scenario(probe).config_hash():
+    if not equivalent(p.kernel_hash, kernel_hash()):
         return None
-    return p
+    return p if p.config_hash == plan.probe_scenario(probe).config_hash() else None
 
 
 def _profiles(plan: StudyPlan, block: str, stop: Callable[[], bool]) -> Iterable[Progress]:
@@ -485,7 +486,8 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
         f"Command: `{command}`  ",
         f"Machine: {machine}; wall time of this invocation {wall_s / 60:.1f} min; compute "
         f"recorded in the chunk footers and profile files: {_compute_min(results):.0f} min.  ",
-        f"Kernel {kernel_hash()}; seed {SEED}; scale {plan.scale:g} (sweeps: "
+        f"Kernel of the data {', '.join(_kernels(results)) or '—'} (read by {kernel_hash()}, "
+        f"stoop.compat); seed {SEED}; scale {plan.scale:g} (sweeps: "
         f"{SWEEP_N[True] * plan.scale:,.0f} jinking engagements for the baseline, "
         f"{SWEEP_N[False] * plan.scale:,.0f} for every other reading).",
         "",
@@ -576,6 +578,10 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _kernels(results: list[RowResult]) -> list[str]:
+    return sorted({p.kernel_hash for r in results for p in r.profiles.values()})
 
 
 def _compute_min(results: list[RowResult]) -> float:
