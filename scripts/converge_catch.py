@@ -13,25 +13,58 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
+from stoop.codes import OUTCOME_CODES
+from stoop.config import load_scenario
 from stoop.converge import CATCH_DTS, catch_row
 from stoop.kernel import kernel_hash
-from stoop.model import Model, PreyMotion
 from stoop.reproduce import machine
+from stoop.schema import RESULT_DTYPE
+from stoop.store import open_results
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = "1e-1 63.2, 1e-2 1.2, 1e-3 0.22, 1e-4 0.13, 1e-5 0.14 (|rate(dt) − rate(dt/10)|, %)"
 
 
+def fine_rows(root: Path, m: int) -> tuple[np.ndarray, float]:
+    """RESULT_DTYPE rows 0..m-1 of a sweep directory, and their compute (footers, pro rata)."""
+    res = open_results(root)
+    t = res.read()
+    idx = t["index"].to_numpy()
+    keep = np.flatnonzero(idx < m)
+    keep = keep[np.argsort(idx[keep])]
+    if len(keep) != m:
+        raise SystemExit(f"{root}: only {len(keep)} of engagements 0..{m - 1} are there")
+    out = np.empty(m, RESULT_DTYPE)
+    for name in RESULT_DTYPE.names:
+        col = t[name]
+        if name == "outcome":
+            col = [OUTCOME_CODES[x] for x in col.to_pylist()]
+        out[name] = np.asarray(col if name == "outcome" else col.to_numpy(zero_copy_only=False)
+                               )[keep]  # fmt: skip
+    wall = 0.0
+    for p in res.scenarios[0].provenance():
+        a, b = int(p["index_start"]), int(p["index_stop"])
+        wall += float(p.get("wall_s", 0.0)) * min(1.0, max(0.0, (m - a) / (b - a)))
+    return out, wall
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--m", type=int, default=5000, help="strategies per prey")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=20180401, help="the baseline configs' seed")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks/results/converge_catch.json")
     ap.add_argument("--md", type=Path, default=ROOT / "docs/reproduction/converge-catch.md")
+    ap.add_argument("--fine", type=Path, default=None,
+                    help="a `stoop reproduce` results root: take the dt = 1e-4 rows from its "
+                    "baseline-<prey> directories (the same strategies and seeds) instead of "
+                    "running them again")  # fmt: skip
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc = {"m": a.m, "seed": a.seed, "dts": list(CATCH_DTS), "machine": machine(),
@@ -39,7 +72,8 @@ def main() -> None:
     lines = [
         "# Table 5's catch-success row, as a batch statistic",
         "",
-        f"Command: `python scripts/converge_catch.py --m {a.m}`; machine: {machine()}; "
+        f"Command: `python scripts/converge_catch.py {' '.join(sys.argv[1:])}`; machine: "
+        f"{machine()}; "
         f"kernel {kernel_hash()}.",
         "",
         f"{a.m} strategies drawn uniformly from the paper's box (N 1-20, altitude -200-1500 m, "
@@ -51,8 +85,12 @@ def main() -> None:
         "",
     ]
     for motion in ("straight", "smooth", "jinking"):
-        rows = catch_row(Model(prey_motion=PreyMotion(motion=motion)), a.m, a.seed,
-                         threads=a.threads)  # fmt: skip
+        sc = load_scenario(ROOT / "configs" / f"baseline-{motion}.toml", {"seed": a.seed})
+        fine, wall = (None, float("nan"))
+        if a.fine is not None:
+            fine, wall = fine_rows(a.fine / f"scenario=baseline-{motion}", a.m)
+        rows = catch_row(sc.model, a.m, a.seed, ranges=sc.ranges, threads=a.threads,
+                         finest=fine, finest_wall_s=wall)  # fmt: skip
         doc["prey"][motion] = [r.as_dict() for r in rows]
         lines += [f"## {motion}", "",
                   "| dt (s) | catch rate [95 %] | Δ to 1e-4 [95 %] | same outcome | "

@@ -164,6 +164,8 @@ def catch_row(
     dts: tuple[float, ...] = CATCH_DTS,
     ranges: Ranges | None = None,
     threads: int | None = None,
+    finest: np.ndarray | None = None,
+    finest_wall_s: float = math.nan,
 ) -> list[CatchRow]:
     """Table 5's catch-success row as a batch statistic (paper Section L).
 
@@ -171,12 +173,25 @@ def catch_row(
     with the same seeds, run at every dt; each dt is compared with the finest one by the
     paired difference of catch rates (McNemar) and the fraction of identical outcomes.
     Single jinking paths do not converge in dt, but the rate the paper optimises does.
+
+    `finest` may give the results at min(dts) already computed (RESULT_DTYPE rows of
+    engagements 0..m-1 of this model, seed and ranges, e.g. from a sweep's directory):
+    they are used instead of running them again, with `finest_wall_s` as their cost.
     """
     if m < 1:
         raise ValueError(f"m = {m}: must be >= 1")
     strat = draw_strategies(ranges or Ranges(), seed, 0, m)
     runs = {}
+    if finest is not None:
+        if len(finest) != m or not np.array_equal(finest["index"], strat["index"]):
+            raise ValueError("finest: rows must be engagements 0..m-1, in order")
+        for k in ("N", "altitude", "distance", "azimuth"):
+            if not np.array_equal(finest[k], strat[k]):
+                raise ValueError(f"finest: column {k} is not this seed's strategies")
+        runs[min(dts)] = (finest, finest_wall_s)
     for dt in sorted(dts):
+        if dt in runs:
+            continue
         t0 = time.perf_counter()
         r = run_batch(_with_dt(model, dt), strat, seed, threads=threads)
         runs[dt] = (r, time.perf_counter() - t0)

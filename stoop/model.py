@@ -152,7 +152,7 @@ class Integration:
     # range-adaptive step (docs/model.md §2): dt_far while the birds are at least
     # switch_distance apart, dt from the first step closer than that on; None: fixed dt
     dt_far: float | None = None  # s
-    switch_distance: float = 100.0  # m
+    switch_distance: float = 50.0  # m (from the pilot: 6.4x fewer jinking steps)
 
     def __post_init__(self) -> None:
         _positive("integration.dt", self.dt)
