@@ -99,8 +99,11 @@ CONDITIONS: dict[str, dict[str, Any]] = {
 }
 #: Engagements per reading at scale 1 (the issue's minimum: 2e4 baseline, 5e3 the others).
 SWEEP_N = {True: 20000, False: 5000}
-#: Azimuths per profile block at scale 1: (baseline row, other rows).
-AZIMUTHS = {"base-high": (200, 200), "other": (200, 60)}
+#: Azimuths per profile block at scale 1: (baseline row, other rows). The paper's-optimum
+#: profile gets 200 for every reading; the τ/ξ perturbation blocks of the other readings 30
+#: (enough to place a peak to within a step of the N grid where it is sharp; the scores
+#: say "cannot tell" where it is not).
+AZIMUTHS = {"base-high": (200, 200), "other": (200, 30)}
 SEED = 20180401
 BASE_CONFIG = "baseline-jinking"
 
@@ -428,6 +431,34 @@ class RowResult:
         return s
 
 
+def fit_first(sc: Scenario, n: int) -> Any | None:
+    """The analysis fit of a scenario's engagements 0..n-1 only (None if they are not all
+    there), so a larger sweep can be compared with the others at the same n."""
+    from stoop.analysis.dataset import ScenarioData
+    from stoop.analysis.gam import single_threaded_blas
+    from stoop.analysis.optima import Settings, analyze_scenario
+    from stoop.errors import DataError
+    from stoop.store import open_results
+
+    try:
+        t = open_results(sc.out / sc.partition).read(
+            ["index", "N", "altitude", "distance", "catch", "falcon_speed_at_min", "outcome"]
+        )
+    except DataError:
+        return None
+    idx = t["index"].to_numpy()
+    keep = (idx < n) & (np.asarray(t["outcome"].to_pylist(), dtype=object) != "error")
+    if int((idx < n).sum()) != n:
+        return None
+    X = np.column_stack([t[a].to_numpy()[keep] for a in ("N", "altitude", "distance")])
+    catch = np.asarray(t["catch"].to_numpy(zero_copy_only=False))[keep].astype(bool)
+    speed = t["falcon_speed_at_min"].to_numpy()[keep]
+    ranges = [tuple(sc.ranges.N), tuple(sc.ranges.altitude), tuple(sc.ranges.distance)]
+    data = ScenarioData({"scenario": sc.name}, X, catch, speed, ranges, "config")
+    with single_threaded_blas():
+        return analyze_scenario(data, Settings())
+
+
 def collect(plan: StudyPlan) -> list[RowResult]:
     """Read what the study has finished (fits the sweeps; nothing is run)."""
     from stoop.reproduce import analyze_one, raw_near, scenario_status
@@ -521,8 +552,23 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
     ]
     for r in results:
         lines.append(f"| {r.row.name} | " + " | ".join(_fit_cells(r)) + " |")
-    lines += ["", "Paper (Table 1, jinking): N* 2.8, altitude 1500 m, distance 641 m, "
-              "P ≈ 64 %, intercept speed > 105 m/s.", ""]
+        if r.row.baseline and r.fit is not None and r.fit.n_rows > SWEEP_N[False] * plan.scale:
+            n_other = int(round(SWEEP_N[False] * plan.scale))
+            first = fit_first(plan.scenario(r.row), n_other)
+            if first is not None:
+                sub = RowResult(r.row, None, first, None, None, {}, first.n_rows)
+                lines.append(f"| {r.row.name}, engagements 0..{n_other - 1} only | "
+                             + " | ".join(_fit_cells(sub)[:5]) + " | (as the other rows) |")
+    lines += [
+        "", "Paper (Table 1, jinking): N* 2.8, altitude 1500 m, distance 641 m, "
+        "P ≈ 64 %, intercept speed > 105 m/s.", "",
+        "At the baseline τ = τ₀ = 0.05 s `rate_bounded` and `per_sample` are one rule, bit for "
+        "bit (tests/test_readings.py): the `per_sample` sweeps hold the same engagements as "
+        "the `rate_bounded` ones (for `code`, the first 5 000 of the baseline's 20 000). Where "
+        "their fits differ, the difference is the sample size alone: a measure of how stable "
+        "the GAM optimum is at that n. The two noise rules part only at other τ (the profiles "
+        "below).", "",
+    ]
     warn = [f"- {r.row.name}: {w}" for r in results if r.fit is not None for w in r.fit.warnings]
     if warn:
         lines += ["Fit warnings:", "", *warn, ""]
