@@ -30,8 +30,8 @@ from stoop.analysis.dataset import ScenarioData
 from stoop.analysis.gam import single_threaded_blas
 from stoop.analysis.optima import Settings, analyze_scenario
 from stoop.config import load_scenario
-from stoop.converge import paired_difference, wilson
 from stoop.reproduce import machine
+from stoop.stats import paired_difference, wilson
 from stoop.store import open_results
 from stoop.sweep import Sweep
 

@@ -17,6 +17,7 @@ import numpy as np
 from stoop.kernel import CATCH, REC_COLUMNS, run_batch, trace
 from stoop.model import Integration, Model
 from stoop.sampling import Ranges, draw_strategies, strategies_from_arrays
+from stoop.stats import paired_difference, wilson
 
 MEASURES = {
     "distance predator to prey (m)": "distance",
@@ -111,7 +112,6 @@ def convergence_table(
 
 #: The dt of the catch-success row (each divides the baseline τ = 0.05 s).
 CATCH_DTS = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
-Z95 = 1.959964
 
 
 @dataclass(frozen=True)
@@ -133,28 +133,6 @@ class CatchRow:
     def as_dict(self) -> dict[str, float]:
         """Plain dict (JSON)."""
         return dict(self.__dict__)
-
-
-def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float, float]:
-    """k/n with its Wilson score interval."""
-    p = k / n
-    c = (p + z * z / (2 * n)) / (1 + z * z / n)
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return p, max(0.0, c - h), min(1.0, c + h)
-
-
-def paired_difference(a: np.ndarray, b: np.ndarray, z: float = Z95) -> tuple[float, float, float]:
-    """p_a - p_b of paired Bernoulli outcomes with its Wald interval (McNemar's variance).
-
-    With n10 = #(a and not b), n01 = #(b and not a): Δ = (n10 - n01)/n and
-    Var Δ = (n10 + n01 - (n10 - n01)²/n)/n² (Agresti, Categorical Data Analysis §10.1).
-    """
-    n = a.size
-    n10 = int(np.sum(a & ~b))
-    n01 = int(np.sum(~a & b))
-    d = (n10 - n01) / n
-    se = math.sqrt(max(0.0, n10 + n01 - (n10 - n01) ** 2 / n)) / n
-    return d, d - z * se, d + z * se
 
 
 def catch_row(

@@ -37,6 +37,7 @@ from stoop.config import Scenario, load_scenario
 from stoop.kernel import kernel_hash, run_batch
 from stoop.preystats import prey_statistics
 from stoop.sampling import strategies_from_arrays
+from stoop.stats import wilson
 from stoop.store import write_json_atomic
 
 
@@ -405,8 +406,6 @@ class RowResult:
         if low is None:
             s["tau_small"] = UNSURE
         else:
-            from stoop.reproduce import wilson
-
             i = int(np.argmax(low.rate))
             _, lo, hi = wilson(low.catches[i], low.n[i])
             s["tau_small"] = YES if low.rate[i] >= 0.9 else (NO if hi < 0.9 else UNSURE)
@@ -483,8 +482,6 @@ def _pct(x: float | None) -> str:
 
 
 def _fit_cells(r: RowResult) -> list[str]:
-    from stoop.reproduce import wilson
-
     if r.fit is None:
         return [f"not fitted: {r.fit_error}", "", "", "", "", ""]
     o = r.fit.optimum

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from stoop.config import scenario_from_dict
-from stoop.converge import paired_difference
 from stoop.errors import ConfigError
 from stoop.kernel import REC_COLUMNS, run_batch, trace
 from stoop.model import Guidance, Integration, Model, PreyMotion
 from stoop.sampling import Ranges, draw_strategies
+from stoop.stats import paired_difference
 
 COL = {c: i for i, c in enumerate(REC_COLUMNS)}
 

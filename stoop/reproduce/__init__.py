@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from stoop.paper import paper_range
 from stoop.reproduce.data import ScenarioStatus, analyze_one, raw_near, scenario_status
-from stoop.reproduce.markdown import Context, machine, range_difference, wilson
+from stoop.reproduce.markdown import Context, machine, range_difference
 from stoop.reproduce.mechanisms import PAPER_MECH
 from stoop.reproduce.plan import (
     BASELINES,
@@ -41,6 +41,7 @@ from stoop.reproduce.plan import (
 )  # fmt: skip
 from stoop.reproduce.report import write_report
 from stoop.reproduce.run import RunProgress, run_round_robin, run_studies
+from stoop.stats import wilson
 
 __all__ = [
     "BASELINES", "FIG6", "MAX_CHUNK", "MECHANISMS", "PAPER_MECH", "SECONDARY_FRACTION",

@@ -16,6 +16,7 @@ from stoop.analysis.optima import edge_side
 from stoop.config import Scenario
 from stoop.paper import difference_text, paper_range
 from stoop.reproduce.data import ScenarioStatus, raw_near
+from stoop.stats import wilson
 
 
 def num(x: float | None, spec: str = ".3f") -> str:
@@ -70,16 +71,6 @@ class Context:
     settings: Any = None
     convergence_dts: tuple[float, ...] = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
     convergence_catch_n: int = 0
-
-
-def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float, float]:
-    """Fraction k/n with its Wilson 95 % score interval."""
-    if n == 0:
-        return math.nan, math.nan, math.nan
-    p = k / n
-    c = (p + z * z / (2 * n)) / (1 + z * z / n)
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return p, max(0.0, c - h), min(1.0, c + h)
 
 
 def status_table(statuses: Sequence[ScenarioStatus], lines: list[str]) -> None:

@@ -50,7 +50,7 @@ def test_paired_difference_matches_mcnemar_by_hand() -> None:
     """n = 10, n10 = 3, n01 = 1: Δ = 0.2, Var = (4 - 0.4)/100, half-width 1.96·0.18974."""
     import numpy as np
 
-    from stoop.converge import paired_difference
+    from stoop.stats import paired_difference
 
     a = np.array([1, 1, 1, 0, 1, 0, 0, 1, 0, 0], bool)
     b = np.array([0, 0, 0, 1, 1, 0, 0, 1, 0, 0], bool)
