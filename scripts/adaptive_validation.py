@@ -26,51 +26,26 @@ from pathlib import Path
 
 import numpy as np
 
-from stoop.analysis.dataset import ScenarioData
+from stoop.analysis.dataset import data_from_results
 from stoop.analysis.gam import single_threaded_blas
 from stoop.analysis.optima import Settings, analyze_scenario
+from stoop.codes import CATCH
 from stoop.config import load_scenario
 from stoop.reproduce import machine
 from stoop.stats import paired_difference, wilson
-from stoop.store import open_results
+from stoop.store import prefix_rows
 from stoop.sweep import Sweep
 
 ROOT = Path(__file__).resolve().parent.parent
-COLUMNS = ["index", "N", "altitude", "distance", "outcome", "catch", "falcon_speed_at_min",
-           "n_steps"]  # fmt: skip
 PHYSICS = ("prey", "guidance", "flight", "termination", "start", "model", "atmosphere",
            "species", "sampling")  # fmt: skip
 
 
-def read_rows(root: Path, n: int) -> tuple[dict[str, np.ndarray], dict, float]:
-    """Rows with index < n of the one scenario under `root`, sorted; its config; compute s."""
-    res = open_results(root)
-    if len(res.scenarios) != 1:
-        raise SystemExit(f"{root}: expected one scenario directory, found {len(res.scenarios)}")
-    sd = res.scenarios[0]
-    t = res.read(COLUMNS)
-    idx = t["index"].to_numpy()
-    keep = idx < n
-    order = np.argsort(idx[keep])
-    rows = {c: np.asarray(t[c].to_numpy(zero_copy_only=False))[keep][order] for c in COLUMNS}
-    if not np.array_equal(rows["index"], np.arange(n)):
-        raise SystemExit(f"{root}: indices 0..{n - 1} are not all there "
-                         f"({int(keep.sum())} of {n}); finish that sweep first")  # fmt: skip
-    wall = 0.0
-    for p in sd.provenance():  # compute of the rows < n, pro rata within a chunk
-        start, stop = int(p["index_start"]), int(p["index_stop"])
-        wall += float(p.get("wall_s", 0.0)) * min(1.0, max(0.0, (n - start) / (stop - start)))
-    return rows, sd.identity["config"], wall
-
-
-def fit(rows: dict[str, np.ndarray], sel: np.ndarray, ranges, settings: Settings) -> dict:
+def fit(rows: np.ndarray, sel: np.ndarray, ranges, settings: Settings) -> dict:
     """The GAM optimum and the Fig 5 curve (max over N per speed band) of rows[sel]."""
-    X = np.column_stack([rows["N"][sel], rows["altitude"][sel], rows["distance"][sel]])
-    ok = rows["outcome"][sel] != 3  # 'error' rows are not attack outcomes
-    data = ScenarioData({"scenario": "validation"}, X[ok], rows["catch"][sel][ok],
-                        rows["falcon_speed_at_min"][sel][ok], ranges, "config")  # fmt: skip
     with single_threaded_blas():
-        r = analyze_scenario(data, settings)
+        r = analyze_scenario(data_from_results(rows[sel], ranges, {"scenario": "validation"}),
+                             settings)  # fmt: skip
     o = r.optimum
     curve = {}
     if r.fig5 is not None:
@@ -98,7 +73,8 @@ def main() -> None:
     t0 = time.perf_counter()
 
     fixed_root = a.fixed / f"scenario={a.fixed_name}"
-    fixed, fixed_cfg, fixed_wall = read_rows(fixed_root, a.n)
+    fixed, fixed_ident, fixed_wall = prefix_rows(fixed_root, a.n)
+    fixed_cfg = fixed_ident["config"]
     name = f"adaptive-{a.prey}-{a.dt_far:g}-{a.switch_distance:g}"
     sc = load_scenario(ROOT / "configs" / f"baseline-{a.prey}.toml", {
         "name": name, "n": a.n, "chunk": min(1000, a.n), "out": str(a.out), "seed":
@@ -112,9 +88,9 @@ def main() -> None:
     sw = Sweep(sc, threads=a.threads)
     for _ in sw.run():
         pass
-    adapt, _, adapt_wall = read_rows(a.out / f"scenario={name}", a.n)
+    adapt, _, adapt_wall = prefix_rows(a.out / f"scenario={name}", a.n)
 
-    ca, cf = adapt["catch"].astype(bool), fixed["catch"].astype(bool)
+    ca, cf = adapt["outcome"] == CATCH, fixed["outcome"] == CATCH
     d, dlo, dhi = paired_difference(ca, cf)
     doc: dict = {
         "prey": a.prey, "n": a.n, "dt_far": a.dt_far, "switch_distance": a.switch_distance,

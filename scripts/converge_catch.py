@@ -17,41 +17,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from stoop.codes import OUTCOME_CODES
 from stoop.config import load_scenario
 from stoop.converge import CATCH_DTS, catch_row
 from stoop.kernel import kernel_hash
 from stoop.reproduce import machine
-from stoop.schema import RESULT_DTYPE
-from stoop.store import open_results
+from stoop.store import prefix_rows
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = "1e-1 63.2, 1e-2 1.2, 1e-3 0.22, 1e-4 0.13, 1e-5 0.14 (|rate(dt) − rate(dt/10)|, %)"
-
-
-def fine_rows(root: Path, m: int) -> tuple[np.ndarray, float]:
-    """RESULT_DTYPE rows 0..m-1 of a sweep directory, and their compute (footers, pro rata)."""
-    res = open_results(root)
-    t = res.read()
-    idx = t["index"].to_numpy()
-    keep = np.flatnonzero(idx < m)
-    keep = keep[np.argsort(idx[keep])]
-    if len(keep) != m:
-        raise SystemExit(f"{root}: only {len(keep)} of engagements 0..{m - 1} are there")
-    out = np.empty(m, RESULT_DTYPE)
-    for name in RESULT_DTYPE.names:
-        col = t[name]
-        if name == "outcome":
-            col = [OUTCOME_CODES[x] for x in col.to_pylist()]
-        out[name] = np.asarray(col if name == "outcome" else col.to_numpy(zero_copy_only=False)
-                               )[keep]  # fmt: skip
-    wall = 0.0
-    for p in res.scenarios[0].provenance():
-        a, b = int(p["index_start"]), int(p["index_stop"])
-        wall += float(p.get("wall_s", 0.0)) * min(1.0, max(0.0, (m - a) / (b - a)))
-    return out, wall
 
 
 def main() -> None:
@@ -88,7 +61,7 @@ def main() -> None:
         sc = load_scenario(ROOT / "configs" / f"baseline-{motion}.toml", {"seed": a.seed})
         fine, wall = (None, float("nan"))
         if a.fine is not None:
-            fine, wall = fine_rows(a.fine / f"scenario=baseline-{motion}", a.m)
+            fine, _, wall = prefix_rows(a.fine / f"scenario=baseline-{motion}", a.m)
         rows = catch_row(sc.model, a.m, a.seed, ranges=sc.ranges, threads=a.threads,
                          finest=fine, finest_wall_s=wall)  # fmt: skip
         doc["prey"][motion] = [r.as_dict() for r in rows]

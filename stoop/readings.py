@@ -261,14 +261,18 @@ def _load_json(path: Path) -> Any | None:
 
 
 def load_profile(plan: StudyPlan, row: Row, block: str) -> Profile | None:
-    """A finished block of the current kernel and config, else None."""
-    doc = _load_json(plan.profile_path(row, block))
+    """A finished block of the current (or a proven-equivalent) kernel and config, else None."""
+    cond = block.rsplit("-", 1)[0]
+    return _load_checked(plan.profile_path(row, block),
+                         scenario_with(plan.scenario(row), CONDITIONS[cond]))  # fmt: skip
+
+
+def _load_checked(path: Path, sc: Scenario) -> Profile | None:
+    doc = _load_json(path)
     if doc is None:
         return None
     p = Profile(**doc)
-    cond = block.rsplit("-", 1)[0]
-    want = scenario_with(plan.scenario(row), CONDITIONS[cond]).config_hash()
-    if not equivalent(p.kernel_hash, kernel_hash()) or p.config_hash != want:
+    if not equivalent(p.kernel_hash, kernel_hash()) or p.config_hash != sc.config_hash():
         return None
     return p
 
@@ -314,14 +318,8 @@ def run_study(plan: StudyPlan, should_stop: Callable[[], bool] | None = None
 
 
 def load_probe(plan: StudyPlan, probe: Row) -> Profile | None:
-    """A finished probe profile of the current kernel and config, else None."""
-    doc = _load_json(plan.profile_path(probe, "base-high"))
-    if doc is None:
-        return None
-    p = Profile(**doc)
-    if not equivalent(p.kernel_hash, kernel_hash()):
-        return None
-    return p if p.config_hash == plan.probe_scenario(probe).config_hash() else None
+    """A finished probe profile of the current (or an equivalent) kernel and config, else None."""
+    return _load_checked(plan.profile_path(probe, "base-high"), plan.probe_scenario(probe))
 
 
 def _profiles(plan: StudyPlan, block: str, stop: Callable[[], bool]) -> Iterable[Progress]:
@@ -433,29 +431,20 @@ class RowResult:
 def fit_first(sc: Scenario, n: int) -> Any | None:
     """The analysis fit of a scenario's engagements 0..n-1 only (None if they are not all
     there), so a larger sweep can be compared with the others at the same n."""
-    from stoop.analysis.dataset import ScenarioData
+    from stoop.analysis.dataset import data_from_results
     from stoop.analysis.gam import single_threaded_blas
     from stoop.analysis.optima import Settings, analyze_scenario
     from stoop.errors import DataError
-    from stoop.store import open_results
+    from stoop.store import prefix_rows
 
     try:
-        t = open_results(sc.out / sc.partition).read(
-            ["index", "N", "altitude", "distance", "catch", "falcon_speed_at_min", "outcome"]
-        )
+        rows, _, _ = prefix_rows(sc.out / sc.partition, n)
     except DataError:
         return None
-    idx = t["index"].to_numpy()
-    keep = (idx < n) & (np.asarray(t["outcome"].to_pylist(), dtype=object) != "error")
-    if int((idx < n).sum()) != n:
-        return None
-    X = np.column_stack([t[a].to_numpy()[keep] for a in ("N", "altitude", "distance")])
-    catch = np.asarray(t["catch"].to_numpy(zero_copy_only=False))[keep].astype(bool)
-    speed = t["falcon_speed_at_min"].to_numpy()[keep]
     ranges = [tuple(sc.ranges.N), tuple(sc.ranges.altitude), tuple(sc.ranges.distance)]
-    data = ScenarioData({"scenario": sc.name}, X, catch, speed, ranges, "config")
     with single_threaded_blas():
-        return analyze_scenario(data, Settings())
+        return analyze_scenario(data_from_results(rows, ranges, {"scenario": sc.name}),
+                                Settings())  # fmt: skip
 
 
 def collect(plan: StudyPlan) -> list[RowResult]:

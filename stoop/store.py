@@ -699,3 +699,44 @@ __all__ = [
     "file_columns", "find_scenarios", "kernel_status", "n_chunks", "open_results", "read_file",
     "results_to_table", "schema",
 ]  # fmt: skip
+
+
+def prefix_rows(root: str | os.PathLike, n: int) -> tuple[Any, dict[str, Any], float]:
+    """Engagements 0..n-1 of the one scenario directory under `root`, in index order.
+
+    Returns (RESULT_DTYPE rows with outcome codes, the scenario's identity, the compute
+    seconds behind those rows: chunk footers' wall_s, pro rata within a chunk). For pairing
+    a finished sweep with another run of the same strategies and seeds.
+
+    Raises
+    ------
+    DataError
+        If `root` holds not exactly one scenario, or not every index below n.
+    """
+    import numpy as np
+
+    from stoop.codes import OUTCOME_CODES
+    from stoop.schema import RESULT_DTYPE
+
+    res = open_results(root)
+    if len(res.scenarios) != 1:
+        raise DataError(f"{root}: {len(res.scenarios)} scenario directories; expected one")
+    sd = res.scenarios[0]
+    t = res.read()
+    idx = t["index"].to_numpy()
+    keep = np.flatnonzero(idx < n)
+    keep = keep[np.argsort(idx[keep])]
+    if not np.array_equal(idx[keep], np.arange(n)):
+        raise DataError(f"{root}: only {len(keep)} of engagements 0..{n - 1} are there")
+    out = np.empty(n, RESULT_DTYPE)
+    for name in RESULT_DTYPE.names:
+        if name == "outcome":
+            col = np.array([OUTCOME_CODES[x] for x in t[name].to_pylist()], np.int8)
+        else:
+            col = np.asarray(t[name].to_numpy(zero_copy_only=False))
+        out[name] = col[keep]
+    wall = 0.0
+    for p in sd.provenance():
+        a, b = int(p["index_start"]), int(p["index_stop"])
+        wall += float(p.get("wall_s", 0.0)) * min(1.0, max(0.0, (n - a) / (b - a)))
+    return out, sd.identity, wall

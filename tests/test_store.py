@@ -216,3 +216,22 @@ def test_directory_of_the_old_baseline_is_refused_naming_the_reading(store):
     assert "guidance.vision_noise: 'per_sample' (before the key existed) -> 'rate_bounded'" in text
     assert "xi_time" not in text  # same value as before: not a change
     assert "--fresh" in text
+
+
+def test_prefix_rows_are_the_kernel_rows_of_the_first_n_engagements(tmp_path):
+    """stoop.store.prefix_rows: rows 0..n-1 across chunks, outcome codes, refused past n."""
+    from stoop.kernel import run_batch
+    from stoop.sampling import draw_strategies
+    from stoop.store import prefix_rows
+    from stoop.sweep import Sweep
+
+    sc = scenario_from_dict({"name": "p", "n": 30, "seed": 5, "chunk": 10, "out": str(tmp_path),
+                             "integration": {"t_max": 0.5}})  # fmt: skip
+    for _ in Sweep(sc).run():
+        pass
+    rows, ident, wall = prefix_rows(tmp_path / "scenario=p", 25)
+    want = run_batch(sc.model, draw_strategies(sc.ranges, sc.seed, 0, 25), sc.seed)
+    assert rows.tobytes() == want.tobytes()
+    assert ident["name"] == "p" and wall > 0.0
+    with pytest.raises(DataError, match="only 30 of engagements 0..30"):
+        prefix_rows(tmp_path / "scenario=p", 31)

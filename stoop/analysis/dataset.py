@@ -236,3 +236,19 @@ def bin_rows(data: ScenarioData, bins: int) -> Cells:
     width = (hi - lo) / bins
     centres = [lo[i] + width[i] * (np.arange(bins) + 0.5) for i in range(3)]
     return Cells(centres, k, m, speed_mean, k_speed, ss, data.n_rows)
+
+
+def data_from_results(
+    rows: np.ndarray, ranges: Sequence[tuple[float, float]], labels: dict[str, str]
+) -> ScenarioData:
+    """ScenarioData of in-memory RESULT_DTYPE rows (e.g. a resample or an index prefix).
+
+    Rows with outcome ``error`` are dropped, as `load_scenario` drops them.
+    """
+    from stoop.codes import CATCH, ERROR
+
+    ok = rows["outcome"] != ERROR
+    X = np.column_stack([rows[a][ok] for a in AXES]).astype(float)
+    return ScenarioData(labels, X, rows["outcome"][ok] == CATCH,
+                        rows["falcon_speed_at_min"][ok].astype(float), list(ranges),
+                        "config", int((~ok).sum()))  # fmt: skip
