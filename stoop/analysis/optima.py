@@ -7,12 +7,13 @@ continuously inside the sampling box.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.optimize as sopt
 from scipy.special import expit
 
+from stoop.analysis.axes import AxisScales, check_scale
 from stoop.analysis.dataset import AXES, Cells, ScenarioData, bin_rows
 from stoop.analysis.gam import (
     GridDesign,
@@ -43,7 +44,9 @@ class Settings:
     bins: cells per axis of the pooling grid; n_splines: B-splines per axis of the te
     smooth; n_grid: prediction points per axis; speed_band: Fig 5 band width (m/s);
     fig4_N: the N values of the Fig 4 panels; near: half-width, as a fraction of each axis
-    range, of the box around the optimum whose catches give the raw intercept speed.
+    range (in model coordinates), of the box around the optimum whose catches give the raw
+    intercept speed; N_scale: the analysis option axes.N.scale, "log" (bin and smooth in
+    log N, the default) or "linear" (the paper's choice), stoop.analysis.axes.
     """
 
     bins: int = 40
@@ -53,6 +56,10 @@ class Settings:
     fig4_N: tuple[float, ...] = (1.0, 2.8, 5.6, 15.0)
     near: float = 0.05
     level: float = 0.95
+    N_scale: str = "log"
+
+    def __post_init__(self) -> None:
+        check_scale(self.N_scale)
 
 
 @dataclass
@@ -155,6 +162,13 @@ def _curve(basis, fit, P, axes, keep_axis) -> dict:
     return {"x": axes[keep_axis], "p": p, "p_lo": lo, "p_hi": hi, "at": pts}
 
 
+def _in_N(curve: dict, scales: AxisScales, on_x: bool) -> dict:
+    """A Fig 6 curve from model coordinates back to N (its x when it is the N curve)."""
+    at = scales.inverse(curve["at"])
+    x = scales.inverse_N(curve["x"]) if on_x else curve["x"]
+    return {**curve, "x": x, "at": at}
+
+
 def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float) -> dict:
     """Max catch probability per (N, intercept-speed band), and both optimum lines."""
     v0 = np.floor(np.nanmin(V) / band) * band
@@ -251,30 +265,36 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"scenario {name}: only {min(data.n_catch, data.n_rows - data.n_catch)}"
             f" rows of the rarer outcome (< {FEW_CATCHES}); the optimum is unreliable"
         )
-    cells = bin_rows(data, settings.bins)
-    basis = TensorBasis(data.ranges, settings.n_splines)
+    scales = AxisScales(settings.N_scale)
+    scales.check_ranges(data.ranges, name)
+    # Fit in model coordinates (log N by default); report in N (stoop.analysis.axes).
+    mdata = replace(data, X=scales.forward(data.X), ranges=scales.forward_ranges(data.ranges))
+    cells = bin_rows(mdata, settings.bins)
+    basis = TensorBasis(mdata.ranges, settings.n_splines)
     fit, trace = _fit_catch(cells, basis)
     if not fit.converged:
         warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
-    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in data.ranges]
+    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in mdata.ranges]
+    axes_real = [scales.inverse_N(axes[0]), axes[1], axes[2]]
     eta = basis.grid_eta(fit.beta, axes)
     P = expit(eta)
     i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
     x0 = np.array([axes[0][i], axes[1][j], axes[2][k]])
-    x = _refine(basis, fit.beta, x0, data.ranges)
+    x = _refine(basis, fit.beta, x0, mdata.ranges)
     Xopt = basis.matrix(x[None, :])
     p, plo, phi = (
         float(v[0]) for v in predict_interval(Xopt, fit, logit=True, level=settings.level)
     )
-    opt = Optimum(float(x[0]), float(x[1]), float(x[2]), p, plo, phi)
-    warnings.extend(edge_warnings(name, x, data.ranges))
+    x_real = scales.inverse(x)
+    opt = Optimum(float(x_real[0]), float(x_real[1]), float(x_real[2]), p, plo, phi)
+    warnings.extend(edge_warnings(name, x_real, data.ranges))
 
     speed_fit = None
     fig5 = None
     if data.speed is not None:
         sfit = _fit_speed(cells, basis)
-        span = np.array([hi - lo for lo, hi in data.ranges])
-        near = np.all(np.abs(data.X - x) <= settings.near * span, axis=1) & data.catch
+        span = np.array([hi - lo for lo, hi in mdata.ranges])
+        near = np.all(np.abs(mdata.X - x) <= settings.near * span, axis=1) & data.catch
         near &= np.isfinite(data.speed)
         opt.near_speed_n = int(near.sum())
         if opt.near_speed_n:
@@ -285,7 +305,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             v, vlo, vhi = (float(a[0]) for a in predict_interval(Xopt, sfit, logit=False))
             opt.intercept_speed, opt.intercept_speed_lo, opt.intercept_speed_hi = v, vlo, vhi
             V = basis.grid_eta(sfit.beta, axes)
-            fig5 = _fig5(P, V, axes, settings.speed_band)
+            fig5 = _fig5(P, V, axes_real, settings.speed_band)
             speed_fit = {
                 "lam": sfit.lam.tolist(),
                 "edf": sfit.edf,
@@ -303,11 +323,15 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
                 f"N range {data.ranges[0]}; skipped"
             )
             continue
-        e = basis.grid_eta(fit.beta, [np.array([Nv]), axes[1], axes[2]])[0]
+        uN = np.clip(scales.forward_N(Nv), *mdata.ranges[0])  # within the slack of the box
+        e = basis.grid_eta(fit.beta, [np.array([uN]), axes[1], axes[2]])[0]
         a, b = np.unravel_index(np.argmax(e), e.shape)
         local = (float(axes[1][a]), float(axes[2][b]), float(expit(e[a, b])))
         fig4.append({"N": Nv, "p": expit(e), "local_optimum": local})
-    fig6 = {"N": _curve(basis, fit, P, axes, 0), "altitude": _curve(basis, fit, P, axes, 1)}
+    fig6 = {
+        "N": _in_N(_curve(basis, fit, P, axes, 0), scales, on_x=True),
+        "altitude": _in_N(_curve(basis, fit, P, axes, 1), scales, on_x=False),
+    }
     prey = baseline_prey(data.labels)
     fit_info = {
         "family": "binomial",
@@ -323,6 +347,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         "n_lambda_evaluations": len(trace),
         "ranges": [list(r) for r in data.ranges],
         "ranges_source": data.ranges_source,
+        "N_scale": scales.N,
     }
     return ScenarioResult(
         labels=data.labels,
@@ -331,7 +356,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         optimum=opt,
         fit=fit_info,
         speed_fit=speed_fit,
-        grid=dict(zip(AXES, axes, strict=True)),
+        grid=dict(zip(AXES, axes_real, strict=True)),
         fig4=fig4,
         fig5=fig5,
         fig6=fig6,

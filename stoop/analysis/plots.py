@@ -23,6 +23,12 @@ def _slug(labels: dict[str, str]) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", s)
 
 
+def _N_axis(r: ScenarioResult, set_scale) -> None:
+    """Draw N on the scale it was fitted on (values stay N itself)."""
+    if r.fit.get("N_scale") == "log":
+        set_scale("log")
+
+
 def fig4(r: ScenarioResult, path: Path) -> None:
     """Catch probability over distance × altitude at each Fig 4 N, optima marked."""
     n = max(len(r.fig4), 1)
@@ -75,6 +81,7 @@ def fig5(r: ScenarioResult, path: Path) -> None:
     ax.plot(*f["optimum"][::-1], "*", color="gold", mec="k", ms=15, label="global optimum")
     ax.set_xlabel("falcon speed at intercept (m/s)")
     ax.set_ylabel("navigation constant N")
+    _N_axis(r, ax.set_yscale)
     ax.legend(fontsize=7, loc="upper right")
     ax.set_title(f"Fig 5 · {label_text(r.labels)}", fontsize=10)
     fig.savefig(path, dpi=120)
@@ -98,6 +105,8 @@ def fig6(r: ScenarioResult, path: Path) -> None:
         ax.set_ylabel("max P(catch) over the other axes")
         ax.set_ylim(bottom=0)
         ax.legend(fontsize=7)
+        if key == "N":
+            _N_axis(r, ax.set_xscale)
     fig.suptitle(f"Fig 6 · {label_text(r.labels)}", fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)

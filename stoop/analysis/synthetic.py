@@ -67,10 +67,46 @@ class Surface:
         return 22.0 + 70.0 * (1.0 - np.exp(-np.clip(h, 0.0, None) / 700.0)) - 0.4 * N
 
 
+@dataclass(frozen=True)
+class CliffSurface:
+    """A jinking-like surface: a cliff at ``N_cliff`` and a narrow peak just above it.
+
+    Below the cliff P is ``p_low``; above it ``logit p = logit p_max − u² − v² − w²`` with
+    u the deviation from ``N0`` in log N. Every engagement above ``N ≈ 4`` is a poor one,
+    as on the real jinking sweeps. The maximum is at ``(N0, h0, d0)`` (``N0 > N_cliff``).
+    """
+
+    N_cliff: float = 1.15
+    N0: float = 1.4
+    h0: float = 900.0
+    d0: float = 400.0
+    p_max: float = 0.9
+    p_low: float = 0.6
+    sN: float = 0.2  # in log N
+    sh: float = 900.0
+    sd: float = 500.0
+
+    @property
+    def optimum(self) -> tuple[float, float, float]:
+        return (self.N0, self.h0, self.d0)
+
+    def probability(self, N: np.ndarray, h: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """True catch probability at strategies (N, h, d)."""
+        u = (np.log(N) - np.log(self.N0)) / self.sN
+        v = (np.asarray(h) - self.h0) / self.sh
+        w = (np.asarray(d) - self.d0) / self.sd
+        high = 1.0 / (1.0 + np.exp(u * u + v * v + w * w - np.log(self.p_max / (1 - self.p_max))))
+        return np.where(np.asarray(N) < self.N_cliff, self.p_low, high)
+
+    def intercept_speed(self, N: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """As `Surface.intercept_speed`."""
+        return 22.0 + 70.0 * (1.0 - np.exp(-np.clip(h, 0.0, None) / 700.0)) - 0.4 * N
+
+
 def synthetic_columns(
     n_rows: int,
     seed: int,
-    surface: Surface = Surface(),
+    surface: Surface | CliffSurface = Surface(),
     ranges: Mapping | None = None,
     start: int = 0,
 ) -> dict[str, np.ndarray]:
@@ -134,7 +170,7 @@ def write_synthetic(
     n_rows: int,
     seed: int = 0,
     labels: Mapping[str, str] | None = None,
-    surface: Surface = Surface(),
+    surface: Surface | CliffSurface = Surface(),
     chunk_rows: int = 250_000,
     metadata: bool = True,
     ranges: Mapping | None = None,

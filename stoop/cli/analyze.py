@@ -27,6 +27,13 @@ PlotOpt = Annotated[
     ),
 ]
 BinsOpt = Annotated[int, typer.Option("--bins", min=4, max=60, help="Pooling cells per axis.")]
+NScaleOpt = Annotated[
+    str,
+    typer.Option(
+        "--N-scale",
+        help="axes.N.scale: bin and smooth N on a log scale (default) or linear (the paper's).",
+    ),
+]
 SplinesOpt = Annotated[
     int, typer.Option("--splines", min=4, max=12, help="B-splines per axis of the te smooth.")
 ]
@@ -42,13 +49,14 @@ def analyze(
     plot: PlotOpt = None,
     bins: BinsOpt = 40,
     splines: SplinesOpt = 8,
+    n_scale: NScaleOpt = "log",
 ) -> None:
     """Fit binned logit te-GAMs per scenario; print optima, Fig 5 conditional optima, Fig 6."""
     from stoop.analysis import Settings, analyze_path  # heavy imports only when used
     from stoop.analysis.report import render, run_document
 
     keys = [k.strip() for k in by.split(",") if k.strip()] if by else None
-    run = analyze_path(results, keys, Settings(bins=bins, n_splines=splines))
+    run = analyze_path(results, keys, Settings(bins=bins, n_splines=splines, N_scale=n_scale))
     for n in run.notes:
         console_err.print(f"note: {n}", highlight=False)
     for w in run.warnings + [w for r in run.scenarios for w in r.warnings]:

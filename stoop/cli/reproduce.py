@@ -47,6 +47,9 @@ SetOpt = Annotated[
 ]
 BinsOpt = Annotated[int | None, typer.Option(hidden=True, help="Analysis bins per axis.")]
 SplinesOpt = Annotated[int | None, typer.Option(hidden=True, help="B-splines per axis.")]
+NScaleOpt = Annotated[
+    str, typer.Option("--N-scale", help="Analysis axes.N.scale: log (default) or linear.")
+]
 DtsOpt = Annotated[
     str | None, typer.Option(hidden=True, help="Convergence dts, comma-separated.")
 ]
@@ -88,6 +91,7 @@ def reproduce(
     bins: BinsOpt = None,
     splines: SplinesOpt = None,
     dts: DtsOpt = None,
+    n_scale: NScaleOpt = "log",
     readings: ReadingsOpt = False,
     readings_scale: ReadingsScaleOpt = 1.0,
 ) -> None:
@@ -102,9 +106,9 @@ def reproduce(
     studies = rp.parse_only(only)
     rp.check_scale(scale)
     ov = _overrides(set_)
-    settings = Settings()
-    if bins is not None or splines is not None:
-        settings = Settings(bins=bins or settings.bins, n_splines=splines or settings.n_splines)
+    default = Settings()
+    settings = Settings(bins=bins or default.bins, n_splines=splines or default.n_splines,
+                        N_scale=n_scale)  # fmt: skip
     conv_dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
     if dts:
         try:

@@ -151,3 +151,13 @@ def test_running_sweep_warns_but_analyses(tmp_path, monkeypatch, capsys):
     assert code == 0
     assert "sweep may still be running" in " ".join(err.split())
     assert json.loads(out)["scenarios"][0]["n_rows"] == 20_000
+
+
+def test_N_scale_flag(small, monkeypatch, capsys):
+    code, out, err = _cli(monkeypatch, capsys, small, "--json", "--N-scale", "linear", *FAST)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["settings"]["N_scale"] == "linear"
+    assert {s["fit"]["N_scale"] for s in doc["scenarios"]} == {"linear"}
+    code, out, err = _cli(monkeypatch, capsys, small, "--N-scale", "sqrt", *FAST)
+    assert code == 2 and "axes.N.scale = 'sqrt': one of log, linear" in err
