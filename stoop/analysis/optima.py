@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.optimize as sopt
 from scipy.special import expit
+from scipy.stats import binom
 
 from stoop.analysis.axes import AxisScales, check_scale
 from stoop.analysis.dataset import AXES, Cells, ScenarioData, bin_rows
@@ -24,6 +25,7 @@ from stoop.analysis.gam import (
     predict_interval,
     select_lambda,
 )
+from stoop.analysis.support import Support, covered_box, neighbourhood
 from stoop.errors import DataError
 
 #: Paper Table 1 (Mills et al. 2018), by prey motion.
@@ -75,6 +77,7 @@ class Optimum:
     intercept_speed_hi: float | None = None
     near_speed_mean: float | None = None
     near_speed_n: int = 0
+    support: Support | None = None  # raw catch rate around it (stoop.analysis.support)
 
 
 @dataclass
@@ -169,21 +172,36 @@ def _in_N(curve: dict, scales: AxisScales, on_x: bool) -> dict:
     return {**curve, "x": x, "at": at}
 
 
-def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float) -> dict:
-    """Max catch probability per (N, intercept-speed band), and both optimum lines."""
-    v0 = np.floor(np.nanmin(V) / band) * band
-    nb = int(np.floor((np.nanmax(V) - v0) / band)) + 1
-    b = np.clip(np.floor((V - v0) / band).astype(int), 0, nb - 1)
+def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float, observed: tuple[float, float]
+          ) -> dict:  # fmt: skip
+    """Max catch probability per (N, intercept-speed band), and both optimum lines.
+
+    Only grid points whose fitted speed lies within the ``observed`` catch speeds count:
+    the speed model extrapolates where there are no catches (bands at −17.5 m/s otherwise).
+    ``best_at`` is each band's best grid point (model coordinates; NaN for an empty band).
+    """
+    vmin, vmax = observed
+    v = V
+    inside = np.isfinite(v) & (v >= vmin) & (v <= vmax)
+    v0 = np.floor(vmin / band) * band
+    nb = int(np.floor((vmax - v0) / band)) + 1
+    b = np.clip(np.floor((np.where(inside, V, vmin) - v0) / band).astype(int), 0, nb - 1)
     nN = P.shape[0]
     M = np.full((nN, nb), -np.inf)
     rows = np.broadcast_to(np.arange(nN)[:, None, None], P.shape)
-    np.maximum.at(M, (rows.ravel(), b.ravel()), P.ravel())
+    np.maximum.at(M, (rows[inside], b[inside]), P[inside])
     M[~np.isfinite(M)] = np.nan
     centers = v0 + band * (np.arange(nb) + 0.5)
     has_b = ~np.all(np.isnan(M), axis=0)
     best_N = np.full(nb, np.nan)
     best_N[has_b] = axes[0][np.nanargmax(M[:, has_b], axis=0)]
-    best_speed = centers[np.nanargmax(np.where(np.isnan(M), -1, M), axis=1)]
+    has_N = ~np.all(np.isnan(M), axis=1)
+    best_speed = np.full(nN, np.nan)
+    best_speed[has_N] = centers[np.nanargmax(M[has_N], axis=1)]
+    best_at = np.full((nb, 3), np.nan)
+    for jb in np.flatnonzero(has_b):
+        ijk = np.unravel_index(np.argmax(np.where(inside & (b == jb), P, -np.inf)), P.shape)
+        best_at[jb] = [axes[d][ijk[d]] for d in range(3)]
     i, jb = np.unravel_index(np.nanargmax(np.where(np.isnan(M), -1, M)), M.shape)
     return {
         "N": axes[0],
@@ -192,7 +210,36 @@ def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float) -> dict:
         "best_N_by_speed": best_N,
         "best_speed_by_N": best_speed,
         "optimum": (float(axes[0][i]), float(centers[jb])),
+        "best_at": best_at,
+        "observed_speed": (float(vmin), float(vmax)),
     }
+
+
+def _unsupported_warning(name: str, what: str, flags: list[bool], level: float) -> list[str]:
+    """One warning when more conditional optima lack support than chance explains.
+
+    Each check is at ``level``, so about (1 − level) of supported points fail it by chance;
+    warn only past the 99.9th percentile of that binomial count (per-point flags are in
+    the JSON either way).
+    """
+    n, bad = len(flags), sum(not f for f in flags)
+    if n == 0 or bad <= binom.ppf(0.999, n, 1.0 - level):
+        return []
+    return [f"scenario {name}: {bad} of {n} {what} are not carried by the raw catch rate "
+            "around them (Wilson interval excludes the fitted P): the fit is not supported "
+            "by the data there"]  # fmt: skip
+
+
+def _coverage_warnings(name: str, box_real: np.ndarray, ranges) -> list[str]:
+    """Say where the rows reach less of an axis than its sampling range (searched there)."""
+    out = []
+    for axis, (a, b), (lo, hi) in zip(AXES, box_real, ranges, strict=True):
+        if hi > lo and (a - lo > EDGE * (hi - lo) or hi - b > EDGE * (hi - lo)):
+            out.append(
+                f"scenario {name}: the rows cover {axis} in [{a:.4g}, {b:.4g}] of the sampled "
+                f"range [{lo:g}, {hi:g}]; optima are searched only there"
+            )
+    return out
 
 
 EDGE = 0.01  # fraction of an axis range that counts as "on its edge"
@@ -274,20 +321,36 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
     fit, trace = _fit_catch(cells, basis)
     if not fit.converged:
         warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
-    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in mdata.ranges]
+    # Every argmax stays inside what the rows reach: no extrapolation along any axis.
+    box = covered_box(mdata.X, mdata.ranges)
+    box_real = scales.inverse(np.array(box).T).T
+    warnings.extend(_coverage_warnings(name, box_real, data.ranges))
+    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in box]
+
+    def support(u: np.ndarray, p_fit: float) -> Support:
+        return neighbourhood(cells, mdata.ranges, settings.bins, u, p_fit)
+
     axes_real = [scales.inverse_N(axes[0]), axes[1], axes[2]]
     eta = basis.grid_eta(fit.beta, axes)
     P = expit(eta)
     i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
     x0 = np.array([axes[0][i], axes[1][j], axes[2][k]])
-    x = _refine(basis, fit.beta, x0, mdata.ranges)
+    x = _refine(basis, fit.beta, x0, box)
     Xopt = basis.matrix(x[None, :])
     p, plo, phi = (
         float(v[0]) for v in predict_interval(Xopt, fit, logit=True, level=settings.level)
     )
     x_real = scales.inverse(x)
     opt = Optimum(float(x_real[0]), float(x_real[1]), float(x_real[2]), p, plo, phi)
+    opt.support = support(x, p)
     warnings.extend(edge_warnings(name, x_real, data.ranges))
+    if not opt.support.supported:
+        warnings.append(
+            f"scenario {name}: the fitted P = {p:.3f} at the optimum (N = {opt.N:.3g}, "
+            f"altitude = {opt.altitude:.0f}, distance = {opt.distance:.0f}) is not carried by "
+            f"the data: {opt.support.text()}; the smooth rose where the samples are sparse: "
+            "report the raw rates there or sample more around it"
+        )
 
     speed_fit = None
     fig5 = None
@@ -305,7 +368,29 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             v, vlo, vhi = (float(a[0]) for a in predict_interval(Xopt, sfit, logit=False))
             opt.intercept_speed, opt.intercept_speed_lo, opt.intercept_speed_hi = v, vlo, vhi
             V = basis.grid_eta(sfit.beta, axes)
-            fig5 = _fig5(P, V, axes_real, settings.speed_band)
+            seen = data.speed[data.catch & np.isfinite(data.speed)]
+            observed = (float(seen.min()), float(seen.max()))
+            if not observed[0] <= v <= observed[1]:
+                warnings.append(
+                    f"scenario {name}: the fitted intercept speed at the optimum, {v:.1f} m/s, "
+                    f"is outside the observed catch speeds [{observed[0]:.1f}, "
+                    f"{observed[1]:.1f}] m/s (the speed model extrapolates there)"
+                )
+            fig5 = _fig5(P, V, axes, settings.speed_band, observed)
+            fig5["support"] = [
+                None if np.isnan(at[0]) else support(at, pm)
+                for at, pm in zip(fig5["best_at"], np.nanmax(
+                    np.where(np.isnan(fig5["p_max"]), -1, fig5["p_max"]), axis=0), strict=True)
+            ]  # fmt: skip
+            fig5.update(
+                N=axes_real[0], best_N_by_speed=scales.inverse_N(fig5["best_N_by_speed"]),
+                optimum=(float(scales.inverse_N(fig5["optimum"][0])), fig5["optimum"][1]),
+                best_at=scales.inverse(fig5["best_at"]),
+            )  # fmt: skip
+            flags = [s.supported for s in fig5["support"] if s is not None]
+            warnings.extend(
+                _unsupported_warning(name, "Fig 5 speed bands' best P", flags, settings.level)
+            )
             speed_fit = {
                 "lam": sfit.lam.tolist(),
                 "edf": sfit.edf,
@@ -316,22 +401,30 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
 
     fig4 = []
     for Nv in settings.fig4_N:
+        nlo, nhi = box_real[0]
         slack = 0.005 * (data.ranges[0][1] - data.ranges[0][0])  # data min/max ranges
-        if not data.ranges[0][0] - slack <= Nv <= data.ranges[0][1] + slack:
+        if not nlo - slack <= Nv <= nhi + slack:
             warnings.append(
                 f"scenario {name}: Fig 4 panel N = {Nv} is outside the sampled "
-                f"N range {data.ranges[0]}; skipped"
+                f"N range [{nlo:g}, {nhi:g}]; skipped"
             )
             continue
-        uN = np.clip(scales.forward_N(Nv), *mdata.ranges[0])  # within the slack of the box
+        uN = float(np.clip(scales.forward_N(Nv), *box[0]))  # within the slack of the box
         e = basis.grid_eta(fit.beta, [np.array([uN]), axes[1], axes[2]])[0]
         a, b = np.unravel_index(np.argmax(e), e.shape)
         local = (float(axes[1][a]), float(axes[2][b]), float(expit(e[a, b])))
-        fig4.append({"N": Nv, "p": expit(e), "local_optimum": local})
-    fig6 = {
-        "N": _in_N(_curve(basis, fit, P, axes, 0), scales, on_x=True),
-        "altitude": _in_N(_curve(basis, fit, P, axes, 1), scales, on_x=False),
-    }
+        sup = support(np.array([uN, local[0], local[1]]), local[2])
+        fig4.append({"N": Nv, "p": expit(e), "local_optimum": local, "support": sup})
+    fig6 = {}
+    for key, axis in (("N", 0), ("altitude", 1)):
+        c = _curve(basis, fit, P, axes, axis)
+        c["supported"] = np.array([support(u, pv).supported
+                                   for u, pv in zip(c["at"], c["p"], strict=True)])  # fmt: skip
+        fig6[key] = _in_N(c, scales, on_x=axis == 0)
+        warnings.extend(_unsupported_warning(
+            name, f"points of the Fig 6 curve over {key}", list(c["supported"]), settings.level))
+    warnings.extend(_unsupported_warning(
+        name, "Fig 4 local optima", [f["support"].supported for f in fig4], settings.level))
     prey = baseline_prey(data.labels)
     fit_info = {
         "family": "binomial",

@@ -54,6 +54,7 @@ def scenario_document(r: ScenarioResult) -> dict:
             "intercept_speed_lo": o.intercept_speed_lo,
             "intercept_speed_hi": o.intercept_speed_hi,
             "near_intercept_speed": {"mean": o.near_speed_mean, "n": o.near_speed_n},
+            "support": None if o.support is None else o.support.as_dict(),
         },
         "paper_table1": r.table1,
         "fit": r.fit,
@@ -64,13 +65,16 @@ def scenario_document(r: ScenarioResult) -> dict:
                 "altitude": f["local_optimum"][0],
                 "distance": f["local_optimum"][1],
                 "p": f["local_optimum"][2],
+                "support": f["support"].as_dict(),
             }
             for f in r.fig4
         ],
         "curves": {
             axis: [
-                {axis: x, "p": p, "p_lo": lo, "p_hi": hi}
-                for x, p, lo, hi in zip(c["x"], c["p"], c["p_lo"], c["p_hi"], strict=True)
+                {axis: x, "p": p, "p_lo": lo, "p_hi": hi, "supported": ok}
+                for x, p, lo, hi, ok in zip(
+                    c["x"], c["p"], c["p_lo"], c["p_hi"], c["supported"], strict=True
+                )
             ]
             for axis, c in r.fig6.items()
         },
@@ -83,9 +87,12 @@ def scenario_document(r: ScenarioResult) -> dict:
             "speed_band_width": float(f5["speed"][1] - f5["speed"][0])
             if len(f5["speed"]) > 1
             else None,
+            "observed_speed": list(f5["observed_speed"]),
             "best_N_by_speed": [
-                {"speed": s, "N": n}
-                for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
+                {"speed": s, "N": n, "at": list(at),
+                 "support": None if sup is None else sup.as_dict()}
+                for s, n, at, sup in zip(f5["speed"], f5["best_N_by_speed"], f5["best_at"],
+                                         f5["support"], strict=True)
             ],
             "best_speed_by_N": [
                 {"N": n, "speed": s} for n, s in zip(f5["N"], f5["best_speed_by_N"], strict=True)
@@ -145,6 +152,15 @@ def render(run: AnalysisRun, console: Console) -> None:
         )
         near = "—" if o.near_speed_mean is None else f"{o.near_speed_mean:.1f} (n={o.near_speed_n})"
         t.add_row(f"  mean of catches ±{run.settings.near:.0%} of range", near, "")
+        if o.support is not None:
+            sup = o.support
+            mark = "" if sup.supported else "  [red]NOT SUPPORTED[/]"
+            t.add_row(
+                f"raw P(catch) near optimum (±{sup.radius} cells)",
+                f"{sup.rate:.3f}  [{sup.lo:.3f}, {sup.hi:.3f}]  ({sup.catches}/{sup.rows})"
+                + mark,
+                "",
+            )
         console.print(t)
         f = r.fit
         lam = ", ".join(f"{v:.3g}" for v in f["lam"])

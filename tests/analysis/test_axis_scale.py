@@ -6,45 +6,30 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stoop.analysis import Settings, analyze_path
+from stoop.analysis import Settings
 from stoop.analysis.dataset import ScenarioData
 from stoop.analysis.optima import analyze_scenario
-from stoop.analysis.synthetic import CliffSurface, write_synthetic
 from stoop.errors import ConfigError, DataError
-
-CLIFF = CliffSurface()
-
-
-@pytest.fixture(scope="module")
-def cliff_root(tmp_path_factory):
-    # 1e5 uniform strategies, as the paper samples: only ~2.5 % of them fall in [1, 1.5).
-    root = tmp_path_factory.mktemp("cliff")
-    write_synthetic(root, 100_000, seed=1, surface=CLIFF)
-    return root
+from tests.analysis.conftest import CLIFF
 
 
-@pytest.fixture(scope="module")
-def fits(cliff_root):
-    return {s: analyze_path(cliff_root, settings=Settings(N_scale=s)).scenarios[0]
-            for s in ("log", "linear")}  # fmt: skip
-
-
-def test_log_scale_finds_the_peak_above_the_cliff(fits):
-    o = fits["log"].optimum
+def test_log_scale_finds_the_peak_above_the_cliff(cliff_fits):
+    o = cliff_fits["log"].optimum
     assert abs(o.N - CLIFF.N0) <= 0.1, o.N
     assert CLIFF.N_cliff < o.N
 
 
-def test_linear_scale_misses_it(fits):
+def test_linear_scale_misses_it(cliff_fits):
     # 40 uniform bins over [1, 20] hold the cliff and the peak in one bin: the paper's
     # scale cannot tell them apart and the maximum lands elsewhere (here the N = 1 edge).
-    assert abs(fits["linear"].optimum.N - CLIFF.N0) > 0.1
+    assert abs(cliff_fits["linear"].optimum.N - CLIFF.N0) > 0.1
 
 
-def test_reported_in_N_itself(fits):
-    r = fits["log"]
+def test_reported_in_N_itself(cliff_fits):
+    r = cliff_fits["log"]
     assert r.fit["N_scale"] == "log"
-    assert r.grid["N"][0] == pytest.approx(1.0) and r.grid["N"][-1] == pytest.approx(20.0)
+    # the grid spans the N the rows reach (1e5 uniform rows: within 1e-3 of [1, 20])
+    assert 1.0 <= r.grid["N"][0] < 1.001 and 19.999 < r.grid["N"][-1] <= 20.0
     # log grid: equal ratios between neighbours, so N is resolved most finely at low N
     ratio = r.grid["N"][1:] / r.grid["N"][:-1]
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-9)
