@@ -9,6 +9,7 @@ A scenario file maps onto `stoop.model.Model` section by section::
     out = "results"
 
     [sampling]      N, altitude, distance, azimuth = [lo, hi]  (stoop.sampling.Ranges)
+                    N_scale = "uniform" | "log"                (stoop.design.Design)
     [prey]          motion, c1..c9                             (PreyMotion)
     [guidance]      law, tau, xi, chi, delay, pursuit_gain,
                     vision_noise, xi_time                      (Guidance)
@@ -39,6 +40,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from stoop.design import Design
 from stoop.errors import ConfigError
 from stoop.model import (
     PREY_MOTIONS,
@@ -95,6 +97,8 @@ class Scenario:
         Root of the results dataset.
     ranges : Ranges
         Sampling ranges of the attack strategy.
+    design : Design
+        How strategies are spread over the ranges (uniform or log-uniform N).
     model : Model
         Everything else one engagement needs.
     derived : dict
@@ -109,8 +113,10 @@ class Scenario:
     ranges: Ranges = field(default_factory=Ranges)
     model: Model = field(default_factory=Model)
     derived: Mapping[str, str] = field(default_factory=dict)
+    design: Design = field(default_factory=Design)
 
     def __post_init__(self) -> None:
+        self.design.check(self.ranges)
         _check_int("n", self.n, 1, MAX_N)
         _check_int("seed", self.seed, 0, MAX_SEED - 1)
         _check_int("chunk", self.chunk, 1, MAX_N)
@@ -149,7 +155,8 @@ class Scenario:
                 "name": self.name, "n": self.n, "seed": self.seed, "chunk": self.chunk,
                 "out": str(self.out),
             },
-            "sampling": {k: list(getattr(self.ranges, k)) for k in _field_names(Ranges)},
+            "sampling": {**{k: list(getattr(self.ranges, k)) for k in _field_names(Ranges)},
+                         **self.design.resolved()},
             "prey": dataclasses.asdict(m.prey_motion),
             "guidance": dataclasses.asdict(m.guidance),
             "flight": dataclasses.asdict(m.flight),
@@ -347,7 +354,9 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
             raise ConfigError(f"run.{k}", v, f"unknown key; allowed: {', '.join(RUN_KEYS)}")
     sec = {s: _table(s, raw.get(s, {})) for s in SECTIONS if s != "run"}
 
-    ranges = Ranges(**_kwargs(Ranges, "sampling", sec["sampling"]))
+    sampling = dict(sec["sampling"])
+    design = Design(**{k: sampling.pop(k) for k in _field_names(Design) if k in sampling})
+    ranges = Ranges(**_kwargs(Ranges, "sampling", sampling))
     prey_motion = PreyMotion(**_kwargs(PreyMotion, "prey", sec["prey"]))
     model_kw = _kwargs(Model, "model", sec["model"], skip=tuple(
         f for f in _field_names(Model) if f not in MODEL_KEYS))  # fmt: skip
@@ -387,7 +396,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
         run.setdefault(k, default)
     return Scenario(
         name=name, n=run["n"], seed=run["seed"], chunk=run["chunk"], out=Path(out),
-        ranges=ranges, model=model, derived=derived,
+        ranges=ranges, model=model, derived=derived, design=design,
     )  # fmt: skip
 
 

@@ -39,7 +39,7 @@ READINGS: dict[str, Any] = {
     "flight.wing_area": "table",
 }
 #: Keys added with the readings that are not readings themselves.
-ADDED_KEYS: dict[str, Any] = {"guidance.xi_time": 0.05}
+ADDED_KEYS: dict[str, Any] = {"guidance.xi_time": 0.05, "sampling.N_scale": "uniform"}
 
 
 def readings_of(config: Mapping[str, Any]) -> dict[str, str]:

@@ -29,10 +29,10 @@ import pyarrow as pa
 
 import stoop
 from stoop.config import Scenario
+from stoop.design import draw
 from stoop.errors import DataError
 from stoop.kernel import OUTCOMES, kernel_hash, run_batch
 from stoop.plan import Chunk, Shard, plan
-from stoop.sampling import draw_strategies
 from stoop.store import FORMAT_VERSION, ParquetStore, Store, results_to_table
 
 #: Wall time a kernel call aims at: short enough that Ctrl-C/SIGTERM is answered
@@ -276,7 +276,7 @@ def chunk_batches(
         if should_stop is not None and should_stop():
             return
         stop = min(ch.stop, pos + sizer.size)
-        strategies = draw_strategies(scenario.ranges, scenario.seed, pos, stop)
+        strategies = draw(scenario.ranges, scenario.design, scenario.seed, pos, stop)
         tk = time.perf_counter()
         res = run_batch(scenario.model, strategies, scenario.seed, threads=threads)
         dk = time.perf_counter() - tk
@@ -375,7 +375,7 @@ def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> di
     k = max(1, min(k, scenario.n))
     idx = np.unique(np.linspace(0, scenario.n - 1, k).astype(np.int64))
     strategies = np.concatenate(
-        [draw_strategies(scenario.ranges, scenario.seed, int(i), int(i) + 1) for i in idx]
+        [draw(scenario.ranges, scenario.design, scenario.seed, int(i), int(i) + 1) for i in idx]
     )
     run_batch(scenario.model, strategies[:1], scenario.seed, threads=threads)  # load/compile
     t0 = time.perf_counter()

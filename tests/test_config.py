@@ -173,6 +173,9 @@ BAD = [
         r"load_factor_cap_at_speed = 30\.0: give either",
     ),
     ("[atmosphere]\nrho = 0.0", r"atmosphere\.rho = 0\.0: a finite number > 0"),
+    ('[sampling]\nN_scale = "exp"', r"sampling\.N_scale = 'exp': one of uniform, log"),
+    ("[sampling]\nN_scale = 2", r"sampling\.N_scale = 2: one of uniform, log"),
+    ('[sampling]\nN_scale = "log"\nN = [0.0, 5.0]', r"sampling\.N_scale = 'log': 'log' needs"),
     ("sampling = 3", r"sampling = 3: a table"),
     ('name = "x"\n[run]\nname = "y"', r"name = 'x': given both at top level and in \[run\]"),
 ]  # fmt: skip
