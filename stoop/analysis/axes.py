@@ -6,7 +6,7 @@ Everything reported (optima, curves, plot axes) is mapped back to N itself.
 
 Why log: the catch surface changes fastest at low N (a cliff near N = 1.1-1.5 on real
 jinking sweeps), while 40 uniform bins over [1, 20] are 0.475 wide; on a log scale the
-same 40 bins are 0.078 in log N, i.e. 8 % of N everywhere.
+same 40 bins are 0.075 wide in log N, i.e. 7.8 % of N everywhere.
 """
 
 from __future__ import annotations
