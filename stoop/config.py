@@ -132,7 +132,7 @@ class Scenario:
 
     @property
     def labels(self) -> dict[str, str]:
-        """Hive partition labels, in layout order (scenario, prey, tau, xi, chi)."""
+        """Hive partition labels, in layout order (scenario, prey, tau, xi, chi[, round])."""
         g = self.model.guidance
         return {
             "scenario": self.name,
@@ -140,7 +140,10 @@ class Scenario:
             "tau": _label(g.tau),
             "xi": _label(g.xi),
             "chi": _label(g.chi),
-        }
+            # an adaptive round is its own sub-dataset (stoop.adaptive)
+            **({} if self.design.adaptive is None
+               else {"round": str(self.design.adaptive.round)}),
+        }  # fmt: skip
 
     @property
     def partition(self) -> Path:

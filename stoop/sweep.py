@@ -339,8 +339,11 @@ def chunk_output(
         wall_s=round(time.perf_counter() - t0, 6), kernel_s=round(kernel_s, 6),
     )  # fmt: skip
     counts = np.bincount(rows["outcome"], minlength=len(OUTCOMES))
-    return ChunkOutput(ch, results_to_table(rows), prov, tuple(int(x) for x in counts), steps,
-                       kernel_s)  # fmt: skip
+    table = results_to_table(rows)
+    if scenario.design.adaptive is not None:  # every row of an adaptive sweep names its round
+        rnd = np.full(len(rows), scenario.design.adaptive.round, np.int32)
+        table = table.append_column("round", pa.array(rnd))
+    return ChunkOutput(ch, table, prov, tuple(int(x) for x in counts), steps, kernel_s)
 
 
 def compute_chunk(

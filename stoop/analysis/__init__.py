@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stoop.analysis.dataset import group_files, load_scenario, scan_dataset
+from stoop.analysis.dataset import ROUND_KEY, group_files, load_scenario, scan_dataset
 from stoop.analysis.gam import single_threaded_blas
 from stoop.analysis.optima import ScenarioResult, Settings, analyze_scenario
 from stoop.errors import DataError
@@ -72,5 +72,5 @@ def analyze_path(
     if not results:
         raise DataError("; ".join(skipped))
     warnings.extend(f"skipped {s}" for s in skipped)
-    keys = list(by) if by else ds.label_keys
+    keys = list(by) if by else [k for k in ds.label_keys if k != ROUND_KEY]
     return AnalysisRun(Path(root), keys, settings, results, warnings, list(ds.notes))

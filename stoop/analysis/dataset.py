@@ -24,6 +24,8 @@ AXES = ("N", "altitude", "distance")
 REQUIRED_COLUMNS = (*AXES, "catch")
 #: Falcon speed at the closest approach: the paper's "speed at intercept" for catches.
 SPEED_COLUMN = "falcon_speed_at_min"
+#: The partition key of an adaptive sweep's rounds (stoop.adaptive).
+ROUND_KEY = "round"
 #: What `scan_dataset` returns (the reader's `Results`).
 Dataset = Results
 
@@ -93,7 +95,8 @@ def group_files(ds: Dataset, by: Sequence[str] | None = None) -> dict[tuple, lis
     DataError
         If a key in ``by`` is not a partition key of the dataset.
     """
-    keys = ds.label_keys if not by else list(by)
+    # the rounds of an adaptive sweep are one scenario (stoop.adaptive): pooled by default
+    keys = [k for k in ds.label_keys if k != ROUND_KEY] if not by else list(by)
     unknown = [k for k in keys if k not in ds.label_keys]
     if unknown:
         raise DataError(

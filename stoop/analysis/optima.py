@@ -277,6 +277,37 @@ def edge_warnings(name: str, x: np.ndarray, ranges) -> list[str]:
     return out
 
 
+@dataclass
+class SurfaceFit:
+    """The catch GAM of one scenario in model coordinates (what every optimum reads)."""
+
+    scales: AxisScales
+    mdata: ScenarioData  # rows and ranges in model coordinates (log N by default)
+    cells: Cells
+    basis: TensorBasis
+    fit: PenalizedFit
+    trace: list
+    box: list[tuple[float, float]]  # the box the rows reach, model coordinates
+
+    def grid_axes(self, n: int) -> list[np.ndarray]:
+        """A regular prediction grid over `box`, n points per axis (model coordinates)."""
+        return [np.linspace(lo, hi, n) for lo, hi in self.box]
+
+
+def fit_surface(data: ScenarioData, settings: Settings) -> SurfaceFit:
+    """Bin the rows in model coordinates and fit the catch GAM (λ by UBRE)."""
+    name = ", ".join(f"{k}={v}" for k, v in data.labels.items()) or "(all rows)"
+    scales = AxisScales(settings.N_scale)
+    scales.check_ranges(data.ranges, name)
+    # Fit in model coordinates (log N by default); report in N (stoop.analysis.axes).
+    mdata = replace(data, X=scales.forward(data.X), ranges=scales.forward_ranges(data.ranges))
+    cells = bin_rows(mdata, settings.bins)
+    basis = TensorBasis(mdata.ranges, settings.n_splines)
+    fit, trace = _fit_catch(cells, basis)
+    # Every argmax stays inside what the rows reach: no extrapolation along any axis.
+    return SurfaceFit(scales, mdata, cells, basis, fit, trace, covered_box(mdata.X, mdata.ranges))
+
+
 def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> ScenarioResult:
     """Fit the catch and intercept-speed GAMs of one scenario and extract all optima.
 
@@ -312,17 +343,11 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"scenario {name}: only {min(data.n_catch, data.n_rows - data.n_catch)}"
             f" rows of the rarer outcome (< {FEW_CATCHES}); the optimum is unreliable"
         )
-    scales = AxisScales(settings.N_scale)
-    scales.check_ranges(data.ranges, name)
-    # Fit in model coordinates (log N by default); report in N (stoop.analysis.axes).
-    mdata = replace(data, X=scales.forward(data.X), ranges=scales.forward_ranges(data.ranges))
-    cells = bin_rows(mdata, settings.bins)
-    basis = TensorBasis(mdata.ranges, settings.n_splines)
-    fit, trace = _fit_catch(cells, basis)
+    fs = fit_surface(data, settings)
+    scales, mdata, cells, basis, fit, trace, box = (
+        fs.scales, fs.mdata, fs.cells, fs.basis, fs.fit, fs.trace, fs.box)  # fmt: skip
     if not fit.converged:
         warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
-    # Every argmax stays inside what the rows reach: no extrapolation along any axis.
-    box = covered_box(mdata.X, mdata.ranges)
     box_real = scales.inverse(np.array(box).T).T
     warnings.extend(_coverage_warnings(name, box_real, data.ranges))
     axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in box]

@@ -69,6 +69,17 @@ ReturnTablesOpt = Annotated[
                  help="Dask workers send chunks back and this process writes them (no "
                       "shared file system needed)."),
 ]  # fmt: skip
+AdaptiveOpt = Annotated[
+    bool,
+    typer.Option("--adaptive", help="Rounds of N engagements: the first over the box, then half "
+                 "where the GAM's posterior puts the optimum, half over the box (stoop.adaptive)."),
+]  # fmt: skip
+RoundsOpt = Annotated[int, typer.Option("--rounds", help="With --adaptive: at most R rounds.")]
+TargetCiOpt = Annotated[
+    float,
+    typer.Option("--target-ci", help="With --adaptive: stop once the 95 % interval of max P is "
+                 "narrower than W (and the argmax draws agree)."),
+]  # fmt: skip
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
@@ -230,6 +241,13 @@ def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: boo
                 prog.update(task, advance=rep.engagements, **tally.fields())
 
 
+def _sampling_text(key: str, value: Any) -> str:
+    if key == "adaptive":  # an adaptive round: its plan, not its 100 focus points
+        return (f"adaptive round {value['round']} ({len(value['points'])} focus points, "
+                f"{value['fraction']:g} focused, half-width {value['half_width']:g})")
+    return f"{key} {value}"
+
+
 def _kernel_text(k: dict[str, Any]) -> str:
     if k["same"]:
         return f"{k['hash']} (this kernel)"
@@ -279,6 +297,9 @@ def sweep(
     scheduler: SchedulerOpt = None,
     local_cluster: LocalClusterOpt = None,
     return_tables: ReturnTablesOpt = False,
+    adaptive: AdaptiveOpt = False,
+    rounds: RoundsOpt = 6,
+    target_ci: TargetCiOpt = 0.05,
     log_every: LogEveryOpt = 30.0,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
@@ -292,6 +313,12 @@ def sweep(
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
+    if adaptive:
+        code = _execute_adaptive(scenario, threads, fresh, quiet, log_every, rounds, target_ci,
+                                 other=shard or scheduler or local_cluster or dry_run)  # fmt: skip
+        if code:
+            raise typer.Exit(code)
+        return
     if dry_run:
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh, dry_run=True)
         calib = calibrate(scenario, threads=threads) if sw.todo else None
@@ -308,6 +335,43 @@ def sweep(
         code = _execute(sw, quiet, plain=False, log_every=log_every)
     if code:
         raise typer.Exit(code)
+
+
+def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
+                      log_every: float, rounds: int, target_ci: float, other: Any) -> int:
+    """Run the rounds of an adaptive sweep (`stoop.adaptive`), one ordinary sweep each."""
+    from stoop import adaptive as ad
+
+    if other:
+        raise ConfigError("--adaptive", True, "not with --shard, --scheduler, --local-cluster "
+                          "or --dry-run: rounds depend on the rounds before them")  # fmt: skip
+    settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci)
+    codes = []
+
+    def run_round(sc: Scenario) -> bool:
+        sw = Sweep(sc, threads=threads, fresh=fresh)
+        if not quiet:
+            _print_plan(sw, None)
+        codes.append(_execute(sw, quiet, plain=False, log_every=log_every))
+        return codes[-1] == 0 and not sw.interrupted
+
+    post = None
+    for r, _, post in ad.run(scenario, settings, run_round):
+        lo, hi = post.ci
+        x = post.x_hat
+        console.print(
+            f"round {r}: {post.n_rows:,} rows; optimum N {x[0]:.3g}, altitude {x[1]:.0f} m, "
+            f"distance {x[2]:.0f} m; max P {post.p_hat:.3f}, 95 % [{lo:.3f}, {hi:.3f}] "
+            f"(width {hi - lo:.3f}, target {target_ci:g}); argmax draws agreeing "
+            f"{post.agree_share:.0%}" + ("  [green]converged[/]" if post.converged(settings)
+                                          else ""),
+            highlight=False,
+        )  # fmt: skip
+    if codes and codes[-1]:
+        return codes[-1]
+    if post is not None and not post.converged(settings):
+        console.print(f"stopped after {rounds} rounds without reaching the target")
+    return 0
 
 
 def _check_executor(scheduler: str | None, local_cluster: int | None, return_tables: bool,
@@ -422,7 +486,7 @@ def info(
             ("finished", d["finished_text"]),
             ("missing", d["missing_text"]),
             ("seed", str(ident["seed"])),
-            ("sampling", ", ".join(f"{k} {v}" for k, v in cfg["sampling"].items())),
+            ("sampling", ", ".join(_sampling_text(k, v) for k, v in cfg["sampling"].items())),
             ("readings", ", ".join(f"{k} = {v}" for k, v in readings_of(cfg).items())),
             ("config hash", ident["config_hash"]),
             ("kernel hash", _kernel_text(d["kernel"])),

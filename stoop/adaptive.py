@@ -1,0 +1,208 @@
+"""Adaptive sampling: rounds that put part of their engagements where the optimum lies.
+
+Round 0 is the scenario's own design (uniform over the box, or log-uniform N). After
+round r the catch GAM is fitted on rounds 0..r (`stoop.analysis.optima.fit_surface`);
+`n_draws` draws of its coefficients from the posterior N(β̂, V) give, each, an argmax
+over the covered box. Round r + 1 draws `fraction` of its engagements in a
+box around those argmax points (one picked uniformly per engagement) and the rest from
+the base design, so the whole surface stays estimated (`stoop.design.Focus`). The run
+stops when the 95 % interval of max P (the fitted P at the optimum, as `stoop analyze`
+reports it) is narrower than `target_ci` and 95 % of the
+argmax draws lie within ±`agree` of each axis range (N in log N) of the fitted
+optimum, or after `rounds` rounds.
+
+Every round is a sub-dataset, ``OUT/<partition>/round=r/``, and an ordinary scenario:
+its config (seed `round_seed(seed, r)`, the focus points) is a pure function of
+(seed, r, config, previous rounds' data) and is recorded in its `_scenario.json`, so a
+killed round resumes chunk by chunk from its own record, and a round whose directory
+does not yet exist is planned again from the finished rounds, with the same result.
+Every row carries its round in a ``round`` column; `stoop analyze` pools the rounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.special import expit
+
+from stoop.analysis.dataset import ROUND_KEY, ScenarioData, load_scenario
+from stoop.analysis.gam import predict_interval, single_threaded_blas
+from stoop.analysis.optima import Settings, _refine, fit_surface
+from stoop.config import Scenario, scenario_from_dict
+from stoop.design import Design, Focus, draw
+from stoop.errors import ConfigError
+from stoop.store import SCENARIO_FILE, ParquetStore, open_results
+
+#: Seed step between rounds (the SplitMix64 increment): round r runs seed + r·step.
+ROUND_SEED_STEP = 0x9E3779B97F4A7C15
+#: Share of argmax draws that must lie in the agreement box.
+AGREE_SHARE = 0.95
+
+
+def round_seed(seed: int, r: int) -> int:
+    """The seed of round r (round 0: the scenario's own seed)."""
+    return (seed + r * ROUND_SEED_STEP) % (2**63)
+
+
+@dataclass(frozen=True)
+class AdaptiveSettings:
+    """How an adaptive sweep proceeds; `analysis` is the GAM each round plans from."""
+
+    rounds: int = 6
+    target_ci: float = 0.05
+    fraction: float = 0.5
+    half_width: float = 0.05
+    agree: float = 0.05
+    n_draws: int = 100
+    n_grid: int = 31
+    analysis: Settings = field(default_factory=Settings)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.rounds, int) or not 1 <= self.rounds <= 1000:
+            raise ConfigError("--rounds", self.rounds, "an integer in [1, 1000]")
+        if not 0.0 < self.target_ci < 1.0:
+            raise ConfigError("--target-ci", self.target_ci, "a width of P in (0, 1)")
+
+
+@dataclass
+class Posterior:
+    """What the rounds so far say about the optimum."""
+
+    n_rows: int
+    x_hat: np.ndarray  # fitted optimum on the grid (strategy coordinates)
+    p_hat: float
+    p_lo: float  # 95 % interval of P at the fitted optimum, as `stoop analyze` reports it
+    p_hi: float
+    max_p: np.ndarray  # (K,) max P of each coefficient draw
+    argmax: np.ndarray  # (K, 3) argmax of each draw (strategy coordinates)
+    agree_share: float  # share of argmax draws within the agreement box
+
+    @property
+    def ci(self) -> tuple[float, float]:
+        return self.p_lo, self.p_hi
+
+    @property
+    def ci_width(self) -> float:
+        lo, hi = self.ci
+        return hi - lo
+
+    def converged(self, s: AdaptiveSettings) -> bool:
+        return self.ci_width < s.target_ci and self.agree_share >= AGREE_SHARE
+
+
+def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
+    """Fit the catch GAM on `data` and draw `s.n_draws` argmax / max P from its posterior.
+
+    The draws use numpy's PCG64 seeded by `seed`, the fit runs BLAS on one thread: the
+    same data give the same draws.
+    """
+    with single_threaded_blas():
+        fs = fit_surface(data, s.analysis)
+        axes = fs.grid_axes(s.n_grid)
+        B = [fs.basis.marginal(i, a) for i, a in enumerate(axes)]
+        ns = fs.basis.n_splines
+        L = sla.cholesky(fs.fit.cov, lower=True, check_finite=False)
+        z = np.random.default_rng(seed).standard_normal((s.n_draws, fs.basis.n_coefs))
+        betas = np.vstack([fs.fit.beta, fs.fit.beta + z @ L.T])  # row 0: the fit itself
+        eta = np.einsum("ia,jb,kc,nabc->nijk", *B, betas.reshape(len(betas), *ns),
+                        optimize=True).reshape(len(betas), -1)  # fmt: skip
+    idx = np.argmax(eta, axis=1)
+    ijk = np.unravel_index(idx, (s.n_grid,) * 3)
+    pts = np.column_stack([axes[d][ijk[d]] for d in range(3)])  # model coordinates
+    span = np.array([hi - lo for lo, hi in fs.mdata.ranges])
+    near = np.all(np.abs(pts[1:] - pts[0]) <= s.agree * span + 1e-12, axis=1)
+    p = expit(eta[np.arange(len(eta)), idx])
+    # the fitted optimum itself, refined off the grid as `stoop analyze` refines it
+    pts[0] = _refine(fs.basis, fs.fit.beta, pts[0], fs.box)
+    real = fs.scales.inverse(pts)
+    phat, lo, hi = predict_interval(fs.basis.matrix(pts[:1]), fs.fit, logit=True)
+    return Posterior(data.n_rows, real[0], float(phat[0]), float(lo[0]), float(hi[0]), p[1:],
+                     real[1:], float(near.mean()))  # fmt: skip
+
+
+def focus(r: int, base: Scenario, post: Posterior | None, s: AdaptiveSettings) -> Focus:
+    """Round r's focus: none for round 0, else around the previous posterior's argmax draws."""
+    points = () if post is None else tuple(tuple(map(float, p)) for p in post.argmax)
+    return Focus(round=r, base_seed=base.seed, points=points, fraction=s.fraction,
+                 half_width=s.half_width, log_N=s.analysis.N_scale == "log")  # fmt: skip
+
+
+def round_scenario(base: Scenario, f: Focus) -> Scenario:
+    """The ordinary scenario that round `f.round` of `base` runs."""
+    design = Design(base.design.N_scale, f)
+    return dataclasses.replace(base, seed=round_seed(base.seed, f.round), design=design)
+
+
+def recorded_round(base: Scenario, r: int) -> Scenario | None:
+    """Round r as its directory records it (a resumed round), or None if not started."""
+    probe = round_scenario(base, Focus(round=r, base_seed=base.seed))
+    store = ParquetStore(base.out / probe.partition)
+    ident = store.read_identity() if (store.dir / SCENARIO_FILE).exists() else None
+    if ident is None:
+        return None
+    cfg = {k: v for k, v in ident["config"].items() if k != "derived"}
+    return scenario_from_dict(cfg, {"out": str(base.out)})
+
+
+def rounds_data(base: Scenario, upto: int) -> ScenarioData:
+    """The pooled rows of rounds 0..upto (each a finished sub-dataset)."""
+    res = open_results(base.out / base.partition)
+    files = [f for f in res.files if int(dict(f.labels)[ROUND_KEY]) <= upto]
+    return load_scenario({"scenario": base.name}, files)
+
+
+def plan(base: Scenario, r: int, post: Posterior | None, s: AdaptiveSettings) -> Scenario:
+    """Round r: its record if it was started before, else planned from `post`."""
+    if base.design.adaptive is not None:
+        raise ConfigError("sampling.adaptive", "...", "set by --adaptive, not in a config")
+    rec = recorded_round(base, r)
+    return rec if rec is not None else round_scenario(base, focus(r, base, post, s))
+
+
+def run(
+    base: Scenario,
+    s: AdaptiveSettings,
+    run_round: Callable[[Scenario], bool],
+) -> Iterator[tuple[int, Scenario, Posterior]]:
+    """Drive the rounds; `run_round(scenario)` runs one to completion (False: stopped).
+
+    Yields (round, its scenario, the posterior after it) and returns after the round that
+    converged, after `s.rounds` rounds, or when `run_round` returns False.
+    """
+    post = None
+    for r in range(s.rounds):
+        sc = plan(base, r, post, s)
+        if not run_round(sc):
+            return
+        post = posterior(rounds_data(base, r), s, round_seed(base.seed, r + 1))
+        yield r, sc, post
+        if post.converged(s):
+            return
+
+
+#: An engine without the kernel: (strategies, seed) -> (catch, falcon speed at minimum).
+Outcome = Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray]]
+
+
+def simulate(base: Scenario, s: AdaptiveSettings, outcome: Outcome, rounds: int | None = None
+             ) -> Iterator[tuple[int, ScenarioData, Posterior]]:  # fmt: skip
+    """The same rounds as `run` with `outcome` in place of the kernel and the store (tests,
+    benchmarks/bench_adaptive.py): yields (round, pooled rows so far, posterior after it)
+    for every round, without stopping early."""
+    post, parts = None, []
+    for r in range(s.rounds if rounds is None else rounds):
+        sc = round_scenario(base, focus(r, base, post, s))
+        st = draw(sc.ranges, sc.design, sc.seed, 0, sc.n)
+        catch, speed = outcome(st, sc.seed)
+        parts.append((np.column_stack([st["N"], st["altitude"], st["distance"]]), catch, speed))
+        data = ScenarioData(
+            {"scenario": base.name}, np.concatenate([p[0] for p in parts]),
+            np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]),
+            [base.ranges.N, base.ranges.altitude, base.ranges.distance], "config",
+        )  # fmt: skip
+        post = posterior(data, s, round_seed(base.seed, r + 1))
+        yield r, data, post
