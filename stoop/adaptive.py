@@ -32,7 +32,7 @@ from scipy.special import expit
 from stoop.analysis.dataset import ROUND_KEY, ScenarioData, load_scenario
 from stoop.analysis.gam import predict_interval, single_threaded_blas
 from stoop.analysis.optima import Settings, _refine, fit_surface
-from stoop.config import Scenario, scenario_from_dict
+from stoop.config import Scenario
 from stoop.design import Design, Focus, draw
 from stoop.errors import ConfigError
 from stoop.store import SCENARIO_FILE, ParquetStore, open_results
@@ -138,14 +138,22 @@ def round_scenario(base: Scenario, f: Focus) -> Scenario:
 
 
 def recorded_round(base: Scenario, r: int) -> Scenario | None:
-    """Round r as its directory records it (a resumed round), or None if not started."""
+    """Round r of `base` as its directory records it (a started round), else None.
+
+    Only the recorded plan (the focus) is taken, and only when `base` with that plan has
+    the recorded config hash: a directory of another config is planned afresh (and then
+    refused by the sweep, or wiped by --fresh), never resumed under the old config.
+    """
     probe = round_scenario(base, Focus(round=r, base_seed=base.seed))
     store = ParquetStore(base.out / probe.partition)
     ident = store.read_identity() if (store.dir / SCENARIO_FILE).exists() else None
     if ident is None:
         return None
-    cfg = {k: v for k, v in ident["config"].items() if k != "derived"}
-    return scenario_from_dict(cfg, {"out": str(base.out)})
+    try:
+        sc = round_scenario(base, Focus.from_table(ident["config"]["sampling"]["adaptive"]))
+    except (KeyError, TypeError, ConfigError):
+        return None
+    return sc if sc.config_hash() == ident.get("config_hash") else None
 
 
 def rounds_data(base: Scenario, upto: int) -> ScenarioData:

@@ -359,6 +359,10 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
 
     sampling = dict(sec["sampling"])
     design = Design(**{k: sampling.pop(k) for k in _field_names(Design) if k in sampling})
+    for k, v in sampling.items():  # name the design keys among the allowed ones too
+        if k not in _field_names(Ranges):
+            allowed = ", ".join([*_field_names(Ranges), "N_scale"])
+            raise ConfigError(f"sampling.{k}", v, f"unknown key; allowed: {allowed}")
     ranges = Ranges(**_kwargs(Ranges, "sampling", sampling))
     prey_motion = PreyMotion(**_kwargs(PreyMotion, "prey", sec["prey"]))
     model_kw = _kwargs(Model, "model", sec["model"], skip=tuple(

@@ -139,6 +139,16 @@ def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path):
         assert a[k].equals(b[k]), k
 
 
+def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY)
+    r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "tiny.toml").write_text(TINY.replace("t_max = 2.0", "t_max = 1.5"))
+    r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "integration.t_max: 2.0 -> 1.5" in " ".join(r.stderr.split()), r.stderr
+
+
 def test_cli_refuses_adaptive_with_shards(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY)
     r = cli("sweep", "tiny.toml", "--adaptive", "--shard", "0/2", cwd=tmp_path)

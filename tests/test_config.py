@@ -176,6 +176,7 @@ BAD = [
     ('[sampling]\nN_scale = "exp"', r"sampling\.N_scale = 'exp': one of uniform, log"),
     ("[sampling]\nN_scale = 2", r"sampling\.N_scale = 2: one of uniform, log"),
     ('[sampling]\nN_scale = "log"\nN = [0.0, 5.0]', r"sampling\.N_scale = 'log': 'log' needs"),
+    ("[sampling]\nN_sale = 1", r"sampling\.N_sale = 1: unknown key; allowed: N, .*, N_scale"),
     ("sampling = 3", r"sampling = 3: a table"),
     ('name = "x"\n[run]\nname = "y"', r"name = 'x': given both at top level and in \[run\]"),
 ]  # fmt: skip
