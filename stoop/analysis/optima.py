@@ -181,11 +181,11 @@ def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float, observed: tuple[float
     ``best_at`` is each band's best grid point (model coordinates; NaN for an empty band).
     """
     vmin, vmax = observed
-    v = V
-    inside = np.isfinite(v) & (v >= vmin) & (v <= vmax)
+    speed = V
+    inside = np.isfinite(speed) & (speed >= vmin) & (speed <= vmax)
     v0 = np.floor(vmin / band) * band
     nb = int(np.floor((vmax - v0) / band)) + 1
-    b = np.clip(np.floor((np.where(inside, V, vmin) - v0) / band).astype(int), 0, nb - 1)
+    b = np.clip(np.floor((np.where(inside, speed, vmin) - v0) / band).astype(int), 0, nb - 1)
     nN = P.shape[0]
     M = np.full((nN, nb), -np.inf)
     rows = np.broadcast_to(np.arange(nN)[:, None, None], P.shape)
