@@ -25,7 +25,7 @@ from stoop.analysis.gam import (
     predict_interval,
     select_lambda,
 )
-from stoop.analysis.support import Support, covered_box, neighbourhood
+from stoop.analysis.support import MIN_ROWS, Support, covered_box, neighbourhood
 from stoop.errors import DataError
 
 #: Paper Table 1 (Mills et al. 2018), by prey motion.
@@ -375,6 +375,12 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"altitude = {opt.altitude:.0f}, distance = {opt.distance:.0f}) is not carried by "
             f"the data: {opt.support.text()}; the smooth rose where the samples are sparse: "
             "report the raw rates there or sample more around it"
+        )
+    elif not opt.support.checkable:
+        warnings.append(
+            f"scenario {name}: too few rows near the optimum to check the fit against the "
+            f"raw catch rate ({opt.support.text()}; {MIN_ROWS} needed): the optimum rests "
+            "on the smooth alone; sample more"
         )
 
     speed_fit = None

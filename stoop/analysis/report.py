@@ -154,13 +154,15 @@ def render(run: AnalysisRun, console: Console) -> None:
         t.add_row(f"  mean of catches ±{run.settings.near:.0%} of range", near, "")
         if o.support is not None:
             sup = o.support
-            mark = "" if sup.supported else "  [red]NOT SUPPORTED[/]"
-            t.add_row(
-                f"raw P(catch) near optimum (±{sup.radius} cells)",
-                f"{sup.rate:.3f}  [{sup.lo:.3f}, {sup.hi:.3f}]  ({sup.catches}/{sup.rows})"
-                + mark,
-                "",
-            )
+            if sup.rows == 0:
+                cell = "no rows  [yellow]CANNOT CHECK[/]"
+            else:
+                cell = f"{sup.rate:.3f}  [{sup.lo:.3f}, {sup.hi:.3f}]  ({sup.catches}/{sup.rows})"
+                if not sup.supported:
+                    cell += "  [red]NOT SUPPORTED[/]"
+                elif not sup.checkable:
+                    cell += "  [yellow]TOO FEW ROWS[/]"
+            t.add_row(f"raw P(catch) near optimum (±{sup.radius} cells)", cell, "")
         console.print(t)
         f = r.fit
         lam = ", ".join(f"{v:.3g}" for v in f["lam"])

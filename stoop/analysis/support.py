@@ -43,12 +43,21 @@ class Support:
         """False when the raw Wilson interval excludes the fitted P (no rows: True)."""
         return self.rows == 0 or self.lo <= self.p_fit <= self.hi
 
+    @property
+    def checkable(self) -> bool:
+        """True when the neighbourhood reached `MIN_ROWS` rows; below that, the raw rate
+        can neither carry nor refute the fit, which is itself worth saying."""
+        return self.rows >= MIN_ROWS
+
     def as_dict(self) -> dict:
         return {"rows": self.rows, "catches": self.catches, "rate": self.rate,
                 "rate_lo": self.lo, "rate_hi": self.hi, "radius_cells": self.radius,
-                "p_fit": self.p_fit, "supported": self.supported}  # fmt: skip
+                "p_fit": self.p_fit, "supported": self.supported,
+                "checkable": self.checkable}  # fmt: skip
 
     def text(self) -> str:
+        if self.rows == 0:
+            return f"no rows within ±{self.radius} cells"
         return (f"raw rate {self.rate:.3f} [{self.lo:.3f}, {self.hi:.3f}] from {self.catches}"
                 f" of {self.rows} rows within ±{self.radius} cells")  # fmt: skip
 

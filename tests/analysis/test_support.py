@@ -117,3 +117,28 @@ def test_fig5_never_reports_a_band_outside_the_observed_speeds(monkeypatch):
                         fig5(P, V, axes, b, (np.nanmin(V), np.nanmax(V))))  # fmt: skip
     lo_all, hi_all = _bands(_analyze(data))
     assert lo_all < seen.min() - 4 * band and hi_all > seen.max() + 4 * band
+
+
+def test_an_optimum_with_too_few_rows_around_it_is_called_uncheckable():
+    # The quick start's 500 rows leave the optimum's ±4 cells empty: neither supported
+    # nor refuted by the raw rate, and the table and warnings must say so.
+    bins = 9
+    m = np.zeros((bins,) * 3)
+    k = np.zeros_like(m)
+    m[8, 8, 8], k[8, 8, 8] = 5, 5  # a far corner, outside the ±4 cells of the centre
+    z = np.zeros(bins**3)
+    cells = Cells([np.arange(bins)] * 3, k.ravel(), m.ravel(), z, z, 0.0, 5)
+    box = [(0.0, 9.0)] * 3
+    s = neighbourhood(cells, box, bins, np.array([0.5, 0.5, 0.5]), 0.95)
+    assert s.rows == 0 and s.supported and not s.checkable
+    assert s.text() == "no rows within ±4 cells"
+    assert s.as_dict()["checkable"] is False
+    s2 = neighbourhood(cells, box, bins, np.array([8.5, 8.5, 8.5]), 0.95)
+    assert s2.rows == 5 and not s2.checkable
+
+
+def test_sparse_fit_warns_that_the_optimum_cannot_be_checked():
+    # 150 rows over 20³ cells: even a central ±4-cell cube (729 cells) expects ~14 rows
+    r = _analyze(_data(Surface(), 150, 3))
+    assert not r.optimum.support.checkable, r.optimum.support
+    assert any("too few rows near the optimum" in w for w in r.warnings)
