@@ -517,7 +517,8 @@ class Results:
     label_keys : list of str
         The partition keys (the same for every file).
     temporary : list of Path
-        Files and directories being written (``.*``, ``_*`` directories, ``*.tmp``).
+        Files and directories being written (``.*``, ``*.tmp``, ``_temporary``); never
+        ``_scenario.json``, ``_manifest.json`` or ``_quarantine/``.
     scenarios : list of ScenarioDir
         The stoop scenario directories among them (files without a `_scenario.json`
         above them are foreign Parquet: read, format-checked if they carry stoop metadata).
@@ -570,8 +571,17 @@ def read_file(path: Path, columns: Sequence[str] | None = None) -> pa.Table:
     return table.replace_schema_metadata(None)
 
 
+#: Names a writer is still working on: hidden files (a chunk or JSON file before its
+#: atomic rename), ``*.tmp``, and Hadoop/Spark's ``_temporary`` directory.
 def _is_temporary(name: str) -> bool:
-    return name.endswith(".tmp") or name.startswith((".", "_"))
+    return name.endswith(".tmp") or name.startswith(".") or name == "_temporary"
+
+
+#: Names that are not data but no sign of a running writer either: stoop's own
+#: ``_scenario.json``, ``_manifest.json``, ``_quarantine/``, and other tools' ``_SUCCESS``,
+#: ``_common_metadata`` (pyarrow skips every ``_*`` name too).
+def _is_metadata(name: str) -> bool:
+    return name.startswith("_") and not _is_temporary(name)
 
 
 def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
@@ -591,7 +601,8 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     """Open a results directory: the one reader behind `analyze`, `info` and `reproduce`.
 
     Walks ``root`` for finished Parquet files (``key=value`` directory levels are labels;
-    ``.*``, ``_*`` and ``*.tmp`` are a writer's scratch space), checks every stoop
+    ``.*`` and ``*.tmp`` are a writer's scratch space, warned about; ``_*`` names are
+    metadata such as ``_manifest.json``, skipped silently), checks every stoop
     scenario directory (identity, chunk footers, format version) and records how its
     kernel relates to this one.
 
@@ -625,9 +636,9 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     scenarios: list[ScenarioDir] = []
     notes: list[str] = []
     for dirpath, dirnames, filenames in os.walk(root):
-        # hidden / underscore directories are scratch space of a writer, not data
+        # hidden directories are a writer's scratch space; _* ones (_quarantine) are not data
         temporary.extend(Path(dirpath, d) for d in dirnames if _is_temporary(d))
-        dirnames[:] = sorted(d for d in dirnames if not _is_temporary(d))
+        dirnames[:] = sorted(d for d in dirnames if not (_is_temporary(d) or _is_metadata(d)))
         rel = Path(dirpath).relative_to(root)
         if SCENARIO_FILE in filenames:
             sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))))
@@ -638,6 +649,8 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
             path = Path(dirpath, name)
             if _is_temporary(name):
                 temporary.append(path)
+            elif _is_metadata(name):
+                continue
             elif name.endswith(".parquet"):
                 files.append(DataFile(path, _parse_labels(rel, path)))
     if not files and not require_files:
