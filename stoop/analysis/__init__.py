@@ -10,12 +10,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stoop.analysis.dataset import group_files, load_scenario, scan_dataset
+from stoop.analysis.dataset import Dataset, group_files, load_scenario, scan_dataset
 from stoop.analysis.gam import single_threaded_blas
 from stoop.analysis.optima import ScenarioResult, Settings, analyze_scenario
 from stoop.errors import DataError
+from stoop.store import DataFile
 
-__all__ = ["AnalysisRun", "Settings", "analyze_path"]
+__all__ = ["AnalysisRun", "Settings", "analyze_path", "completeness"]
 
 
 @dataclass
@@ -66,11 +67,49 @@ def analyze_path(
         data = load_scenario(dict(key), files)  # file problems are fatal: exit 2
         try:
             with single_threaded_blas():
-                results.append(analyze_scenario(data, settings))
+                r = analyze_scenario(data, settings)
         except DataError as exc:
             skipped.append(str(exc))
+            continue
+        r.completeness = completeness(ds, files)
+        if r.completeness is not None and not r.completeness["complete"]:
+            r.warnings.insert(0, incomplete_text(r.labels, r.completeness))
+        results.append(r)
     if not results:
         raise DataError("; ".join(skipped))
     warnings.extend(f"skipped {s}" for s in skipped)
     keys = list(by) if by else ds.label_keys
     return AnalysisRun(Path(root), keys, settings, results, warnings, list(ds.notes))
+
+
+def completeness(ds: Dataset, files: Sequence[DataFile]) -> dict | None:
+    """Planned vs finished engagements of the stoop scenario directories behind `files`.
+
+    Returns ``{"complete", "rows_planned", "rows_finished", "chunks_missing",
+    "chunks_planned", "directories"}``, or None when no file lies in a stoop scenario
+    directory (foreign Parquet says nothing about what was planned).
+    """
+    parents = {f.path.parent for f in files}
+    dirs = [sd for sd in ds.scenarios if sd.directory in parents]
+    if not dirs:
+        return None
+    planned = sum(int(sd.identity["n"]) for sd in dirs)
+    finished = sum(sd.rows for sd in dirs)
+    missing = sum(len(sd.missing) for sd in dirs)
+    return {
+        "complete": missing == 0, "rows_planned": planned, "rows_finished": finished,
+        "chunks_missing": missing,
+        "chunks_planned": sum(int(sd.identity["n_chunks"]) for sd in dirs),
+        "directories": [str(sd.directory) for sd in dirs],
+    }  # fmt: skip
+
+
+def incomplete_text(labels: dict[str, str], c: dict) -> str:
+    """The warning for a scenario whose sweep has not finished."""
+    name = ", ".join(f"{k}={v}" for k, v in labels.items()) or "(all rows)"
+    return (
+        f"scenario {name}: incomplete dataset: {c['rows_finished']:,} of "
+        f"{c['rows_planned']:,} planned engagements ({c['chunks_missing']} of "
+        f"{c['chunks_planned']} chunks missing); the fit uses the finished rows only. "
+        "Rerun the sweep's command to finish it (`stoop info` shows what is missing)"
+    )

@@ -34,6 +34,11 @@ PAPER_TABLE1 = {
 BASELINE = {"tau": 0.05, "xi": 0.007, "chi": 0.0}
 #: Fewer catches than this and the optimum is mostly noise: warn.
 FEW_CATCHES = 50
+#: Fewer rows than this and the optimum's location is not resolved: the jinking baseline's
+#: first 5 000 engagements put altitude* at 1088 m, its 20 000 at 284 m, and only N* and
+#: max P agreed between two 20 000-row fits (README, Validation and Table 1 gaps;
+#: docs/analysis.md, "How many engagements an optimum needs").
+MIN_ROWS_OPTIMUM = 20_000
 
 
 @dataclass(frozen=True)
@@ -86,6 +91,10 @@ class ScenarioResult:
     fig6: dict
     table1: dict | None
     warnings: list[str] = field(default_factory=list)
+    #: Planned vs finished engagements of the sweep(s) behind the rows (None: not stoop's).
+    completeness: dict | None = None
+    #: ``{"n_rows", "min_rows", "resolved"}``: whether there are rows enough for the optimum.
+    resolution: dict = field(default_factory=dict)
 
 
 def baseline_prey(labels: dict[str, str]) -> str | None:
@@ -246,6 +255,14 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"scenario {name}: all {data.n_rows} rows are catches; "
             "the catch probability has no optimum"
         )
+    resolution = {"n_rows": data.n_rows, "min_rows": MIN_ROWS_OPTIMUM,
+                  "resolved": data.n_rows >= MIN_ROWS_OPTIMUM}  # fmt: skip
+    if not resolution["resolved"]:
+        warnings.append(
+            f"scenario {name}: only {data.n_rows:,} rows, fewer than the {MIN_ROWS_OPTIMUM:,} "
+            "an optimum needs (docs/analysis.md): the optimum below is not resolved; "
+            "read P(catch) and its interval, not N*/altitude*/distance*"
+        )
     if min(data.n_catch, data.n_rows - data.n_catch) < FEW_CATCHES:
         warnings.append(
             f"scenario {name}: only {min(data.n_catch, data.n_rows - data.n_catch)}"
@@ -337,4 +354,5 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         fig6=fig6,
         table1=None if prey is None else {"prey": prey, **PAPER_TABLE1[prey]},
         warnings=warnings,
+        resolution=resolution,
     )

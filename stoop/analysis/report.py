@@ -75,6 +75,8 @@ def scenario_document(r: ScenarioResult) -> dict:
             for axis, c in r.fig6.items()
         },
         "conditional_optima": None,
+        "completeness": r.completeness,
+        "resolution": r.resolution,
         "warnings": r.warnings,
     }
     if r.fig5 is not None:
@@ -126,11 +128,20 @@ def render(run: AnalysisRun, console: Console) -> None:
     for r in run.scenarios:
         o, t1 = r.optimum, r.table1 or {}
         paper = "paper Table 1" + (f" ({t1['prey']})" if t1 else "")
+        comp = r.completeness
+        status = ""
+        if comp is not None and not comp["complete"]:
+            status = (f"  ·  [bold yellow]INCOMPLETE[/]: {comp['rows_finished']:,} of "
+                      f"{comp['rows_planned']:,} planned, {comp['chunks_missing']} chunks "
+                      "missing")
+        if r.resolution and not r.resolution["resolved"]:
+            status += (f"  ·  [bold yellow]TOO FEW ROWS[/] for an optimum "
+                       f"(< {r.resolution['min_rows']:,}): indicative only")
         t = Table(
             title=f"[bold]{label_text(r.labels)}[/]  ·  {r.n_rows:,} rows, "
-            f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%})",
+            f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%}){status}",
             title_justify="left",
-        )
+        )  # fmt: skip
         t.add_column("global optimum")
         t.add_column("fitted  [95 % interval]", justify="right")
         t.add_column(paper, justify="right")

@@ -77,3 +77,45 @@ def test_killed_write_still_warns(copy, monkeypatch, capsys):
     code, out, err = cli(monkeypatch, capsys, "analyze", copy, *FAST)
     assert code == 0, err
     assert "1 temporary file(s)" in " ".join(err.split())
+
+
+def _drop_chunks(root: Path, chunks: list[int]) -> Path:
+    """What an interrupted sweep leaves: no manifest, some chunk files not yet written."""
+    part = next(root.rglob("_scenario.json")).parent
+    (part / "_manifest.json").unlink()
+    for c in chunks:
+        (part / f"chunk-{c:06d}.parquet").unlink()
+    return part
+
+
+def test_analyze_says_incomplete_and_too_few_rows(copy, monkeypatch, capsys):
+    import json
+
+    _drop_chunks(copy, [3, 4, 5])
+    code, out, err = cli(monkeypatch, capsys, "analyze", copy, "--json", *FAST)
+    assert code == 0, err
+    (s,) = json.loads(out)["scenarios"]
+    assert s["n_rows"] == 120
+    assert s["completeness"] == {
+        "complete": False, "rows_planned": 240, "rows_finished": 120, "chunks_missing": 3,
+        "chunks_planned": 6, "directories": s["completeness"]["directories"],
+    }  # fmt: skip
+    assert s["resolution"] == {"n_rows": 120, "min_rows": 20_000, "resolved": False}
+    text = " ".join(err.split())
+    assert "incomplete dataset: 120 of 240 planned engagements (3 of 6 chunks missing)" in text
+    assert "only 120 rows, fewer than the 20,000 an optimum needs" in text
+    assert any("incomplete" in w for w in s["warnings"])
+    code, out, err = cli(monkeypatch, capsys, "analyze", copy, *FAST)
+    assert code == 0, err
+    table = " ".join(out.split())
+    assert "INCOMPLETE: 120 of 240 planned, 3 chunks missing" in table
+    assert "TOO FEW ROWS" in table
+
+
+def test_complete_dataset_is_not_called_incomplete(finished, monkeypatch, capsys):
+    import json
+
+    code, out, err = cli(monkeypatch, capsys, "analyze", finished, "--json", *FAST)
+    (s,) = json.loads(out)["scenarios"]
+    assert s["completeness"]["complete"] is True and s["completeness"]["rows_finished"] == 240
+    assert "incomplete" not in err
