@@ -171,6 +171,19 @@ class Scenario:
         return hashlib.sha256(canonical_json(d).encode()).hexdigest()
 
 
+def rows_hash(resolved: Mapping[str, Any]) -> str:
+    """SHA-256 of a resolved config without `run.out`, `run.n` and `run.chunk`.
+
+    Row i depends on everything else and on i alone (MODEL §9), so two configs with the
+    same rows hash give the same row i: a directory of the same rows hash and chunk size
+    can be extended to a larger n (`stoop.store`).
+    """
+    d = json.loads(json.dumps(resolved))
+    for key in ("out", "n", "chunk"):
+        d.get("run", {}).pop(key, None)
+    return hashlib.sha256(canonical_json(d).encode()).hexdigest()
+
+
 def _integration(m: Model) -> dict[str, Any]:
     """[integration] as resolved; the adaptive-step keys only when it is on, so that the
     configs of every fixed-step run keep the hash they had before the keys existed."""

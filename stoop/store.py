@@ -29,6 +29,7 @@ import secrets
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from stoop import _cache, compat
+from stoop.config import rows_hash
 from stoop.errors import DataError
 from stoop.model import ADDED_KEYS, READINGS
 from stoop.plan import chunk_of, n_chunks, ranges_text
@@ -51,6 +53,9 @@ from stoop.schema import (
 
 SCENARIO_FILE = "_scenario.json"
 MANIFEST_FILE = "_manifest.json"
+#: Chunk files set aside, never deleted: damaged ones, and a short last chunk that an
+#: extension reruns at full size.
+QUARANTINE_DIR = "_quarantine"
 CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
 TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)(?:-[0-9a-f]+)?\.tmp$")
 
@@ -160,26 +165,81 @@ class Store(ABC):
         done = self.finished()
         return [c for c in range(self.identity["n_chunks"]) if c not in done]
 
-    def _check_identity(self, old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> None:
+    def _check_identity(self, old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
+        """Refuse `new` where `old` is stored; return True when `new` extends `old`.
+
+        Extending means the same rows (`stoop.config.rows_hash`: everything but run.out,
+        run.n and run.chunk), the same chunk size and a larger n: row i depends on
+        (config, seed, i) alone and chunk c is [cK, (c+1)K) whatever n, so every full chunk
+        already written is a chunk of the larger plan too.
+        """
         if old.get("format") != FORMAT_VERSION:
             raise DataError(
                 f"{where} holds results format {old.get('format')!r}; this stoop writes format "
                 f"{FORMAT_VERSION}. Use another --out, or --fresh to discard them."
             )
-        for key, what in (("config_hash", "config"), ("kernel_hash", "kernel (physics code)")):
-            if key == "kernel_hash" and old.get(key) != new.get(key):
+        extend = False
+        for key, what in (("kernel_hash", "kernel (physics code)"), ("config_hash", "config")):
+            if old.get(key) == new.get(key):
+                continue
+            if key == "kernel_hash":
                 line = compat.note(str(old.get(key)), str(new.get(key)))
                 if line is not None:  # proven bit-identical: resumable (stoop.compat)
                     if line not in self.notes:
                         self.notes.append(line)
                     continue
-            if old.get(key) != new.get(key):
-                diff = describe_difference(old.get("config", {}), new.get("config", {}))
-                raise DataError(
-                    f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
-                    f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
-                    "another --out, or --fresh to discard the old results and start afresh."
-                )
+            elif self._extends(old, new, where):
+                extend = True
+                continue
+            diff = describe_difference(old.get("config", {}), new.get("config", {}))
+            raise DataError(
+                f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
+                f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
+                "another --out, or --fresh to discard the old results and start afresh."
+            )
+        return extend
+
+    @staticmethod
+    def _extends(old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
+        """True if `new` is `old` with a larger n; refuse a smaller n or another chunk size."""
+        if rows_hash(old.get("config", {})) != rows_hash(new.get("config", {})):
+            return False
+        if old.get("chunk") != new.get("chunk"):
+            raise DataError(
+                f"{where} holds the same config with chunk = {old.get('chunk')}; here chunk = "
+                f"{new.get('chunk')}. A dataset grows only with the chunk size it was started "
+                f"with (its chunk files are cut at it): use --chunk {old.get('chunk')}, or "
+                "another --out."
+            )
+        if new["n"] < old["n"]:
+            raise DataError(
+                f"{where} holds {old['n']:,} planned engagements of this config; --n/n = "
+                f"{new['n']:,} would shrink it, which stoop never does (finished rows are not "
+                f"discarded): use --n {old['n']} or larger to resume or extend it, or another "
+                "--out. To analyse fewer rows, use stoop.store.prefix_rows."
+            )
+        return new["n"] > old["n"]
+
+
+def extended_identity(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    """The identity of `old` grown to `new`'s n: `new`'s plan, `old`'s creation, the history.
+
+    ``extended`` lists every earlier plan ({n, config_hash, at, stoop_version}); chunk
+    footers written under an earlier plan carry its config_hash and stay valid.
+    """
+    ident = dict(new)
+    for key in ("created", "stoop_version", "git_commit"):
+        if key in old:
+            ident[key] = old[key]
+    step = {"n": old["n"], "config_hash": old["config_hash"], "at": new.get("created"),
+            "stoop_version": new.get("stoop_version")}  # fmt: skip
+    ident["extended"] = [*old.get("extended", []), step]
+    return ident
+
+
+def plan_hashes(ident: Mapping[str, Any]) -> set[str]:
+    """Config hashes a chunk footer of this directory may carry (current and earlier plans)."""
+    return {ident["config_hash"], *(e["config_hash"] for e in ident.get("extended", []))}
 
 
 class MemoryStore(Store):
@@ -192,8 +252,14 @@ class MemoryStore(Store):
         self.manifest: dict[str, Any] | None = None
 
     def open(self, identity: Mapping[str, Any], fresh: bool = False) -> None:
-        if self.identity and not fresh:
-            self._check_identity(self.identity, identity, "the memory store")
+        if (self.identity and not fresh
+                and self._check_identity(self.identity, identity, "the memory store")):
+            old = self.identity
+            if old["n"] % old["chunk"]:  # the short last chunk is rerun at full size
+                self.chunks.pop(old["n"] // old["chunk"], None)
+            self.manifest = None
+            self.identity = extended_identity(old, identity)
+            return
         if fresh:
             self.chunks.clear()
             self.manifest = None
@@ -201,7 +267,10 @@ class MemoryStore(Store):
 
     def peek(self, identity: Mapping[str, Any]) -> set[int]:
         if self.identity:
-            self._check_identity(self.identity, identity, "the memory store")
+            if self._check_identity(self.identity, identity, "the memory store"):
+                old = self.identity
+                short = old["n"] // old["chunk"] if old["n"] % old["chunk"] else None
+                return {c for c in self.chunks if c != short}
             return set(self.chunks)
         return set()
 
@@ -290,7 +359,9 @@ class ParquetStore(Store):
         elif old is None and any(CHUNK_RE.match(n) for n in self._names()):
             old = self.read_identity()  # another shard may have just created the directory
         if not fresh and old is not None:
-            self._check_identity(old, identity, str(self.dir))
+            if self._check_identity(old, identity, str(self.dir)):
+                self._extend(old, identity)
+                return
         elif not fresh and any(CHUNK_RE.match(n) for n in self._names()):
             raise DataError(
                 f"{self.dir} holds chunk files but no {SCENARIO_FILE}, so they cannot be "
@@ -305,9 +376,77 @@ class ParquetStore(Store):
         old = self.read_identity()
         if old is None:
             return set()
-        self._check_identity(old, identity, str(self.dir))
-        self.identity = old
+        extend = self._check_identity(old, identity, str(self.dir))
+        self.identity = extended_identity(old, identity) if extend else old
         return self.finished()
+
+    def _extend(self, old: dict[str, Any], new: Mapping[str, Any]) -> None:
+        """Grow the directory's plan from old["n"] to new["n"], crash-safe at every step.
+
+        The manifest goes first (from then on no reader takes the directory for complete
+        at the larger n), then the old plan's short last chunk is set aside (the new plan
+        reruns it at full size), then the new identity is written atomically. A crash
+        between steps leaves the old plan, honestly complete or incomplete.
+        """
+        (self.dir / MANIFEST_FILE).unlink(missing_ok=True)
+        _fsync_dir(self.dir)
+        k, n0 = int(old["chunk"]), int(old["n"])
+        kept = n0 // k
+        if n0 % k and self._footer_stop(kept) == n0:  # another shard may have rerun it
+            self.set_aside(kept, f"superseded: short last chunk of n = {n0}")
+        ident = extended_identity(old, new)
+        write_json_atomic(self.dir / SCENARIO_FILE, ident)
+        self.identity = ident
+        self.notes.append(
+            f"extending {self.dir}: n {n0:,} -> {int(new['n']):,} (same config, chunk size "
+            f"{k:,}); the {kept} full chunk(s) already there are kept"
+            + (f", the short chunk {kept} is rerun at full size" if n0 % k else "")
+        )
+
+    def _footer_stop(self, c: int) -> int | None:
+        """index_stop in chunk `c`'s footer; None if the file is missing or unreadable."""
+        try:
+            meta = pq.read_metadata(self.chunk_path(c))
+            return decode_metadata(meta.metadata, str(self.chunk_path(c))).get("index_stop")
+        except Exception:  # missing or damaged: nothing to supersede
+            return None
+
+    def set_aside(self, c: int, reason: str) -> str:
+        """Move chunk `c`'s file into ``_quarantine/`` (never deleted); return its new path.
+
+        Readers skip ``_*`` directories; ``_quarantine/log.jsonl`` records why.
+        """
+        src = self.chunk_path(c)
+        qdir = self.dir / QUARANTINE_DIR
+        qdir.mkdir(exist_ok=True)
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        dst = qdir / f"{src.stem}.{stamp}.{os.getpid()}.parquet"
+        try:
+            os.replace(src, dst)
+        except FileNotFoundError:  # another process set it aside first
+            return ""
+        with open(qdir / "log.jsonl", "a") as f:
+            f.write(json.dumps({"chunk": c, "file": dst.name, "reason": reason,
+                                "at": stamp, "pid": os.getpid()}) + "\n")  # fmt: skip
+            f.flush()
+            os.fsync(f.fileno())
+        _fsync_dir(self.dir)
+        _fsync_dir(qdir)
+        return str(dst)
+
+    def quarantined(self) -> list[dict[str, Any]]:
+        """Entries of ``_quarantine/log.jsonl`` (chunk, file, reason, at, pid)."""
+        try:
+            lines = (self.dir / QUARANTINE_DIR / "log.jsonl").read_text().splitlines()
+        except FileNotFoundError:
+            return []
+        out = []
+        for line in lines:
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:  # a line cut by a crash
+                continue
+        return out
 
     def _wipe(self) -> None:
         for name in self._names():
@@ -317,6 +456,9 @@ class ParquetStore(Store):
     def finished(self) -> set[int]:
         done = set()
         total = self.identity["n_chunks"]
+        k = self.identity["chunk"]
+        # short last chunks of earlier plans (before an extension set them aside)
+        short = {e["n"]: e["n"] // k for e in self.identity.get("extended", []) if e["n"] % k}
         for name in self._names():
             m = CHUNK_RE.match(name)
             if not m:
@@ -324,6 +466,8 @@ class ParquetStore(Store):
             c = int(m.group(1))
             if c >= total:
                 raise DataError(f"{self.dir / name}: chunk {c} outside the plan [0, {total})")
+            if c in short.values() and self._footer_stop(c) in short:
+                continue  # to be rerun at full size
             self._check_footer(c)
             done.add(c)
         return done
@@ -342,7 +486,8 @@ class ParquetStore(Store):
         want = chunk_of(c, self.identity["n"], self.identity["chunk"])
         got = (prov.get("config_hash"), prov.get("index_start"), prov.get("index_stop"),
                meta.num_rows)  # fmt: skip
-        if got != (self.identity["config_hash"], want.start, want.stop, want.size):
+        plan = (want.start, want.stop, want.size)
+        if got[0] not in plan_hashes(self.identity) or got[1:] != plan:
             raise DataError(
                 f"{path}: footer says config {got[0]}, indices [{got[1]}, {got[2]}), "
                 f"{got[3]} rows; the plan wants {self.identity['config_hash']}, "

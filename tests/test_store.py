@@ -235,3 +235,22 @@ def test_prefix_rows_are_the_kernel_rows_of_the_first_n_engagements(tmp_path):
     assert ident["name"] == "p" and wall > 0.0
     with pytest.raises(DataError, match="only 30 of engagements 0..30"):
         prefix_rows(tmp_path / "scenario=p", 31)
+
+
+def test_extension_keeps_full_chunks_and_reruns_the_short_one(store):
+    ident = identity(scenario())  # n 25: chunks 10, 10, 5
+    store.open(ident)
+    fill(store, ident, [0, 1, 2])
+    assert store.finalize() is True
+    bigger = identity(scenario(n=40))
+    assert store.peek(bigger) == {0, 1}  # the short chunk 2 is rerun at full size
+    store.open(bigger)
+    assert store.finished() == {0, 1} and store.missing() == [2, 3]
+    assert store.identity["n"] == 40 and [e["n"] for e in store.identity["extended"]] == [N]
+    fill(store, store.identity, [2, 3])
+    assert store.finalize() is True
+    assert store.read().column("index").to_pylist() == list(range(40))
+    with pytest.raises(DataError, match=r"n = 30 would shrink it.*--n 40"):
+        store.open(identity(scenario(n=30)))
+    with pytest.raises(DataError, match=r"chunk = 10; here chunk = 5.*--chunk 10"):
+        store.open(identity(scenario(n=80, chunk=5)))

@@ -431,6 +431,8 @@ def info(
             ("written on", ", ".join(d["hosts"]) or "-"),
             ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
         ]  # fmt: skip
+        for e in ident.get("extended", []):
+            rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:

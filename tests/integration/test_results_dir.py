@@ -119,3 +119,98 @@ def test_complete_dataset_is_not_called_incomplete(finished, monkeypatch, capsys
     (s,) = json.loads(out)["scenarios"]
     assert s["completeness"]["complete"] is True and s["completeness"]["rows_finished"] == 240
     assert "incomplete" not in err
+
+
+# ----------------------------------------------------------------------------- extension
+
+
+def bits(table) -> dict:
+    """Every column as exact bytes (NaN-safe), rows sorted by index."""
+    import numpy as np
+
+    t = table.sort_by("index")
+    out = {}
+    for name in t.column_names:
+        col = t[name].to_numpy(zero_copy_only=False)
+        out[name] = col.view(np.uint64).tobytes() if col.dtype == np.float64 else col.tolist()
+    return out
+
+
+def read_all(root: Path):
+    from stoop.store import open_results
+
+    res = open_results(root)
+    (sd,) = res.scenarios
+    assert sd.complete
+    return res.read()
+
+
+@pytest.fixture(scope="module")
+def direct320(tmp_path_factory) -> dict:
+    d = tmp_path_factory.mktemp("direct")
+    assert run_sweep(d, n=320).complete
+    return bits(read_all(d / "res"))
+
+
+@pytest.mark.parametrize("n0", [240, 220], ids=["full-chunks", "short-last-chunk"])
+def test_extend_equals_direct_run(n0, direct320, tmp_path, monkeypatch, capsys):
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    assert run_sweep(tmp_path, n=n0).complete
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "320", "--threads", "1",
+                         "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert "extending" in err and "dataset complete" in out
+    assert bits(read_all(tmp_path / "res")) == direct320
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    (d,) = json.loads(out)
+    assert d["rows"] == 320 and d["missing"] == [] and d["manifest"]
+    assert [e["n"] for e in d["identity"]["extended"]] == [n0]
+    code, out, err = cli(monkeypatch, capsys, "info", "res")
+    assert "extended from n = " + f"{n0:,}" in " ".join(out.split())
+    code, out, err = cli(monkeypatch, capsys, "analyze", "res", "--json", *FAST)
+    assert code == 0, err
+    (s,) = json.loads(out)["scenarios"]
+    assert s["n_rows"] == 320 and s["completeness"]["complete"]
+    if n0 % 40:  # the short chunk was set aside, not deleted
+        (q,) = (tmp_path / "res").rglob("_quarantine/chunk-000005.*.parquet")
+        assert q.stat().st_size > 0
+
+
+def test_shrink_and_other_chunk_size_are_refused(finished, tmp_path, monkeypatch, capsys):
+    shutil.copytree(finished, tmp_path / "res")
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in (tmp_path / "res").rglob("*"))
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "200")
+    text = " ".join(err.split())
+    assert code == 2 and "n = 200 would shrink it" in text and "--n 240" in text, err
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "400", "--chunk", "20")
+    text = " ".join(err.split())
+    assert code == 2 and "chunk = 40; here chunk = 20" in text and "--chunk 40" in text, err
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "400", "--dry-run")
+    assert code == 0 and "4 chunks, 160 engagements" in " ".join(out.split()), out
+    assert sorted(p.name for p in (tmp_path / "res").rglob("*")) == before  # nothing written
+
+
+def test_extension_interrupted_between_steps_is_honest(direct320, tmp_path, monkeypatch):
+    """A crash after the manifest and the short chunk are gone, before the new plan lands."""
+    import stoop.store as store
+
+    assert run_sweep(tmp_path, n=220).complete
+    real = store.write_json_atomic
+
+    def crash(path, obj):
+        if path.name == "_scenario.json":
+            raise KeyboardInterrupt("killed")
+        real(path, obj)
+
+    monkeypatch.setattr(store, "write_json_atomic", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(tmp_path, n=320)
+    monkeypatch.setattr(store, "write_json_atomic", real)
+    (sd,) = store.open_results(tmp_path / "res").scenarios
+    assert sd.identity["n"] == 220 and not sd.complete and sd.manifest is None
+    assert run_sweep(tmp_path, n=320).complete
+    assert bits(read_all(tmp_path / "res")) == direct320
