@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import typer
-from rich.console import Console
+from rich.console import Console, ConsoleDimensions
 
 app = typer.Typer(
     name="stoop",
@@ -12,5 +12,27 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-console = Console()
-console_err = Console(stderr=True)
+
+#: Width when the output is a file or a pipe: wide enough that rich never wraps a line or
+#: cuts a path with "…" (logs and `grep` want whole lines); tables stay as wide as their
+#: content.
+UNWRAPPED = 10_000
+
+
+class _Console(Console):
+    """A rich Console that wraps only on a terminal (or at an explicit COLUMNS / width)."""
+
+    @property
+    def size(self) -> ConsoleDimensions:
+        size = Console.size.fget(self)  # type: ignore[attr-defined]
+        if self._width is None and not self.is_terminal:
+            return ConsoleDimensions(UNWRAPPED, size.height)
+        return size
+
+    @size.setter
+    def size(self, new_size: tuple[int, int]) -> None:
+        Console.size.fset(self, new_size)  # type: ignore[attr-defined]
+
+
+console = _Console()
+console_err = _Console(stderr=True)
