@@ -7,7 +7,9 @@ On disk one scenario lives in its Hive partition directory::
         chunk-000000.parquet    one file per finished chunk (the commit record)
         .chunk-000001.<pid>-<token>.tmp a chunk being written (never read; removed on resume)
         _manifest.json          every file, rows and index range (written last, once the
-                                dataset is complete)
+                                dataset is complete; removed first when n is extended)
+        _quarantine/            chunk files set aside, never deleted: unreadable ones
+                                (`damaged`), an extension's superseded short chunk
 
 A chunk is written under a temporary name, fsynced and atomically renamed, so a chunk
 file exists only complete. Files starting with "." or "_" are skipped by
@@ -153,6 +155,10 @@ class Store(ABC):
     def finalize(self) -> bool:
         """If every chunk is committed, record the manifest; return whether complete."""
 
+    def set_aside_damaged(self) -> list[str]:
+        """Move chunk files that cannot be read out of the way; return lines saying which."""
+        return []
+
     def read(self) -> pa.Table:
         """Every committed chunk, in index order, as one table."""
         tables = [self.read_chunk(c)[0] for c in sorted(self.finished())]
@@ -219,6 +225,14 @@ class Store(ABC):
                 "--out. To analyse fewer rows, use stoop.store.prefix_rows."
             )
         return new["n"] > old["n"]
+
+
+class DamagedChunk(DataError):
+    """A chunk file whose footer cannot be read (truncated, overwritten, garbage)."""
+
+    def __init__(self, message: str, reason: str) -> None:
+        super().__init__(message)
+        self.reason = f"unreadable Parquet footer: {reason}"
 
 
 def extended_identity(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
@@ -332,6 +346,7 @@ class ParquetStore(Store):
         self.compression = compression
         self.identity = {}
         self.notes = []
+        self.damaged: dict[int, str] = {}
 
     def chunk_path(self, c: int) -> Path:
         """Final path of chunk `c`."""
@@ -454,7 +469,15 @@ class ParquetStore(Store):
                 (self.dir / name).unlink()
 
     def finished(self) -> set[int]:
+        """Chunks whose file is there and whose footer matches the plan.
+
+        A file whose footer cannot be read (truncated, garbage) is not finished: it is
+        recorded in `damaged` (chunk -> reason) for `info`, the reader and the next sweep.
+        A readable footer that contradicts the plan (another config or index range) is
+        an error: that is a mixed directory, not a damaged file.
+        """
         done = set()
+        self.damaged = {}
         total = self.identity["n_chunks"]
         k = self.identity["chunk"]
         # short last chunks of earlier plans (before an extension set them aside)
@@ -468,9 +491,24 @@ class ParquetStore(Store):
                 raise DataError(f"{self.dir / name}: chunk {c} outside the plan [0, {total})")
             if c in short.values() and self._footer_stop(c) in short:
                 continue  # to be rerun at full size
-            self._check_footer(c)
+            try:
+                self._check_footer(c)
+            except DamagedChunk as exc:
+                self.damaged[c] = exc.reason
+                continue
             done.add(c)
         return done
+
+    def set_aside_damaged(self) -> list[str]:
+        """Move every damaged chunk file into ``_quarantine/`` (the sweep then reruns it)."""
+        self.finished()
+        lines = []
+        for c, reason in sorted(self.damaged.items()):
+            dst = self.set_aside(c, f"damaged: {reason}")
+            if dst:
+                lines.append(f"{self.chunk_path(c).name} -> {dst} ({reason})")
+        self.damaged = {}
+        return lines
 
     def read_provenance(self, c: int) -> dict[str, Any]:
         """The provenance in chunk `c`'s footer, checked against the plan (no row data)."""
@@ -480,8 +518,10 @@ class ParquetStore(Store):
         path = self.chunk_path(c)
         try:
             meta = pq.read_metadata(path)
+        except FileNotFoundError:
+            raise
         except (OSError, pa.ArrowException) as exc:
-            raise DataError(f"{path}: unreadable Parquet footer ({exc})") from None
+            raise DamagedChunk(f"{path}: unreadable Parquet footer ({exc})", str(exc)) from None
         prov = decode_metadata(meta.metadata, str(path))
         want = chunk_of(c, self.identity["n"], self.identity["chunk"])
         got = (prov.get("config_hash"), prov.get("index_start"), prov.get("index_stop"),
@@ -568,7 +608,10 @@ class ParquetStore(Store):
             commits.add(prov.get("git_commit"))
             rows += chunk_of(c, ident["n"], ident["chunk"]).size
         missing = [c for c in range(ident["n_chunks"]) if c not in done]
+        damaged = [{"chunk": c, "path": str(self.chunk_path(c)), "reason": r}
+                   for c, r in sorted(self.damaged.items())]  # fmt: skip
         return {
+            "damaged": damaged, "quarantined": self.quarantined(),
             "kernel": kernel_status(str(ident.get("kernel_hash"))),
             "directory": str(self.dir), "identity": ident, "rows": rows,
             "finished": sorted(done), "missing": missing,
@@ -798,8 +841,16 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
                 continue
             elif name.endswith(".parquet"):
                 files.append(DataFile(path, _parse_labels(rel, path)))
+    damaged_warnings = []
+    for sd in scenarios:
+        for d in sd.description.get("damaged", []):
+            files = [f for f in files if str(f.path) != d["path"]]
+            damaged_warnings.append(
+                f"skipped damaged chunk {d['path']} ({d['reason']}); `stoop info` lists it "
+                "and rerunning the sweep moves it to _quarantine/ and recomputes it"
+            )
     if not files and not require_files:
-        return Results(root, files, [], temporary, scenarios, notes=notes)
+        return Results(root, files, [], temporary, scenarios, damaged_warnings, notes)
     if not files and not temporary and not any(root.iterdir()):
         raise DataError(f"results directory {str(root)!r} is empty")
     if not files:
@@ -820,7 +871,8 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
             f"results directory {str(root)!r}: files disagree on partition keys ({shown}); "
             "every chunk must sit at the same depth of key=value directories"
         )
-    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios, notes=notes)
+    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios,
+                  damaged_warnings, notes)  # fmt: skip
     if temporary:
         res.warnings.append(
             f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "

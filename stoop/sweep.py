@@ -180,9 +180,12 @@ class Sweep:
         if dry_run:
             finished = set() if fresh else self.store.peek(self.identity)
             self.removed: list[str] = []
+            self.set_aside: list[str] = []
         else:
             self.store.open(self.identity, fresh=fresh)
             self.removed = self.store.remove_temporaries(c.id for c in self.chunks)
+            # unreadable chunk files go to _quarantine/ (kept, never deleted) and are rerun
+            self.set_aside = self.store.set_aside_damaged()
             finished = self.store.finished()
         self.done = [c for c in self.chunks if c.id in finished]
         self.todo = [c for c in self.chunks if c.id not in finished]

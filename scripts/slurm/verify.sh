@@ -1,7 +1,7 @@
 #!/bin/bash
 # The merge/verify step after a job array: check that every scenario under OUT is
 # complete (every chunk present, each footer matching the plan: config hash, index range,
-# rows; no leftover temporaries), write the manifest where the shards left none, and name
+# rows; an unreadable chunk is named and counted as missing; no leftover temporaries), write the manifest where the shards left none, and name
 # the array tasks to resubmit otherwise. Exit 0: complete; 1: chunks missing; 2: not a
 # stoop results directory.
 #
@@ -48,6 +48,8 @@ if not infos:
 bad = 0
 for store, d in zip(stores, infos):
     name = d["identity"]["name"]
+    for dm in d["damaged"]:  # counted as missing: the next run sets it aside and reruns it
+        print(f"verify: {name}: damaged chunk {dm['chunk']}: {dm['path']} ({dm['reason']})")
     if d["missing"]:
         bad += 1
         tasks = sorted({c % shards for c in d["missing"]}) if shards else None

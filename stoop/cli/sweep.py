@@ -249,6 +249,9 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
     _print_notes(sw)
     if sw.removed:
         console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
+    for line in sw.set_aside:
+        console_err.print(f"[yellow]damaged chunk set aside, to be rerun:[/] {line}",
+                          highlight=False)  # fmt: skip
     with StopSignal() as stop:
         try:
             _consume(sw, stop, tally, quiet, plain, log_every, run or sw.run)
@@ -433,6 +436,12 @@ def info(
         ]  # fmt: skip
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
+        for dm in d["damaged"]:
+            rows.append(("damaged", f"chunk {dm['chunk']}: {dm['path']} ({dm['reason']}); "
+                                    "rerunning the sweep sets it aside and recomputes it"))
+        if d["quarantined"]:
+            rows.append(("quarantined", f"{len(d['quarantined'])} file(s) set aside in "
+                                        "_quarantine/ (see its log.jsonl)"))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:

@@ -214,3 +214,66 @@ def test_extension_interrupted_between_steps_is_honest(direct320, tmp_path, monk
     assert sd.identity["n"] == 220 and not sd.complete and sd.manifest is None
     assert run_sweep(tmp_path, n=320).complete
     assert bits(read_all(tmp_path / "res")) == direct320
+
+
+# ----------------------------------------------------------------------------- damage
+
+
+def _truncate(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _garbage(path: Path) -> None:
+    import numpy as np
+
+    path.write_bytes(np.random.default_rng(0).bytes(path.stat().st_size))
+
+
+@pytest.mark.parametrize("damage", [_truncate, _garbage], ids=["truncated", "garbage"])
+def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, monkeypatch,
+                                                    capsys):  # fmt: skip
+    import json
+
+    shutil.copytree(finished, tmp_path / "res")
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    monkeypatch.chdir(tmp_path)
+    part = next((tmp_path / "res").rglob("_scenario.json")).parent
+    bad = part / "chunk-000002.parquet"
+    damage(bad)
+    broken = bad.read_bytes()
+
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    assert code == 0, err
+    (d,) = json.loads(out)
+    assert [x["chunk"] for x in d["damaged"]] == [2] and d["missing"] == [2]
+    assert "unreadable Parquet footer" in d["damaged"][0]["reason"] and d["rows"] == 200
+    code, out, err = cli(monkeypatch, capsys, "info", "res")
+    assert code == 0 and "damaged" in out and "chunk-000002.parquet" in " ".join(out.split())
+
+    code, out, err = cli(monkeypatch, capsys, "analyze", "res", "--json", *FAST)
+    assert code == 0, err
+    assert json.loads(out)["scenarios"][0]["n_rows"] == 200
+    text = " ".join(err.split())
+    assert "skipped damaged chunk" in text and "chunk-000002.parquet" in text, err
+
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--threads", "1", "--quiet")
+    assert code == 0, err
+    assert "damaged chunk set aside" in " ".join(err.split()) and "dataset complete" in out
+    (q,) = (part / "_quarantine").glob("chunk-000002.*.parquet")
+    assert q.read_bytes() == broken  # kept as it was, never deleted
+    assert bits(read_all(tmp_path / "res")) == bits(read_all(finished))
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    (d,) = json.loads(out)
+    assert d["damaged"] == [] and len(d["quarantined"]) == 1 and d["manifest"]
+
+
+def test_output_to_a_pipe_is_not_wrapped_or_cut(finished, monkeypatch, capsys):
+    monkeypatch.delenv("COLUMNS", raising=False)
+    deep = str(next(finished.rglob("_scenario.json")).parent)
+    assert len(deep) > 80
+    code, out, err = cli(monkeypatch, capsys, "info", finished)
+    assert code == 0, err
+    assert "…" not in out
+    (line,) = [ln for ln in out.splitlines() if ln.lstrip().startswith("directory")]
+    assert line.split()[-1] == deep
