@@ -113,15 +113,31 @@ class _Tally:
 
     def __init__(self, total: int, already: int) -> None:
         self.total, self.already = total, already
-        self.done = 0
+        self.done = 0  # computed this session (rates, progress)
         self.steps = 0
-        self.outcomes = [0] * len(OUTCOMES)
+        self.outcomes = [0] * len(OUTCOMES)  # of computed rows (the live catch rate)
+        self.saved = [0] * len(OUTCOMES)  # of rows in chunk files written this session
+        self._pending: dict[int, list[int]] = {}  # per chunk, until its file is written
         self.t0 = time.perf_counter()
 
     def add(self, rep: Any) -> None:
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
+        pend = self._pending.setdefault(rep.chunk, [0] * len(OUTCOMES))
+        pend[:] = [a + b for a, b in zip(pend, rep.outcomes, strict=True)]
+        if rep.path:  # the chunk is committed: its rows are saved
+            done = self._pending.pop(rep.chunk)
+            self.saved = [a + b for a, b in zip(self.saved, done, strict=True)]
+
+    @property
+    def saved_n(self) -> int:
+        return sum(self.saved)
+
+    @property
+    def unsaved_n(self) -> int:
+        """Rows computed but dropped with their unfinished chunk (a stop)."""
+        return sum(sum(v) for v in self._pending.values())
 
     @property
     def wall(self) -> float:
@@ -168,21 +184,28 @@ def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
 
 
 def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
-    t = Table(title="outcomes (this session)")
+    saved = tally.saved_n
+    t = Table(title="outcomes saved this session")
     t.add_column("outcome")
     t.add_column("count", justify="right")
     t.add_column("fraction", justify="right")
-    for name, cnt in zip(OUTCOMES, tally.outcomes, strict=True):
-        t.add_row(name, f"{cnt:,}", f"{cnt / tally.done:.2%}" if tally.done else "-")
+    for name, cnt in zip(OUTCOMES, tally.saved, strict=True):
+        t.add_row(name, f"{cnt:,}", f"{cnt / saved:.2%}" if saved else "-")
     console.print(t)
     wall = max(tally.wall, 1e-9)
     kfrac = sw.kernel_s / wall
     console.print(
-        f"{tally.done:,} engagements in {_fmt_time(wall)} ({tally.done / wall:,.1f} eng/s, "
-        f"{tally.steps / wall:.3g} steps/s, kernel {kfrac:.1%} of wall); "
+        f"{saved:,} engagements saved in {_fmt_time(wall)} ({tally.done / wall:,.1f} eng/s "
+        f"computed, {tally.steps / wall:.3g} steps/s, kernel {kfrac:.1%} of wall); "
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if tally.unsaved_n:
+        console.print(
+            f"{tally.unsaved_n:,} engagements of the unfinished chunk were computed but not "
+            "saved (not counted above; the resumed run computes them again)",
+            highlight=False,
+        )
     if sw.interrupted:
         console.print(
             f"[yellow]stopped by {stop.name}[/]: {len(sw.todo)} chunks "

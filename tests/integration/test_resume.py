@@ -105,7 +105,15 @@ def test_signal_stops_cleanly_and_says_how_to_resume(tmp_path, reference, sig, c
     assert f"stopped by {sig.name}" in text and "nothing half-written" in text
     assert "Resume with: stoop sweep cfg.toml --threads 1" in text
     assert not [n for n in os.listdir(part) if n.endswith(".tmp")]
-    assert len(list(part.glob("chunk-*.parquet"))) < N_CHUNKS
+    on_disk = len(list(part.glob("chunk-*.parquet")))
+    assert on_disk < N_CHUNKS
+    # the summary counts saved rows only, never those of the dropped chunk
+    import re
+
+    saved = int(re.search(r"([\d,]+) engagements saved", text).group(1).replace(",", ""))
+    table = re.findall(r"(catch|near_miss|timeout|error)[\s│|]+([\d,]+)\s", out)
+    assert len(table) == 4, out
+    assert saved == 16 * on_disk == sum(int(c.replace(",", "")) for _, c in table), out
     resumed = start(tmp_path, "--quiet")
     assert resumed.wait(timeout=120) == 0
     check_dataset(tmp_path / "res", reference)
