@@ -10,6 +10,7 @@ batch split is the same bit for bit, and resuming is just skipping committed chu
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import socket
@@ -76,8 +77,14 @@ class BatchReport:
 
 @lru_cache(maxsize=1)
 def git_commit() -> str | None:
-    """Commit of the stoop checkout (with "-dirty" if modified), or None when unknown."""
+    """Commit of the stoop checkout (with "-dirty" if modified), or None when unknown.
+
+    A checkout asks git; an installed copy (no .git beside it) reads the commit that
+    setup.py recorded at build time in stoop/_build.json.
+    """
     repo = Path(stoop.__file__).resolve().parent.parent
+    if not (repo / ".git").exists():
+        return build_commit()
     try:
         sha = subprocess.run(
             ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
@@ -88,8 +95,16 @@ def git_commit() -> str | None:
             capture_output=True, text=True, timeout=5, check=True,
         ).stdout.strip()  # fmt: skip
     except (OSError, subprocess.SubprocessError):
-        return None
+        return build_commit()
     return f"{sha}-dirty" if dirty else sha or None
+
+
+def build_commit() -> str | None:
+    """The commit recorded when this copy of stoop was built (setup.py), or None."""
+    try:
+        return json.loads((Path(stoop.__file__).parent / "_build.json").read_text())["git_commit"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def _now() -> str:
