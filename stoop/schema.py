@@ -97,6 +97,27 @@ def arrow_schema() -> pa.Schema:
     return pa.schema([_field(c, _TYPES.get(c, pa.float64())) for c in COLUMNS])
 
 
+#: The Hive partition levels of a results directory, in order, with their types
+#: (stoop.config.Scenario.labels). The directory names carry `repr` of the floats.
+PARTITION_FIELDS = (("scenario", pa.string()), ("prey", pa.string()), ("tau", pa.float64()),
+                    ("xi", pa.float64()), ("chi", pa.float64()))  # fmt: skip
+
+
+def partitioning() -> Any:
+    """A typed Hive partitioning for reading a results directory with pandas or pyarrow.
+
+    pyarrow infers partition values only as int32 or string, so a bare
+    ``pd.read_parquet("results")`` returns tau, xi and chi as categorical strings; with
+    this they are float64::
+
+        pd.read_parquet("results", partitioning=stoop.schema.partitioning())
+        pyarrow.dataset.dataset("results", partitioning=stoop.schema.partitioning())
+    """
+    import pyarrow.dataset as ds
+
+    return ds.partitioning(pa.schema(list(PARTITION_FIELDS)), flavor="hive")
+
+
 def outcome_array(codes: np.ndarray) -> pa.DictionaryArray:
     """Outcome codes as the file's dictionary column (names in `OUTCOMES` order)."""
     codes = np.ascontiguousarray(codes, dtype=np.int8)

@@ -277,3 +277,23 @@ def test_output_to_a_pipe_is_not_wrapped_or_cut(finished, monkeypatch, capsys):
     assert "…" not in out
     (line,) = [ln for ln in out.splitlines() if ln.lstrip().startswith("directory")]
     assert line.split()[-1] == deep
+
+
+def test_pandas_and_pyarrow_read_typed_labels(finished):
+    import pandas as pd
+    import pyarrow.dataset as ds
+
+    from stoop.config import load_scenario
+    from stoop.schema import PARTITION_FIELDS, partitioning
+
+    sc = load_scenario(finished.parent / "cfg.toml")
+    assert [k for k, _ in PARTITION_FIELDS] == list(sc.labels)  # one layout
+    df = pd.read_parquet(finished, partitioning=partitioning())
+    assert len(df) == 240 and df["index"].is_unique
+    for key, want in (("tau", sc.model.guidance.tau), ("xi", sc.model.guidance.xi),
+                      ("chi", sc.model.guidance.chi)):  # fmt: skip
+        assert df[key].dtype == "float64" and (df[key] == want).all()
+    assert df["N"].dtype == "float64" and str(df["outcome"].dtype) == "category"
+    t = ds.dataset(finished, format="parquet", partitioning=partitioning()).to_table()
+    assert t.schema.field("tau").type == "double" and t.num_rows == 240
+    assert t.schema.field("scenario").type == "string"
