@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
 from stoop.cli import app
-from tests.conftest import cli
+from tests.conftest import REPO, cli
 
 runner = CliRunner()
 
@@ -49,7 +53,8 @@ def test_trace_json_out_and_plot(tmp_path) -> None:
                             "--distance", "100", "--seed", "3", "--json", "--out", str(out),
                             "--every", "50", "--plot", str(png)])  # fmt: skip
     assert r.exit_code == 0, r.output
-    doc = json.loads(r.output)
+    doc = json.loads(r.stdout)  # "wrote PATH" lines go to stderr
+    assert f"wrote {out}" in r.stderr and f"wrote {png}" in r.stderr
     assert set(doc) == TRACE_KEYS
     assert doc["outcome"] in {"catch", "near_miss", "timeout"}
     table = pq.read_table(out)
@@ -91,3 +96,29 @@ def test_converge_json_quick() -> None:
     doc = json.loads(r.output)
     assert "distance predator to prey (m)" in doc
     assert set(doc["speed predator (m/s)"]) == {"0.1", "0.01", "0.001", "0.0001", "1e-05"}
+
+
+def _run80(*args: str, tmp: Path | None = None) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
+    env.update(PYTHONPATH=str(REPO), COLUMNS="80")
+    return subprocess.run([sys.executable, "-c", "from stoop.cli import main; main()", *args],
+                          env=env, capture_output=True, text=True, timeout=300,
+                          cwd=tmp)  # fmt: skip
+
+
+def test_converge_fits_80_columns() -> None:
+    r = _run80("converge", "--horizon", "0.2", "--catch-n", "8")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert max(len(ln) for ln in lines) <= 80 and "…" not in r.stdout, r.stdout
+    # each measure and each dt of the catch row on one line, every number whole
+    assert sum(ln.lstrip().startswith(("distance (m)", "falcon speed (m/s)", "prey speed"))
+               for ln in lines) == 3  # fmt: skip
+    assert sum(ln.split()[:1] in (["0.01"], ["0.005"], ["0.0001"]) and len(ln.split()) >= 9
+               for ln in lines) >= 3, r.stdout  # fmt: skip
+
+
+def test_envelope_plot_says_where_it_wrote(tmp_path: Path) -> None:
+    r = _run80("envelope", "--species", "starling", "--plot", str(tmp_path / "env.png"))
+    assert r.returncode == 0, r.stderr
+    assert f"wrote {tmp_path / 'env.png'}" in r.stderr and (tmp_path / "env.png").stat().st_size

@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stoop.cli._app import app, console
+from stoop.cli._app import app, console, console_err
 from stoop.cli._options import Prey, PreyOpt, PreyOrAll
 from stoop.codes import MOTION_CODES
 from stoop.errors import ConfigError
@@ -26,6 +26,16 @@ class SpeciesChoice(str, Enum):
 
 def _fmt(x: float, digits: int = 3) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+#: Table 5's measures as `stoop converge` prints them (the JSON keeps the long names).
+SHORT_MEASURE = {
+    "distance predator to prey (m)": "distance (m)",
+    "speed predator (m/s)": "falcon speed (m/s)",
+    "acceleration predator (m/s²)": "falcon accel. (m/s²)",
+    "speed prey (m/s)": "prey speed (m/s)",
+    "acceleration prey (m/s²)": "prey accel. (m/s²)",
+}
 
 
 @app.command()
@@ -44,6 +54,7 @@ def envelope(
         from stoop.envelope import plot_envelope
 
         plot_envelope([BUILTIN[n] for n in names], plot)
+        console_err.print(f"wrote {plot}", highlight=False)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -119,10 +130,12 @@ def trace_cmd(
         from stoop.trajectory import write_trajectory
 
         write_trajectory(rec, out, doc)
+        console_err.print(f"wrote {out}", highlight=False)
     if plot is not None:
         from stoop.trajectory import plot_trajectory
 
         plot_trajectory(rec, plot, title=f"{prey.value} prey, N = {N}, {doc['outcome']}")
+        console_err.print(f"wrote {plot}", highlight=False)
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
         return
@@ -178,24 +191,29 @@ def converge(
             doc["catch_row"] = [r.as_dict() for r in rows]
         typer.echo(json.dumps(doc))
         return
-    t = Table(title=f"e_dt (Eq 100), stoop from {altitude:g} m / {distance:g} m, {prey.value}")
-    t.add_column("measure")
+    # one row for stoop and one for the paper under short names: fits 80 columns
+    t = Table(title=f"e_dt (Eq 100), stoop from {altitude:g} m / {distance:g} m, {prey.value}",
+              box=None, pad_edge=False, header_style="bold")  # fmt: skip
+    t.add_column("e_dt at dt (s) =", no_wrap=True)
+    t.add_column("")
     for d in dts:
-        t.add_column(f"e_{d:g}\nstoop | paper", justify="right")
+        t.add_column(f"1e{round(math.log10(d))}", justify="right", no_wrap=True)
     for k, row in tab.items():
         ref = PAPER_TABLE5.get(k, (None,) * 5)
-        t.add_row(k, *(f"{_fmt(row[d])} | {_fmt(r)}" for d, r in zip(dts, ref, strict=True)))
+        t.add_row(SHORT_MEASURE.get(k, k), "stoop", *(_fmt(row[d]) for d in dts))
+        t.add_row("", "paper", *(_fmt(r) for r in ref), end_section=True)
     console.print(t)
     if rows:
-        ct = Table(title=f"Catch success against dt: {catch_n} uniform strategies, {prey.value} "
-                   f"(paired with dt = {min(CATCH_DTS):g})")  # fmt: skip
-        for c in ("dt (s)", "catch rate [95 %]", "Δ to finest [95 %, McNemar]",
-                  "same outcome", "steps/engagement", "wall (s)"):  # fmt: skip
-            ct.add_column(c, justify="right")
+        ct = Table(title=f"Catch success against dt: {catch_n} uniform strategies, {prey.value}"
+                   f"\n(Δ: paired with dt = {min(CATCH_DTS):g}, McNemar)", box=None,
+                   pad_edge=False, header_style="bold")  # fmt: skip
+        for c in ("dt (s)", "catch % [95 %]", "Δ points [95 %]", "same", "steps/eng.",
+                  "wall (s)"):  # fmt: skip
+            ct.add_column(c, justify="right", no_wrap=True)
         for r in rows:
             ct.add_row(
-                f"{r.dt:g}", f"{100 * r.rate:.2f} [{100 * r.rate_lo:.2f}, {100 * r.rate_hi:.2f}]",
-                f"{100 * r.diff:+.2f} [{100 * r.diff_lo:+.2f}, {100 * r.diff_hi:+.2f}]",
+                f"{r.dt:g}", f"{100 * r.rate:.1f} [{100 * r.rate_lo:.1f}, {100 * r.rate_hi:.1f}]",
+                f"{100 * r.diff:+.1f} [{100 * r.diff_lo:+.1f}, {100 * r.diff_hi:+.1f}]",
                 f"{100 * r.same_outcome:.1f} %", f"{r.steps_mean:,.0f}", f"{r.wall_s:.1f}",
             )  # fmt: skip
         console.print(ct)
