@@ -1,4 +1,4 @@
-"""Scenario configs: TOML -> a frozen `Scenario`, with every check (MODEL.md §2-9).
+"""Scenario configs: TOML -> a frozen `Scenario`, with every check (docs/model.md §2-9).
 
 A scenario file maps onto `stoop.model.Model` section by section::
 
@@ -452,7 +452,7 @@ def baseline_scenario(prey: str, overrides: Mapping[str, Any] | None = None) -> 
     """The paper's baseline optimisation for a prey motion (the `--prey` short form).
 
     Reads ``configs/baseline-<prey>.toml`` when present; an installed stoop without the
-    checkout builds the same scenario from the MODEL.md defaults (the tests check that
+    checkout builds the same scenario from the docs/model.md defaults (the tests check that
     both agree).
     """
     path = baseline_path(prey)

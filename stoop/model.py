@@ -1,6 +1,6 @@
-"""The model of one engagement as frozen data (MODEL.md §2-9), with its checks.
+"""The model of one engagement as frozen data (docs/model.md §2-9), with its checks.
 
-Every [variant] of MODEL.md is a field here whose default is the baseline. The
+Every [variant] of docs/model.md is a field here whose default is the baseline. The
 scenario loader (stoop.config) builds these from TOML; the kernel packs them
 into arrays (stoop.kernel.pack_model). Error keys follow the TOML layout.
 """

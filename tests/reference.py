@@ -1,11 +1,11 @@
 """A slow, plain-Python reference engagement: the oracle for stoop.kernel (like stumpy's naive.py).
 
-Every formula here is written from MODEL.md (and the paper where MODEL.md is silent), not
-from stoop/physics. Only conventions that MODEL.md leaves open are taken from the kernel so
+Every formula here is written from docs/model.md (and the paper where docs/model.md is silent), not
+from stoop/physics. Only conventions that docs/model.md leaves open are taken from the kernel so
 that the two can be compared number for number: the random streams and their draw order,
 the step order of `_engage`, the small thresholds for degenerate vectors, and what the
-trajectory record holds. Where MODEL.md is explicit and the kernel differs, this oracle
-follows MODEL.md; `Conventions` can switch it to the kernel's reading so that the rest of
+trajectory record holds. Where docs/model.md is explicit and the kernel differs, this oracle
+follows docs/model.md; `Conventions` can switch it to the kernel's reading so that the rest of
 that code path can still be checked (see tests/test_reference.py).
 
 Vectors are numpy float64 arrays of length 3; scalars are Python floats.
@@ -36,11 +36,11 @@ ZERO = np.zeros(3)
 
 @dataclass(frozen=True)
 class Conventions:
-    """Readings of points where the kernel and MODEL.md differ (defaults: MODEL.md).
+    """Readings of points where the kernel and docs/model.md differ (defaults: docs/model.md).
 
     blasius_length: "sqrt_S_over_AR" is MODEL §3 / Eq 43 (Re = ρ v √(S/AR)/μ, AR the Table 4
         aspect ratio); "S_over_b" is the kernel's mean chord S/b (stoop/physics/aero.py).
-    chi_initial_cl: c_l that the first Δc_l of MODEL §4.5 is taken from (MODEL.md is
+    chi_initial_cl: c_l that the first Δc_l of MODEL §4.5 is taken from (docs/model.md is
         silent). "initial", the c_l of the t = 0 force, is the kernel's; "zero" made every
         χ > 0 engagement start with a lift spike to the mode limit.
     """
@@ -220,7 +220,7 @@ def optimal_span(b: Bird, v: float, lift: float) -> float:
 
     MODEL §4.3: clamp to [b_min, b_max] and b ≤ b_min + Δb L0/L; if then L/(q S) > c_l,max,
     b = b_min + Δb L/(q S_w c_l,max), clamped to [b_min, b_max] again. With the Blasius
-    variant, c_fric in Eq 27 is taken at full span (MODEL.md is silent; kernel's choice).
+    variant, c_fric in Eq 27 is taken at full span (docs/model.md is silent; kernel's choice).
     """
     s = b.sp
     if lift <= 0.0:

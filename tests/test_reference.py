@@ -96,7 +96,7 @@ def assert_match(model: Model, case: Case, conv: Conventions | None = None) -> R
     return ref
 
 
-# Variants of MODEL.md compared over 2000 steps for each prey motion.
+# Variants of docs/model.md compared over 2000 steps for each prey motion.
 VARIANTS: dict[str, dict[str, object]] = {
     "baseline": {},
     "xi0": {"guidance": Guidance(xi=0.0)},

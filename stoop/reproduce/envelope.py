@@ -14,7 +14,7 @@ from stoop.species import BUILTIN
 def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
     lines += ["## Flight envelope (Fig 3, Section K)", ""]
     lines += [
-        "`stoop.envelope.summary` of the MODEL.md birds against the paper's numbers "
+        "`stoop.envelope.summary` of the docs/model.md birds against the paper's numbers "
         "(`stoop.envelope.PAPER`); difference = ours minus the nearest end of the paper's "
         "range, relative.", "",
         "| bird | quantity | unit | paper | ours | difference |",
