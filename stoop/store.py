@@ -322,11 +322,15 @@ def _fsync_dir(path: Path) -> None:
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON to `path` via a temporary file and an atomic rename."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=1, sort_keys=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            json.dump(obj, f, indent=1, sort_keys=True)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # e.g. a full disk: leave no half-written temporary behind
+        tmp.unlink(missing_ok=True)
+        raise
     _fsync_dir(path.parent)
 
 
@@ -548,6 +552,11 @@ class ParquetStore(Store):
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, final)
+        except OSError as exc:  # pyarrow's write errors carry no file name: name the chunk
+            tmp.unlink(missing_ok=True)
+            if exc.filename or exc.errno is None:
+                raise
+            raise OSError(exc.errno, exc.strerror or str(exc), str(final)) from None
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
