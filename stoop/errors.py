@@ -21,3 +21,12 @@ class ConfigError(StoopError):
 
 class DataError(StoopError):
     """A results directory or dataset cannot be used as asked."""
+
+
+class RunError(StoopError):
+    """A run that was right to start failed on the way (a lost Dask scheduler): exit 1.
+
+    Exit 2 says "change the command"; exit 1 says "fix the machine, rerun the same one".
+    """
+
+    exit_code = 1

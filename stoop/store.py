@@ -28,6 +28,8 @@ import json
 import os
 import re
 import secrets
+import socket
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -60,6 +62,10 @@ MANIFEST_FILE = "_manifest.json"
 QUARANTINE_DIR = "_quarantine"
 CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
 TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)(?:-[0-9a-f]+)?\.tmp$")
+#: ``._manifest.json.<host>.<pid>.tmp`` (``._x.json.<pid>.tmp`` before hosts were named)
+JSON_TMP_RE = re.compile(r"^\.(_[a-z]+\.json)\.(?:(.+)\.)?(\d+)\.tmp$")
+#: A JSON temporary older than this is a killed write whatever its host (one takes ms).
+STALE_JSON_TMP_S = 3600.0
 
 
 def schema() -> pa.Schema:
@@ -321,7 +327,9 @@ def _fsync_dir(path: Path) -> None:
 
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON to `path` via a temporary file and an atomic rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    # host and pid in the name: a later run can tell a killed write of this host from a
+    # live one (`ParquetStore.remove_temporaries`)
+    tmp = path.with_name(f".{path.name}.{socket.gethostname()}.{os.getpid()}.tmp")
     try:
         with open(tmp, "w") as f:
             json.dump(obj, f, indent=1, sort_keys=True)
@@ -564,18 +572,28 @@ class ParquetStore(Store):
         return str(final)
 
     def remove_temporaries(self, chunks: Iterable[int]) -> list[str]:
+        """Temporaries of these chunks, and JSON temporaries of killed writers.
+
+        A ``_manifest.json`` / ``_scenario.json`` temporary is removed when its writer is
+        dead: a pid of this host that no longer runs, or any host's after an hour (a JSON
+        write takes milliseconds); a live writer's is left alone.
+        """
         mine = set(chunks)
         removed = []
+        host = socket.gethostname()
         for name in self._names():
             m = TMP_RE.match(name)
-            if m and int(m.group(1)) in mine:
+            j = JSON_TMP_RE.match(name)
+            ours = bool(m) and int(m.group(1)) in mine
+            dead = bool(j) and _dead_writer(self.dir / name, j.group(2), int(j.group(3)), host)
+            if ours or dead:
                 (self.dir / name).unlink(missing_ok=True)
                 removed.append(str(self.dir / name))
         return removed
 
     def temporaries(self) -> list[str]:
-        """Leftover temporary chunk files (any shard)."""
-        return [n for n in self._names() if TMP_RE.match(n)]
+        """Leftover temporary chunk and JSON files (any shard)."""
+        return [n for n in self._names() if TMP_RE.match(n) or JSON_TMP_RE.match(n)]
 
     def read_chunk(self, c: int) -> tuple[pa.Table, dict[str, Any]]:
         path = self.chunk_path(c)
@@ -631,6 +649,27 @@ class ParquetStore(Store):
             "stoop_versions": sorted(v for v in versions if v),
             "git_commits": sorted(g for g in commits if g),
         }  # fmt: skip
+
+
+def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool:
+    """Whether the process that owns temporary `path` can no longer finish it."""
+    try:
+        age = time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return False
+    if age > STALE_JSON_TMP_S:
+        return True
+    if host != this_host and host is not None:
+        return False
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    return False
 
 
 def kernel_status(found: str) -> dict[str, Any]:

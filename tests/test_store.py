@@ -254,3 +254,29 @@ def test_extension_keeps_full_chunks_and_reruns_the_short_one(store):
         store.open(identity(scenario(n=30)))
     with pytest.raises(DataError, match=r"chunk = 10; here chunk = 5.*--chunk 10"):
         store.open(identity(scenario(n=80, chunk=5)))
+
+
+def test_json_temporaries_of_dead_writers_are_removed(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    st = ParquetStore(tmp_path / "p")
+    st.open(identity(scenario()))
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()  # fmt: skip
+    host = socket.gethostname()
+    names = {
+        f"._manifest.json.{host}.{dead}.tmp": True,  # killed while writing the manifest
+        f"._manifest.json.{dead}.tmp": True,  # the same, named before hosts were
+        f"._manifest.json.{host}.1.tmp": False,  # pid 1 is alive: a writer at work
+        f"._manifest.json.other-node.{dead}.tmp": False,  # another host's: cannot tell
+    }
+    for n in names:
+        (st.dir / n).write_text("{")
+    old = st.dir / "._scenario.json.other-node.7.tmp"
+    old.write_text("{")
+    os.utime(old, (0, 0))  # over an hour old: dead whatever its host
+    removed = {Path(p).name for p in st.remove_temporaries([])}
+    assert removed == {n for n, gone in names.items() if gone} | {old.name}
+    assert set(st.temporaries()) == {n for n, gone in names.items() if not gone}

@@ -28,7 +28,7 @@ def main() -> None:
         app()
     except StoopError as exc:
         console_err.print(f"[bold red]error:[/] {exc}", highlight=False)
-        sys.exit(2)
+        sys.exit(getattr(exc, "exit_code", 2))
     except OSError as exc:
         what = f" {exc.filename}" if exc.filename else ""
         console_err.print(

@@ -12,6 +12,7 @@ import shlex
 import sys
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import CancelledError
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -22,7 +23,7 @@ from rich.table import Table
 from stoop.cli._app import app, console, console_err
 from stoop.cli._options import OutOpt, Prey, StopSignal, ThreadsOpt
 from stoop.config import Scenario, baseline_scenario, load_scenario
-from stoop.errors import ConfigError, DataError
+from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
 from stoop.model import readings_of
 from stoop.plan import Shard, ranges_text
@@ -364,6 +365,26 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
                   log_every: float, scheduler: str | None, local_cluster: int | None,
                   return_tables: bool) -> int:  # fmt: skip
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
+    try:
+        return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
+                         return_tables)  # fmt: skip
+    except StoopError:
+        raise
+    except (Exception, CancelledError) as exc:  # the cluster went away under the run
+        if not type(exc).__module__.startswith(("distributed", "tornado", "asyncio",
+                                                "concurrent")):  # fmt: skip
+            raise
+        first = (str(exc).strip().splitlines() or [""])[0][:200]
+        raise RunError(
+            f"the Dask cluster {scheduler or 'LocalCluster'} failed mid-run "
+            f"({type(exc).__name__}: {first}); chunks already written are kept and nothing "
+            "is half-written: restart the cluster and rerun the same command to resume"
+        ) from None
+
+
+def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
+              log_every: float, scheduler: str | None, local_cluster: int | None,
+              return_tables: bool) -> int:  # fmt: skip
     from stoop import distributed as sd
 
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
