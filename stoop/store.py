@@ -508,6 +508,8 @@ class ParquetStore(Store):
             except DamagedChunk as exc:
                 self.damaged[c] = exc.reason
                 continue
+            except FileNotFoundError:  # set aside by another process since the listing
+                continue
             done.add(c)
         return done
 
