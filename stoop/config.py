@@ -1,4 +1,4 @@
-"""Scenario configs: TOML -> a frozen `Scenario`, with every check (MODEL.md §2-9).
+"""Scenario configs: TOML -> a frozen `Scenario`, with every check (docs/model.md §2-9).
 
 A scenario file maps onto `stoop.model.Model` section by section::
 
@@ -179,6 +179,19 @@ class Scenario:
         d = self.resolved()
         del d["run"]["out"]
         return hashlib.sha256(canonical_json(d).encode()).hexdigest()
+
+
+def rows_hash(resolved: Mapping[str, Any]) -> str:
+    """SHA-256 of a resolved config without `run.out`, `run.n` and `run.chunk`.
+
+    Row i depends on everything else and on i alone (MODEL §9), so two configs with the
+    same rows hash give the same row i: a directory of the same rows hash and chunk size
+    can be extended to a larger n (`stoop.store`).
+    """
+    d = json.loads(json.dumps(resolved))
+    for key in ("out", "n", "chunk"):
+        d.get("run", {}).pop(key, None)
+    return hashlib.sha256(canonical_json(d).encode()).hexdigest()
 
 
 def _integration(m: Model) -> dict[str, Any]:
@@ -455,7 +468,7 @@ def baseline_scenario(prey: str, overrides: Mapping[str, Any] | None = None) -> 
     """The paper's baseline optimisation for a prey motion (the `--prey` short form).
 
     Reads ``configs/baseline-<prey>.toml`` when present; an installed stoop without the
-    checkout builds the same scenario from the MODEL.md defaults (the tests check that
+    checkout builds the same scenario from the docs/model.md defaults (the tests check that
     both agree).
     """
     path = baseline_path(prey)

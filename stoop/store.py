@@ -7,7 +7,9 @@ On disk one scenario lives in its Hive partition directory::
         chunk-000000.parquet    one file per finished chunk (the commit record)
         .chunk-000001.<pid>-<token>.tmp a chunk being written (never read; removed on resume)
         _manifest.json          every file, rows and index range (written last, once the
-                                dataset is complete)
+                                dataset is complete; removed first when n is extended)
+        _quarantine/            chunk files set aside, never deleted: unreadable ones
+                                (`damaged`), an extension's superseded short chunk
 
 A chunk is written under a temporary name, fsynced and atomically renamed, so a chunk
 file exists only complete. Files starting with "." or "_" are skipped by
@@ -26,9 +28,12 @@ import json
 import os
 import re
 import secrets
+import socket
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +41,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from stoop import _cache, compat
+from stoop.config import rows_hash
 from stoop.errors import DataError
 from stoop.model import ADDED_KEYS, READINGS
 from stoop.plan import chunk_of, n_chunks, ranges_text
@@ -51,8 +57,15 @@ from stoop.schema import (
 
 SCENARIO_FILE = "_scenario.json"
 MANIFEST_FILE = "_manifest.json"
+#: Chunk files set aside, never deleted: damaged ones, and a short last chunk that an
+#: extension reruns at full size.
+QUARANTINE_DIR = "_quarantine"
 CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
 TMP_RE = re.compile(r"^\.chunk-(\d{6,})\.(\d+)(?:-[0-9a-f]+)?\.tmp$")
+#: ``._manifest.json.<host>.<pid>.tmp`` (``._x.json.<pid>.tmp`` before hosts were named)
+JSON_TMP_RE = re.compile(r"^\.(_[a-z]+\.json)\.(?:(.+)\.)?(\d+)\.tmp$")
+#: A JSON temporary older than this is a killed write whatever its host (one takes ms).
+STALE_JSON_TMP_S = 3600.0
 
 
 def schema() -> pa.Schema:
@@ -148,6 +161,10 @@ class Store(ABC):
     def finalize(self) -> bool:
         """If every chunk is committed, record the manifest; return whether complete."""
 
+    def set_aside_damaged(self) -> list[str]:
+        """Move chunk files that cannot be read out of the way; return lines saying which."""
+        return []
+
     def read(self) -> pa.Table:
         """Every committed chunk, in index order, as one table."""
         tables = [self.read_chunk(c)[0] for c in sorted(self.finished())]
@@ -160,26 +177,89 @@ class Store(ABC):
         done = self.finished()
         return [c for c in range(self.identity["n_chunks"]) if c not in done]
 
-    def _check_identity(self, old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> None:
+    def _check_identity(self, old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
+        """Refuse `new` where `old` is stored; return True when `new` extends `old`.
+
+        Extending means the same rows (`stoop.config.rows_hash`: everything but run.out,
+        run.n and run.chunk), the same chunk size and a larger n: row i depends on
+        (config, seed, i) alone and chunk c is [cK, (c+1)K) whatever n, so every full chunk
+        already written is a chunk of the larger plan too.
+        """
         if old.get("format") != FORMAT_VERSION:
             raise DataError(
                 f"{where} holds results format {old.get('format')!r}; this stoop writes format "
                 f"{FORMAT_VERSION}. Use another --out, or --fresh to discard them."
             )
-        for key, what in (("config_hash", "config"), ("kernel_hash", "kernel (physics code)")):
-            if key == "kernel_hash" and old.get(key) != new.get(key):
+        extend = False
+        for key, what in (("kernel_hash", "kernel (physics code)"), ("config_hash", "config")):
+            if old.get(key) == new.get(key):
+                continue
+            if key == "kernel_hash":
                 line = compat.note(str(old.get(key)), str(new.get(key)))
                 if line is not None:  # proven bit-identical: resumable (stoop.compat)
                     if line not in self.notes:
                         self.notes.append(line)
                     continue
-            if old.get(key) != new.get(key):
-                diff = describe_difference(old.get("config", {}), new.get("config", {}))
-                raise DataError(
-                    f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
-                    f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
-                    "another --out, or --fresh to discard the old results and start afresh."
-                )
+            elif self._extends(old, new, where):
+                extend = True
+                continue
+            diff = describe_difference(old.get("config", {}), new.get("config", {}))
+            raise DataError(
+                f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
+                f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
+                "another --out, or --fresh to discard the old results and start afresh."
+            )
+        return extend
+
+    @staticmethod
+    def _extends(old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
+        """True if `new` is `old` with a larger n; refuse a smaller n or another chunk size."""
+        if rows_hash(old.get("config", {})) != rows_hash(new.get("config", {})):
+            return False
+        if old.get("chunk") != new.get("chunk"):
+            raise DataError(
+                f"{where} holds the same config with chunk = {old.get('chunk')}; here chunk = "
+                f"{new.get('chunk')}. A dataset grows only with the chunk size it was started "
+                f"with (its chunk files are cut at it): use --chunk {old.get('chunk')}, or "
+                "another --out."
+            )
+        if new["n"] < old["n"]:
+            raise DataError(
+                f"{where} holds {old['n']:,} planned engagements of this config; --n/n = "
+                f"{new['n']:,} would shrink it, which stoop never does (finished rows are not "
+                f"discarded): use --n {old['n']} or larger to resume or extend it, or another "
+                "--out. To analyse fewer rows, use stoop.store.prefix_rows."
+            )
+        return new["n"] > old["n"]
+
+
+class DamagedChunk(DataError):
+    """A chunk file whose footer cannot be read (truncated, overwritten, garbage)."""
+
+    def __init__(self, message: str, reason: str) -> None:
+        super().__init__(message)
+        self.reason = f"unreadable Parquet footer: {reason}"
+
+
+def extended_identity(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    """The identity of `old` grown to `new`'s n: `new`'s plan, `old`'s creation, the history.
+
+    ``extended`` lists every earlier plan ({n, config_hash, at, stoop_version}); chunk
+    footers written under an earlier plan carry its config_hash and stay valid.
+    """
+    ident = dict(new)
+    for key in ("created", "stoop_version", "git_commit"):
+        if key in old:
+            ident[key] = old[key]
+    step = {"n": old["n"], "config_hash": old["config_hash"], "at": new.get("created"),
+            "stoop_version": new.get("stoop_version")}  # fmt: skip
+    ident["extended"] = [*old.get("extended", []), step]
+    return ident
+
+
+def plan_hashes(ident: Mapping[str, Any]) -> set[str]:
+    """Config hashes a chunk footer of this directory may carry (current and earlier plans)."""
+    return {ident["config_hash"], *(e["config_hash"] for e in ident.get("extended", []))}
 
 
 class MemoryStore(Store):
@@ -192,8 +272,14 @@ class MemoryStore(Store):
         self.manifest: dict[str, Any] | None = None
 
     def open(self, identity: Mapping[str, Any], fresh: bool = False) -> None:
-        if self.identity and not fresh:
-            self._check_identity(self.identity, identity, "the memory store")
+        if (self.identity and not fresh
+                and self._check_identity(self.identity, identity, "the memory store")):
+            old = self.identity
+            if old["n"] % old["chunk"]:  # the short last chunk is rerun at full size
+                self.chunks.pop(old["n"] // old["chunk"], None)
+            self.manifest = None
+            self.identity = extended_identity(old, identity)
+            return
         if fresh:
             self.chunks.clear()
             self.manifest = None
@@ -201,7 +287,10 @@ class MemoryStore(Store):
 
     def peek(self, identity: Mapping[str, Any]) -> set[int]:
         if self.identity:
-            self._check_identity(self.identity, identity, "the memory store")
+            if self._check_identity(self.identity, identity, "the memory store"):
+                old = self.identity
+                short = old["n"] // old["chunk"] if old["n"] % old["chunk"] else None
+                return {c for c in self.chunks if c != short}
             return set(self.chunks)
         return set()
 
@@ -238,12 +327,18 @@ def _fsync_dir(path: Path) -> None:
 
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON to `path` via a temporary file and an atomic rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=1, sort_keys=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    # host and pid in the name: a later run can tell a killed write of this host from a
+    # live one (`ParquetStore.remove_temporaries`)
+    tmp = path.with_name(f".{path.name}.{socket.gethostname()}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w") as f:
+            json.dump(obj, f, indent=1, sort_keys=True)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # e.g. a full disk: leave no half-written temporary behind
+        tmp.unlink(missing_ok=True)
+        raise
     _fsync_dir(path.parent)
 
 
@@ -263,6 +358,7 @@ class ParquetStore(Store):
         self.compression = compression
         self.identity = {}
         self.notes = []
+        self.damaged: dict[int, str] = {}
 
     def chunk_path(self, c: int) -> Path:
         """Final path of chunk `c`."""
@@ -290,7 +386,9 @@ class ParquetStore(Store):
         elif old is None and any(CHUNK_RE.match(n) for n in self._names()):
             old = self.read_identity()  # another shard may have just created the directory
         if not fresh and old is not None:
-            self._check_identity(old, identity, str(self.dir))
+            if self._check_identity(old, identity, str(self.dir)):
+                self._extend(old, identity)
+                return
         elif not fresh and any(CHUNK_RE.match(n) for n in self._names()):
             raise DataError(
                 f"{self.dir} holds chunk files but no {SCENARIO_FILE}, so they cannot be "
@@ -305,9 +403,77 @@ class ParquetStore(Store):
         old = self.read_identity()
         if old is None:
             return set()
-        self._check_identity(old, identity, str(self.dir))
-        self.identity = old
+        extend = self._check_identity(old, identity, str(self.dir))
+        self.identity = extended_identity(old, identity) if extend else old
         return self.finished()
+
+    def _extend(self, old: dict[str, Any], new: Mapping[str, Any]) -> None:
+        """Grow the directory's plan from old["n"] to new["n"], crash-safe at every step.
+
+        The manifest goes first (from then on no reader takes the directory for complete
+        at the larger n), then the old plan's short last chunk is set aside (the new plan
+        reruns it at full size), then the new identity is written atomically. A crash
+        between steps leaves the old plan, honestly complete or incomplete.
+        """
+        (self.dir / MANIFEST_FILE).unlink(missing_ok=True)
+        _fsync_dir(self.dir)
+        k, n0 = int(old["chunk"]), int(old["n"])
+        kept = n0 // k
+        if n0 % k and self._footer_stop(kept) == n0:  # another shard may have rerun it
+            self.set_aside(kept, f"superseded: short last chunk of n = {n0}")
+        ident = extended_identity(old, new)
+        write_json_atomic(self.dir / SCENARIO_FILE, ident)
+        self.identity = ident
+        self.notes.append(
+            f"extending {self.dir}: n {n0:,} -> {int(new['n']):,} (same config, chunk size "
+            f"{k:,}); the {kept} full chunk(s) already there are kept"
+            + (f", the short chunk {kept} is rerun at full size" if n0 % k else "")
+        )
+
+    def _footer_stop(self, c: int) -> int | None:
+        """index_stop in chunk `c`'s footer; None if the file is missing or unreadable."""
+        try:
+            meta = pq.read_metadata(self.chunk_path(c))
+            return decode_metadata(meta.metadata, str(self.chunk_path(c))).get("index_stop")
+        except Exception:  # missing or damaged: nothing to supersede
+            return None
+
+    def set_aside(self, c: int, reason: str) -> str:
+        """Move chunk `c`'s file into ``_quarantine/`` (never deleted); return its new path.
+
+        Readers skip ``_*`` directories; ``_quarantine/log.jsonl`` records why.
+        """
+        src = self.chunk_path(c)
+        qdir = self.dir / QUARANTINE_DIR
+        qdir.mkdir(exist_ok=True)
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        dst = qdir / f"{src.stem}.{stamp}.{os.getpid()}.parquet"
+        try:
+            os.replace(src, dst)
+        except FileNotFoundError:  # another process set it aside first
+            return ""
+        with open(qdir / "log.jsonl", "a") as f:
+            f.write(json.dumps({"chunk": c, "file": dst.name, "reason": reason,
+                                "at": stamp, "pid": os.getpid()}) + "\n")  # fmt: skip
+            f.flush()
+            os.fsync(f.fileno())
+        _fsync_dir(self.dir)
+        _fsync_dir(qdir)
+        return str(dst)
+
+    def quarantined(self) -> list[dict[str, Any]]:
+        """Entries of ``_quarantine/log.jsonl`` (chunk, file, reason, at, pid)."""
+        try:
+            lines = (self.dir / QUARANTINE_DIR / "log.jsonl").read_text().splitlines()
+        except FileNotFoundError:
+            return []
+        out = []
+        for line in lines:
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:  # a line cut by a crash
+                continue
+        return out
 
     def _wipe(self) -> None:
         for name in self._names():
@@ -315,8 +481,19 @@ class ParquetStore(Store):
                 (self.dir / name).unlink()
 
     def finished(self) -> set[int]:
+        """Chunks whose file is there and whose footer matches the plan.
+
+        A file whose footer cannot be read (truncated, garbage) is not finished: it is
+        recorded in `damaged` (chunk -> reason) for `info`, the reader and the next sweep.
+        A readable footer that contradicts the plan (another config or index range) is
+        an error: that is a mixed directory, not a damaged file.
+        """
         done = set()
+        self.damaged = {}
         total = self.identity["n_chunks"]
+        k = self.identity["chunk"]
+        # short last chunks of earlier plans (before an extension set them aside)
+        short = {e["n"]: e["n"] // k for e in self.identity.get("extended", []) if e["n"] % k}
         for name in self._names():
             m = CHUNK_RE.match(name)
             if not m:
@@ -324,9 +501,28 @@ class ParquetStore(Store):
             c = int(m.group(1))
             if c >= total:
                 raise DataError(f"{self.dir / name}: chunk {c} outside the plan [0, {total})")
-            self._check_footer(c)
+            if c in short.values() and self._footer_stop(c) in short:
+                continue  # to be rerun at full size
+            try:
+                self._check_footer(c)
+            except DamagedChunk as exc:
+                self.damaged[c] = exc.reason
+                continue
+            except FileNotFoundError:  # set aside by another process since the listing
+                continue
             done.add(c)
         return done
+
+    def set_aside_damaged(self) -> list[str]:
+        """Move every damaged chunk file into ``_quarantine/`` (the sweep then reruns it)."""
+        self.finished()
+        lines = []
+        for c, reason in sorted(self.damaged.items()):
+            dst = self.set_aside(c, f"damaged: {reason}")
+            if dst:
+                lines.append(f"{self.chunk_path(c).name} -> {dst} ({reason})")
+        self.damaged = {}
+        return lines
 
     def read_provenance(self, c: int) -> dict[str, Any]:
         """The provenance in chunk `c`'s footer, checked against the plan (no row data)."""
@@ -336,13 +532,16 @@ class ParquetStore(Store):
         path = self.chunk_path(c)
         try:
             meta = pq.read_metadata(path)
+        except FileNotFoundError:
+            raise
         except (OSError, pa.ArrowException) as exc:
-            raise DataError(f"{path}: unreadable Parquet footer ({exc})") from None
+            raise DamagedChunk(f"{path}: unreadable Parquet footer ({exc})", str(exc)) from None
         prov = decode_metadata(meta.metadata, str(path))
         want = chunk_of(c, self.identity["n"], self.identity["chunk"])
         got = (prov.get("config_hash"), prov.get("index_start"), prov.get("index_stop"),
                meta.num_rows)  # fmt: skip
-        if got != (self.identity["config_hash"], want.start, want.stop, want.size):
+        plan = (want.start, want.stop, want.size)
+        if got[0] not in plan_hashes(self.identity) or got[1:] != plan:
             raise DataError(
                 f"{path}: footer says config {got[0]}, indices [{got[1]}, {got[2]}), "
                 f"{got[3]} rows; the plan wants {self.identity['config_hash']}, "
@@ -363,6 +562,11 @@ class ParquetStore(Store):
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, final)
+        except OSError as exc:  # pyarrow's write errors carry no file name: name the chunk
+            tmp.unlink(missing_ok=True)
+            if exc.filename or exc.errno is None:
+                raise
+            raise OSError(exc.errno, exc.strerror or str(exc), str(final)) from None
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
@@ -370,18 +574,28 @@ class ParquetStore(Store):
         return str(final)
 
     def remove_temporaries(self, chunks: Iterable[int]) -> list[str]:
+        """Temporaries of these chunks, and JSON temporaries of killed writers.
+
+        A ``_manifest.json`` / ``_scenario.json`` temporary is removed when its writer is
+        dead: a pid of this host that no longer runs, or any host's after an hour (a JSON
+        write takes milliseconds); a live writer's is left alone.
+        """
         mine = set(chunks)
         removed = []
+        host = socket.gethostname()
         for name in self._names():
             m = TMP_RE.match(name)
-            if m and int(m.group(1)) in mine:
+            j = JSON_TMP_RE.match(name)
+            ours = bool(m) and int(m.group(1)) in mine
+            dead = bool(j) and _dead_writer(self.dir / name, j.group(2), int(j.group(3)), host)
+            if ours or dead:
                 (self.dir / name).unlink(missing_ok=True)
                 removed.append(str(self.dir / name))
         return removed
 
     def temporaries(self) -> list[str]:
-        """Leftover temporary chunk files (any shard)."""
-        return [n for n in self._names() if TMP_RE.match(n)]
+        """Leftover temporary chunk and JSON files (any shard)."""
+        return [n for n in self._names() if TMP_RE.match(n) or JSON_TMP_RE.match(n)]
 
     def read_chunk(self, c: int) -> tuple[pa.Table, dict[str, Any]]:
         path = self.chunk_path(c)
@@ -423,7 +637,10 @@ class ParquetStore(Store):
             commits.add(prov.get("git_commit"))
             rows += chunk_of(c, ident["n"], ident["chunk"]).size
         missing = [c for c in range(ident["n_chunks"]) if c not in done]
+        damaged = [{"chunk": c, "path": str(self.chunk_path(c)), "reason": r}
+                   for c, r in sorted(self.damaged.items())]  # fmt: skip
         return {
+            "damaged": damaged, "quarantined": self.quarantined(),
             "kernel": kernel_status(str(ident.get("kernel_hash"))),
             "directory": str(self.dir), "identity": ident, "rows": rows,
             "finished": sorted(done), "missing": missing,
@@ -434,6 +651,27 @@ class ParquetStore(Store):
             "stoop_versions": sorted(v for v in versions if v),
             "git_commits": sorted(g for g in commits if g),
         }  # fmt: skip
+
+
+def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool:
+    """Whether the process that owns temporary `path` can no longer finish it."""
+    try:
+        age = time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return False
+    if age > STALE_JSON_TMP_S:
+        return True
+    if host != this_host and host is not None:
+        return False
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    return False
 
 
 def kernel_status(found: str) -> dict[str, Any]:
@@ -517,7 +755,8 @@ class Results:
     label_keys : list of str
         The partition keys (the same for every file).
     temporary : list of Path
-        Files and directories being written (``.*``, ``_*`` directories, ``*.tmp``).
+        Files and directories being written (``.*``, ``*.tmp``, ``_temporary``); never
+        ``_scenario.json``, ``_manifest.json`` or ``_quarantine/``.
     scenarios : list of ScenarioDir
         The stoop scenario directories among them (files without a `_scenario.json`
         above them are foreign Parquet: read, format-checked if they carry stoop metadata).
@@ -570,8 +809,17 @@ def read_file(path: Path, columns: Sequence[str] | None = None) -> pa.Table:
     return table.replace_schema_metadata(None)
 
 
+#: Names a writer is still working on: hidden files (a chunk or JSON file before its
+#: atomic rename), ``*.tmp``, and Hadoop/Spark's ``_temporary`` directory.
 def _is_temporary(name: str) -> bool:
-    return name.endswith(".tmp") or name.startswith((".", "_"))
+    return name.endswith(".tmp") or name.startswith(".") or name == "_temporary"
+
+
+#: Names that are not data but no sign of a running writer either: stoop's own
+#: ``_scenario.json``, ``_manifest.json``, ``_quarantine/``, and other tools' ``_SUCCESS``,
+#: ``_common_metadata`` (pyarrow skips every ``_*`` name too).
+def _is_metadata(name: str) -> bool:
+    return name.startswith("_") and not _is_temporary(name)
 
 
 def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
@@ -591,7 +839,8 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     """Open a results directory: the one reader behind `analyze`, `info` and `reproduce`.
 
     Walks ``root`` for finished Parquet files (``key=value`` directory levels are labels;
-    ``.*``, ``_*`` and ``*.tmp`` are a writer's scratch space), checks every stoop
+    ``.*`` and ``*.tmp`` are a writer's scratch space, warned about; ``_*`` names are
+    metadata such as ``_manifest.json``, skipped silently), checks every stoop
     scenario directory (identity, chunk footers, format version) and records how its
     kernel relates to this one.
 
@@ -625,9 +874,9 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     scenarios: list[ScenarioDir] = []
     notes: list[str] = []
     for dirpath, dirnames, filenames in os.walk(root):
-        # hidden / underscore directories are scratch space of a writer, not data
+        # hidden directories are a writer's scratch space; _* ones (_quarantine) are not data
         temporary.extend(Path(dirpath, d) for d in dirnames if _is_temporary(d))
-        dirnames[:] = sorted(d for d in dirnames if not _is_temporary(d))
+        dirnames[:] = sorted(d for d in dirnames if not (_is_temporary(d) or _is_metadata(d)))
         rel = Path(dirpath).relative_to(root)
         if SCENARIO_FILE in filenames:
             sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))))
@@ -638,10 +887,20 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
             path = Path(dirpath, name)
             if _is_temporary(name):
                 temporary.append(path)
+            elif _is_metadata(name):
+                continue
             elif name.endswith(".parquet"):
                 files.append(DataFile(path, _parse_labels(rel, path)))
+    damaged_warnings = []
+    for sd in scenarios:
+        for d in sd.description.get("damaged", []):
+            files = [f for f in files if str(f.path) != d["path"]]
+            damaged_warnings.append(
+                f"skipped damaged chunk {d['path']} ({d['reason']}); `stoop info` lists it "
+                "and rerunning the sweep moves it to _quarantine/ and recomputes it"
+            )
     if not files and not require_files:
-        return Results(root, files, [], temporary, scenarios, notes=notes)
+        return Results(root, files, [], temporary, scenarios, damaged_warnings, notes)
     if not files and not temporary and not any(root.iterdir()):
         raise DataError(f"results directory {str(root)!r} is empty")
     if not files:
@@ -662,7 +921,8 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
             f"results directory {str(root)!r}: files disagree on partition keys ({shown}); "
             "every chunk must sit at the same depth of key=value directories"
         )
-    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios, notes=notes)
+    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios,
+                  damaged_warnings, notes)  # fmt: skip
     if temporary:
         res.warnings.append(
             f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "

@@ -12,6 +12,7 @@ import shlex
 import sys
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import CancelledError
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -22,7 +23,7 @@ from rich.table import Table
 from stoop.cli._app import app, console, console_err
 from stoop.cli._options import OutOpt, Prey, StopSignal, ThreadsOpt
 from stoop.config import Scenario, baseline_scenario, load_scenario
-from stoop.errors import ConfigError, DataError
+from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
 from stoop.model import readings_of
 from stoop.plan import Shard, ranges_text
@@ -124,15 +125,31 @@ class _Tally:
 
     def __init__(self, total: int, already: int) -> None:
         self.total, self.already = total, already
-        self.done = 0
+        self.done = 0  # computed this session (rates, progress)
         self.steps = 0
-        self.outcomes = [0] * len(OUTCOMES)
+        self.outcomes = [0] * len(OUTCOMES)  # of computed rows (the live catch rate)
+        self.saved = [0] * len(OUTCOMES)  # of rows in chunk files written this session
+        self._pending: dict[int, list[int]] = {}  # per chunk, until its file is written
         self.t0 = time.perf_counter()
 
     def add(self, rep: Any) -> None:
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
+        pend = self._pending.setdefault(rep.chunk, [0] * len(OUTCOMES))
+        pend[:] = [a + b for a, b in zip(pend, rep.outcomes, strict=True)]
+        if rep.path:  # the chunk is committed: its rows are saved
+            done = self._pending.pop(rep.chunk)
+            self.saved = [a + b for a, b in zip(self.saved, done, strict=True)]
+
+    @property
+    def saved_n(self) -> int:
+        return sum(self.saved)
+
+    @property
+    def unsaved_n(self) -> int:
+        """Rows computed but dropped with their unfinished chunk (a stop)."""
+        return sum(sum(v) for v in self._pending.values())
 
     @property
     def wall(self) -> float:
@@ -179,21 +196,28 @@ def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
 
 
 def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
-    t = Table(title="outcomes (this session)")
+    saved = tally.saved_n
+    t = Table(title="outcomes saved this session")
     t.add_column("outcome")
     t.add_column("count", justify="right")
     t.add_column("fraction", justify="right")
-    for name, cnt in zip(OUTCOMES, tally.outcomes, strict=True):
-        t.add_row(name, f"{cnt:,}", f"{cnt / tally.done:.2%}" if tally.done else "-")
+    for name, cnt in zip(OUTCOMES, tally.saved, strict=True):
+        t.add_row(name, f"{cnt:,}", f"{cnt / saved:.2%}" if saved else "-")
     console.print(t)
     wall = max(tally.wall, 1e-9)
     kfrac = sw.kernel_s / wall
     console.print(
-        f"{tally.done:,} engagements in {_fmt_time(wall)} ({tally.done / wall:,.1f} eng/s, "
-        f"{tally.steps / wall:.3g} steps/s, kernel {kfrac:.1%} of wall); "
+        f"{saved:,} engagements saved in {_fmt_time(wall)} ({tally.done / wall:,.1f} eng/s "
+        f"computed, {tally.steps / wall:.3g} steps/s, kernel {kfrac:.1%} of wall); "
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if tally.unsaved_n:
+        console.print(
+            f"{tally.unsaved_n:,} engagements of the unfinished chunk were computed but not "
+            "saved (not counted above; the resumed run computes them again)",
+            highlight=False,
+        )
     if sw.interrupted:
         console.print(
             f"[yellow]stopped by {stop.name}[/]: {len(sw.todo)} chunks "
@@ -267,6 +291,9 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
     _print_notes(sw)
     if sw.removed:
         console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
+    for line in sw.set_aside:
+        console_err.print(f"[yellow]damaged chunk set aside, to be rerun:[/] {line}",
+                          highlight=False)  # fmt: skip
     with StopSignal() as stop:
         try:
             _consume(sw, stop, tally, quiet, plain, log_every, run or sw.run)
@@ -402,6 +429,26 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
                   log_every: float, scheduler: str | None, local_cluster: int | None,
                   return_tables: bool) -> int:  # fmt: skip
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
+    try:
+        return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
+                         return_tables)  # fmt: skip
+    except StoopError:
+        raise
+    except (Exception, CancelledError) as exc:  # the cluster went away under the run
+        if not type(exc).__module__.startswith(("distributed", "tornado", "asyncio",
+                                                "concurrent")):  # fmt: skip
+            raise
+        first = (str(exc).strip().splitlines() or [""])[0][:200]
+        raise RunError(
+            f"the Dask cluster {scheduler or 'LocalCluster'} failed mid-run "
+            f"({type(exc).__name__}: {first}); chunks already written are kept and nothing "
+            "is half-written: restart the cluster and rerun the same command to resume"
+        ) from None
+
+
+def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
+              log_every: float, scheduler: str | None, local_cluster: int | None,
+              return_tables: bool) -> int:  # fmt: skip
     from stoop import distributed as sd
 
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
@@ -495,6 +542,14 @@ def info(
             ("written on", ", ".join(d["hosts"]) or "-"),
             ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
         ]  # fmt: skip
+        for e in ident.get("extended", []):
+            rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
+        for dm in d["damaged"]:
+            rows.append(("damaged", f"chunk {dm['chunk']}: {dm['path']} ({dm['reason']}); "
+                                    "rerunning the sweep sets it aside and recomputes it"))
+        if d["quarantined"]:
+            rows.append(("quarantined", f"{len(d['quarantined'])} file(s) set aside in "
+                                        "_quarantine/ (see its log.jsonl)"))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:

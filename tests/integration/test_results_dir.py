@@ -1,0 +1,299 @@
+"""A finished, a partial, an extended and a damaged results directory, as a user meets them.
+
+One small real sweep (module fixture) and copies of it; `stoop info` / `stoop analyze`
+run in-process through the CLI.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from stoop.cli import main
+from stoop.config import load_scenario
+from stoop.sweep import Sweep
+
+CONFIG = """
+name = "rd"
+n = 240
+seed = 11
+chunk = 40
+out = "res"
+[sampling]
+altitude = [0.0, 80.0]
+distance = [0.0, 80.0]
+[integration]
+t_max = 2.0
+"""
+FAST = ["--bins", "10", "--splines", "4"]
+
+
+def cli(monkeypatch, capsys, *args: object) -> tuple[int, str, str]:
+    monkeypatch.setattr(sys, "argv", ["stoop", *map(str, args)])
+    code = 0
+    try:
+        main()
+    except SystemExit as exc:
+        code = exc.code or 0
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def run_sweep(cwd: Path, **overrides: object) -> Sweep:
+    (cwd / "cfg.toml").write_text(CONFIG)
+    sc = load_scenario(cwd / "cfg.toml", {"out": str(cwd / "res"), **overrides})
+    sw = Sweep(sc, threads=1)
+    for _ in sw.run():
+        pass
+    return sw
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("finished")
+    assert run_sweep(d).complete
+    return d / "res"
+
+
+@pytest.fixture
+def copy(finished, tmp_path) -> Path:
+    shutil.copytree(finished, tmp_path / "res")
+    return tmp_path / "res"
+
+
+def test_finished_dataset_gives_no_temporary_warning(finished, monkeypatch, capsys):
+    assert list(finished.rglob("_manifest.json")) and list(finished.rglob("_scenario.json"))
+    code, out, err = cli(monkeypatch, capsys, "analyze", finished, *FAST)
+    assert code == 0, err
+    assert "temporary" not in err and "may still be running" not in err, err
+
+
+def test_killed_write_still_warns(copy, monkeypatch, capsys):
+    part = next(copy.rglob("_scenario.json")).parent
+    (part / ".chunk-000002.123-abcd.tmp").write_bytes(b"partial")
+    code, out, err = cli(monkeypatch, capsys, "analyze", copy, *FAST)
+    assert code == 0, err
+    assert "1 temporary file(s)" in " ".join(err.split())
+
+
+def _drop_chunks(root: Path, chunks: list[int]) -> Path:
+    """What an interrupted sweep leaves: no manifest, some chunk files not yet written."""
+    part = next(root.rglob("_scenario.json")).parent
+    (part / "_manifest.json").unlink()
+    for c in chunks:
+        (part / f"chunk-{c:06d}.parquet").unlink()
+    return part
+
+
+def test_analyze_says_incomplete_and_too_few_rows(copy, monkeypatch, capsys):
+    import json
+
+    _drop_chunks(copy, [3, 4, 5])
+    code, out, err = cli(monkeypatch, capsys, "analyze", copy, "--json", *FAST)
+    assert code == 0, err
+    (s,) = json.loads(out)["scenarios"]
+    assert s["n_rows"] == 120
+    assert s["completeness"] == {
+        "complete": False, "rows_planned": 240, "rows_finished": 120, "chunks_missing": 3,
+        "chunks_planned": 6, "directories": s["completeness"]["directories"],
+    }  # fmt: skip
+    assert s["resolution"] == {"n_rows": 120, "min_rows": 20_000, "resolved": False}
+    text = " ".join(err.split())
+    assert "incomplete dataset: 120 of 240 planned engagements (3 of 6 chunks missing)" in text
+    assert "only 120 rows, fewer than the 20,000 an optimum needs" in text
+    assert any("incomplete" in w for w in s["warnings"])
+    code, out, err = cli(monkeypatch, capsys, "analyze", copy, *FAST)
+    assert code == 0, err
+    table = " ".join(out.split())
+    assert "INCOMPLETE: 120 of 240 planned, 3 chunks missing" in table
+    assert "TOO FEW ROWS" in table
+
+
+def test_complete_dataset_is_not_called_incomplete(finished, monkeypatch, capsys):
+    import json
+
+    code, out, err = cli(monkeypatch, capsys, "analyze", finished, "--json", *FAST)
+    (s,) = json.loads(out)["scenarios"]
+    assert s["completeness"]["complete"] is True and s["completeness"]["rows_finished"] == 240
+    assert "incomplete" not in err
+
+
+# ----------------------------------------------------------------------------- extension
+
+
+def bits(table) -> dict:
+    """Every column as exact bytes (NaN-safe), rows sorted by index."""
+    import numpy as np
+
+    t = table.sort_by("index")
+    out = {}
+    for name in t.column_names:
+        col = t[name].to_numpy(zero_copy_only=False)
+        out[name] = col.view(np.uint64).tobytes() if col.dtype == np.float64 else col.tolist()
+    return out
+
+
+def read_all(root: Path):
+    from stoop.store import open_results
+
+    res = open_results(root)
+    (sd,) = res.scenarios
+    assert sd.complete
+    return res.read()
+
+
+@pytest.fixture(scope="module")
+def direct320(tmp_path_factory) -> dict:
+    d = tmp_path_factory.mktemp("direct")
+    assert run_sweep(d, n=320).complete
+    return bits(read_all(d / "res"))
+
+
+@pytest.mark.parametrize("n0", [240, 220], ids=["full-chunks", "short-last-chunk"])
+def test_extend_equals_direct_run(n0, direct320, tmp_path, monkeypatch, capsys):
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    assert run_sweep(tmp_path, n=n0).complete
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "320", "--threads", "1",
+                         "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert "extending" in err and "dataset complete" in out
+    assert bits(read_all(tmp_path / "res")) == direct320
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    (d,) = json.loads(out)
+    assert d["rows"] == 320 and d["missing"] == [] and d["manifest"]
+    assert [e["n"] for e in d["identity"]["extended"]] == [n0]
+    code, out, err = cli(monkeypatch, capsys, "info", "res")
+    assert "extended from n = " + f"{n0:,}" in " ".join(out.split())
+    code, out, err = cli(monkeypatch, capsys, "analyze", "res", "--json", *FAST)
+    assert code == 0, err
+    (s,) = json.loads(out)["scenarios"]
+    assert s["n_rows"] == 320 and s["completeness"]["complete"]
+    if n0 % 40:  # the short chunk was set aside, not deleted
+        (q,) = (tmp_path / "res").rglob("_quarantine/chunk-000005.*.parquet")
+        assert q.stat().st_size > 0
+
+
+def test_shrink_and_other_chunk_size_are_refused(finished, tmp_path, monkeypatch, capsys):
+    shutil.copytree(finished, tmp_path / "res")
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in (tmp_path / "res").rglob("*"))
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "200")
+    text = " ".join(err.split())
+    assert code == 2 and "n = 200 would shrink it" in text and "--n 240" in text, err
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "400", "--chunk", "20")
+    text = " ".join(err.split())
+    assert code == 2 and "chunk = 40; here chunk = 20" in text and "--chunk 40" in text, err
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "400", "--dry-run")
+    assert code == 0 and "4 chunks, 160 engagements" in " ".join(out.split()), out
+    assert sorted(p.name for p in (tmp_path / "res").rglob("*")) == before  # nothing written
+
+
+def test_extension_interrupted_between_steps_is_honest(direct320, tmp_path, monkeypatch):
+    """A crash after the manifest and the short chunk are gone, before the new plan lands."""
+    import stoop.store as store
+
+    assert run_sweep(tmp_path, n=220).complete
+    real = store.write_json_atomic
+
+    def crash(path, obj):
+        if path.name == "_scenario.json":
+            raise KeyboardInterrupt("killed")
+        real(path, obj)
+
+    monkeypatch.setattr(store, "write_json_atomic", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(tmp_path, n=320)
+    monkeypatch.setattr(store, "write_json_atomic", real)
+    (sd,) = store.open_results(tmp_path / "res").scenarios
+    assert sd.identity["n"] == 220 and not sd.complete and sd.manifest is None
+    assert run_sweep(tmp_path, n=320).complete
+    assert bits(read_all(tmp_path / "res")) == direct320
+
+
+# ----------------------------------------------------------------------------- damage
+
+
+def _truncate(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _garbage(path: Path) -> None:
+    import numpy as np
+
+    path.write_bytes(np.random.default_rng(0).bytes(path.stat().st_size))
+
+
+@pytest.mark.parametrize("damage", [_truncate, _garbage], ids=["truncated", "garbage"])
+def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, monkeypatch,
+                                                    capsys):  # fmt: skip
+    import json
+
+    shutil.copytree(finished, tmp_path / "res")
+    (tmp_path / "cfg.toml").write_text(CONFIG)
+    monkeypatch.chdir(tmp_path)
+    part = next((tmp_path / "res").rglob("_scenario.json")).parent
+    bad = part / "chunk-000002.parquet"
+    damage(bad)
+    broken = bad.read_bytes()
+
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    assert code == 0, err
+    (d,) = json.loads(out)
+    assert [x["chunk"] for x in d["damaged"]] == [2] and d["missing"] == [2]
+    assert "unreadable Parquet footer" in d["damaged"][0]["reason"] and d["rows"] == 200
+    code, out, err = cli(monkeypatch, capsys, "info", "res")
+    assert code == 0 and "damaged" in out and "chunk-000002.parquet" in " ".join(out.split())
+
+    code, out, err = cli(monkeypatch, capsys, "analyze", "res", "--json", *FAST)
+    assert code == 0, err
+    assert json.loads(out)["scenarios"][0]["n_rows"] == 200
+    text = " ".join(err.split())
+    assert "skipped damaged chunk" in text and "chunk-000002.parquet" in text, err
+
+    code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--threads", "1", "--quiet")
+    assert code == 0, err
+    assert "damaged chunk set aside" in " ".join(err.split()) and "dataset complete" in out
+    (q,) = (part / "_quarantine").glob("chunk-000002.*.parquet")
+    assert q.read_bytes() == broken  # kept as it was, never deleted
+    assert bits(read_all(tmp_path / "res")) == bits(read_all(finished))
+    code, out, err = cli(monkeypatch, capsys, "info", "res", "--json")
+    (d,) = json.loads(out)
+    assert d["damaged"] == [] and len(d["quarantined"]) == 1 and d["manifest"]
+
+
+def test_output_to_a_pipe_is_not_wrapped_or_cut(finished, monkeypatch, capsys):
+    monkeypatch.delenv("COLUMNS", raising=False)
+    deep = str(next(finished.rglob("_scenario.json")).parent)
+    assert len(deep) > 80
+    code, out, err = cli(monkeypatch, capsys, "info", finished)
+    assert code == 0, err
+    assert "…" not in out
+    (line,) = [ln for ln in out.splitlines() if ln.lstrip().startswith("directory")]
+    assert line.split()[-1] == deep
+
+
+def test_pandas_and_pyarrow_read_typed_labels(finished):
+    import pandas as pd
+    import pyarrow.dataset as ds
+
+    from stoop.config import load_scenario
+    from stoop.schema import PARTITION_FIELDS, partitioning
+
+    sc = load_scenario(finished.parent / "cfg.toml")
+    assert [k for k, _ in PARTITION_FIELDS] == list(sc.labels)  # one layout
+    df = pd.read_parquet(finished, partitioning=partitioning())
+    assert len(df) == 240 and df["index"].is_unique
+    for key, want in (("tau", sc.model.guidance.tau), ("xi", sc.model.guidance.xi),
+                      ("chi", sc.model.guidance.chi)):  # fmt: skip
+        assert df[key].dtype == "float64" and (df[key] == want).all()
+    assert df["N"].dtype == "float64" and str(df["outcome"].dtype) == "category"
+    t = ds.dataset(finished, format="parquet", partitioning=partitioning()).to_table()
+    assert t.schema.field("tau").type == "double" and t.num_rows == 240
+    assert t.schema.field("scenario").type == "string"
