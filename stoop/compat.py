@@ -20,6 +20,9 @@ EQUIVALENT: dict[str, str] = {
     # issue #14: the range-adaptive step (integration.dt_far, off by default); the fixed
     # step computes time as t_base + (n - n_base) dt with t_base = 0, n_base = 0: same bits
     "dfc8e8d16c577502": "dc440dfd31aeee01",
+    # issue #13: the species parameters reach the kernel as tuples, not arrays (no NRT
+    # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
+    "dc440dfd31aeee01": "632b8e746328f275",
 }
 
 

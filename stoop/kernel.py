@@ -126,6 +126,16 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return fp, pp, cfg
 
 
+def species_tuple(p: np.ndarray) -> tuple[float, ...]:
+    """A packed species array as the tuple the kernel is called with (the same values).
+
+    The physics functions read either. An array handed down the non-inlined physics calls
+    of the step loop costs an atomic NRT incref/decref pair per call (~17 per jinking
+    step, benchmarks/lane_simd_probe.py); a tuple is passed in registers.
+    """
+    return tuple(float(x) for x in p)
+
+
 @njit
 def _record(rec, row, t, falcon, prey_):
     if row >= rec.shape[0]:
@@ -156,6 +166,9 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     x += v½ dt, a = F(x, v½)/m, v = v½ + ½ a dt. Guidance senses at the end of the
     drift and uses v½ as the falcon's velocity. The catch test uses the closest
     approach of the linear relative motion within the step.
+
+    `fp`, `pp` are the packed species as tuples (`species_tuple`), so that the physics
+    calls of the step loop carry no reference counting; arrays give the same bits.
     """
     dt = cfg[C_DT]
     n_steps = int(cfg[C_NSTEPS])
@@ -179,7 +192,10 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     switch_rate = cfg[C_SWITCH_RATE]
     n_delay = int(cfg[C_DELAY_STEPS])
     fwd = cfg[C_FORWARD]
-    coef = cfg[C_C1 : C_C9 + 1]  # Table 3 c1..c9, read by stoop.physics.prey
+    # Table 3 c1..c9, read by stoop.physics.prey. It stays an array view (one NRT pair per
+    # step): as a tuple too, LLVM inlines prey_command and glide_span, fastmath contracts
+    # across the old call boundaries, and the last bits change (~1e-15, measured)
+    coef = cfg[C_C1 : C_C9 + 1]
     c8 = cfg[C_C8]
     c9 = cfg[C_C9]
     # the step: hs = dt_far until the birds first come closer than switch_d, then dt; time is
@@ -462,6 +478,7 @@ def run_batch(
     if not (0 <= int(seed) < 2**63):
         raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
     fp, pp, cfg = pack_model(model)
+    fp, pp = species_tuple(fp), species_tuple(pp)
     strat = _strategy_matrix(strategies)
     n = strat.shape[0]
     out_f = np.full((n, N_OUT), np.nan)
@@ -522,8 +539,8 @@ def trace(
     out = np.full(N_OUT, np.nan)
     buf = np.empty((max(1, int(cfg[C_DELAY_STEPS])), 9))
     oc, steps, rows = _engage(
-        fp, pp, cfg, float(N), float(altitude), float(distance), float(azimuth), int(seed),
-        np.int64(index), out, rec, int(every), buf,
+        species_tuple(fp), species_tuple(pp), cfg, float(N), float(altitude), float(distance),
+        float(azimuth), int(seed), np.int64(index), out, rec, int(every), buf,
     )  # fmt: skip
     res = np.empty(1, RESULT_DTYPE)
     res["index"], res["N"], res["altitude"] = index, N, altitude

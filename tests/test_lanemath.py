@@ -1,0 +1,92 @@
+"""stoop.lanemath against libm, and that a lane loop using it is vectorised."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from stoop import lanemath
+from stoop._jit import JIT, njit
+
+RNG = np.random.default_rng(2018)
+#: not cached: inspect_asm needs this process's compilation
+NOCACHE = dict(JIT, cache=False)
+
+
+@njit(**NOCACHE)
+def _atan2_all(y, x, out):
+    for i in range(y.shape[0]):
+        out[i] = lanemath.atan2(y[i], x[i])
+
+
+@njit(**NOCACHE)
+def _cbrt_all(x, out):
+    for i in range(x.shape[0]):
+        out[i] = lanemath.cbrt(x[i])
+
+
+@njit(**NOCACHE)
+def _sincos_all(x, s, c):
+    for i in range(x.shape[0]):
+        s[i], c[i] = lanemath.sincos(x[i])
+
+
+def _ulp_error(got: np.ndarray, want: np.ndarray) -> np.ndarray:
+    return np.abs(got - want) / np.spacing(np.abs(want))
+
+
+def test_atan2_within_2_ulp_of_libm_in_every_quadrant() -> None:
+    n = 200_000
+    y = RNG.choice([-1.0, 1.0], n) * np.exp(RNG.uniform(math.log(1e-9), math.log(1e9), n))
+    x = RNG.choice([-1.0, 1.0], n) * np.exp(RNG.uniform(math.log(1e-9), math.log(1e9), n))
+    # and the branch points of the reduction: |y/x| near 0.66 and tan(3π/8)
+    t = np.concatenate([0.66 * (1 + RNG.uniform(-1e-6, 1e-6, 1000)),
+                        2.41421356237309504880 * (1 + RNG.uniform(-1e-6, 1e-6, 1000))])  # fmt: skip
+    y, x = np.concatenate([y, t, -t]), np.concatenate([x, np.ones(2000), -np.ones(2000)])
+    got = np.empty_like(y)
+    _atan2_all(y, x, got)
+    assert _ulp_error(got, np.arctan2(y, x)).max() <= 2.0
+
+
+def test_atan2_special_cases_as_libm() -> None:
+    y = np.array([0.0, -0.0, 0.0, -0.0, 1.0, -1.0, 0.0, 0.0, 3.0, -3.0])
+    x = np.array([0.0, 0.0, -0.0, -0.0, 0.0, 0.0, 2.0, -2.0, -0.0, -0.0])
+    got = np.empty_like(y)
+    _atan2_all(y, x, got)
+    want = np.arctan2(y, x)
+    assert got.tobytes() == want.tobytes()  # signs of zero and ±π included
+
+
+def test_cbrt_within_1_ulp_over_the_double_range() -> None:
+    x = np.exp(RNG.uniform(math.log(1e-300), math.log(1e300), 200_000))
+    got = np.empty_like(x)
+    _cbrt_all(x, got)
+    assert _ulp_error(got, np.cbrt(x)).max() <= 1.0
+    k = np.arange(1.0, 2000.0)  # exact cubes
+    got = np.empty_like(k)
+    _cbrt_all(k**3, got)
+    assert _ulp_error(got, k).max() <= 1.0
+
+
+@pytest.mark.parametrize(("scale", "ulps"), [(0.2, 1.0), (4.0, 2.0), (1e3, 2.0)])
+def test_sincos_within_ulps_of_libm(scale: float, ulps: float) -> None:
+    # |x| <= 0.2: the e_z' rotation of one step, by ω dt; the wider ranges for the rest
+    x = RNG.uniform(-scale, scale, 100_000)
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_all(x, s, c)
+    assert _ulp_error(s, np.sin(x)).max() <= ulps
+    assert _ulp_error(c, np.cos(x)).max() <= ulps
+
+
+def test_a_lane_loop_using_them_is_vectorised() -> None:
+    # no call left in the loop and packed double arithmetic: the point of the module
+    y, x = RNG.normal(size=(2, 64))
+    out = np.empty(64)
+    _atan2_all(y, x, out)
+    _cbrt_all(np.abs(x) + 1.0, out)
+    for f in (_atan2_all, _cbrt_all):
+        asm = f.inspect_asm(f.signatures[0])
+        assert re.search(r"v(div|mul|fmadd\d+)pd\s+[^\n]*%[yz]mm", asm), f.__name__
