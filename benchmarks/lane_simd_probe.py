@@ -1,7 +1,7 @@
 """Issue #13 probe: what vectorising the step across lanes would buy (route b), and what
 keeping reference counting out of the scalar step buys (route a).
 
-Three measurements, each against its baseline in the same process, alternating, median
+Four measurements, each against its baseline in the same process, alternating, median
 of the repeats:
 
 1. ``chunk``: the part of one bird's step with most of its divisions, square roots and
@@ -17,7 +17,13 @@ of the repeats:
    kernel (e_z' and ω carried on), for W = 8 lanes: ``bird_step`` one lane after the other
    versus the lanes written over a (rows, W) state array of constant shape with
    stoop.lanemath. Latency and throughput as in a lanes kernel.
-3. ``kernel``: the scalar kernel (stoop.kernel._batch_serial), per prey motion, with the
+3. ``engagement_step``: the part of an engagement step that runs every step, both birds,
+   chained for W = 8 jinking engagements: kick, drift, closest approach, frames, the
+   prey's command and both bird steps (the falcon's command held, as between samples; no
+   jinking switch, no termination test), through the physics functions one lane after
+   the other versus as vectorised lane loops; and how far the states drift apart in
+   10 000 steps (1 s).
+4. ``kernel``: the scalar kernel (stoop.kernel._batch_serial), per prey motion, with the
    species parameters as arrays (as run_batch passed them before issue #13) versus as
    tuples (as it passes them now: no NRT reference counting at the physics calls of the
    step loop), and whether the rows are bit-identical.
@@ -43,7 +49,9 @@ import numpy as np
 
 from stoop import lanemath
 from stoop._jit import JIT, njit
-from stoop.physics import aero, flight, roll
+from stoop.codes import MOTION_JINKING
+from stoop.physics import aero, flight, prey, roll, vec
+from stoop.physics.encounter import closest_approach
 from stoop.species import (
     FALCON,
     S_AR,
@@ -166,15 +174,21 @@ NR = R_OUT + 13
 @njit(**dict(JIT, inline="always"))
 def _bird_lanes_step(p, S, dt):
     """flight.bird_step (χ = 0) for W lanes: branch-free, stoop.lanemath transcendentals."""
+    _bird_lanes_rows(p, S, dt, 0, R_OUT)
+
+
+@njit(**dict(JIT, inline="always"))
+def _bird_lanes_rows(p, S, dt, b0, o):
+    """flight.bird_step for W lanes, inputs at rows b0 + R_*, outputs at rows o + 0..12."""
     rho, sw, clmax, l0, lcap = p[S_RHO], p[S_SW], p[S_CLMAX], p[S_L0], p[S_LCAP]
     bmin, bmax, db = p[S_BMIN], p[S_BMAX], p[S_DB]
     cfric, cbody, sb, m, g = p[S_CFRIC], p[S_CBODY], p[S_SB], p[S_M], p[S_G]
     induced_k = 1.0 / (math.pi * p[S_AR])
     for i in range(W):
-        exx, exy, exz = S[R_EX, i], S[R_EX + 1, i], S[R_EX + 2, i]
-        ezx, ezy, ezz = S[R_EZ, i], S[R_EZ + 1, i], S[R_EZ + 2, i]
+        exx, exy, exz = S[b0 + R_EX, i], S[b0 + R_EX + 1, i], S[b0 + R_EX + 2, i]
+        ezx, ezy, ezz = S[b0 + R_EZ, i], S[b0 + R_EZ + 1, i], S[b0 + R_EZ + 2, i]
         # lift demand (Eq 17-18)
-        asx, asy, asz = S[R_ACMD, i], S[R_ACMD + 1, i], S[R_ACMD + 2, i] + g
+        asx, asy, asz = S[b0 + R_ACMD, i], S[b0 + R_ACMD + 1, i], S[b0 + R_ACMD + 2, i] + g
         d = asx * exx + asy * exy + asz * exz
         apx, apy, apz = asx - d * exx, asy - d * exy, asz - d * exz
         n = math.sqrt(apx * apx + apy * apy + apz * apz)
@@ -185,7 +199,7 @@ def _bird_lanes_step(p, S, dt):
         uy = ezy if small else apy * ninv
         uz = ezz if small else apz * ninv
         # lift controller (Eq 19-29)
-        vi = S[R_SPEED, i]
+        vi = S[b0 + R_SPEED, i]
         q = 0.5 * rho * vi * vi
         qs = q * sw
         phi = min(1.0, math.sqrt(l0 / (qs * clmax)))
@@ -212,7 +226,7 @@ def _bird_lanes_step(p, S, dt):
         acc_max = min(lg * (bmin + db * phi) / (4.0 * inertia), p[S_RCAP])
         cx, cy, cz = ezy * uz - ezz * uy, ezz * ux - ezx * uz, ezx * uy - ezy * ux
         gamma = lanemath.atan2(cx * exx + cy * exy + cz * exz, ezx * ux + ezy * uy + ezz * uz)
-        w0 = S[R_OMEGA, i]
+        w0 = S[b0 + R_OMEGA, i]
         sgn = 1.0 if gamma > 0.0 else (-1.0 if gamma < 0.0 else 0.0)
         brake = w0 * gamma > 0.0 and w0 * w0 > 2.0 * acc_max * abs(gamma)
         acc = (-sgn if brake else sgn) * acc_max
@@ -225,10 +239,9 @@ def _bird_lanes_step(p, S, dt):
         # force and kick (Eq 4-8)
         fm, lm = fwd / m, lift / m
         ax, ay, az = fm * exx + ezx * lm, fm * exy + ezy * lm, fm * exz + ezz * lm - g
-        o = R_OUT
-        S[o, i] = 0.5 * dt * ax + S[R_VH, i]
-        S[o + 1, i] = 0.5 * dt * ay + S[R_VH + 1, i]
-        S[o + 2, i] = 0.5 * dt * az + S[R_VH + 2, i]
+        S[o, i] = 0.5 * dt * ax + S[b0 + R_VH, i]
+        S[o + 1, i] = 0.5 * dt * ay + S[b0 + R_VH + 1, i]
+        S[o + 2, i] = 0.5 * dt * az + S[b0 + R_VH + 2, i]
         S[o + 3, i], S[o + 4, i], S[o + 5, i] = ax, ay, az
         S[o + 6, i], S[o + 7, i], S[o + 8, i] = ezx, ezy, ezz
         S[o + 9, i] = w1
@@ -276,6 +289,178 @@ def bird_scalar(p, S0, dt, steps):
             out[k, j], out[3 + k, j], out[6 + k, j] = v[k], a[k], ez[k]
         out[9, j], out[10, j], out[11, j], out[12, j] = w, acc, lift, mode
     return out
+
+
+# --- 4. the engagement step without its rare parts, both birds, chained ---------------
+
+# per bird: bird_step's input and output rows (NR), then x, v, a
+B_X, B_V, B_A = NR, NR + 3, NR + 6
+NB_ROWS = NR + 9
+F0, P0 = 0, NB_ROWS  # falcon, prey
+G_Q, G_MIND = 2 * NB_ROWS, 2 * NB_ROWS + 3  # jinking direction q, closest approach so far
+NS = 2 * NB_ROWS + 4
+
+
+@njit(**dict(JIT, inline="always"))
+def _frame_lanes(S, b, i):
+    """Speed, e_x' and e_z' carried onto it (MODEL §1) of bird block b, lane i; selects."""
+    vx, vy, vz = S[b + R_VH, i], S[b + R_VH + 1, i], S[b + R_VH + 2, i]
+    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+    inv = 1.0 / sp
+    ex, ey, ez_ = vx * inv, vy * inv, vz * inv
+    zx, zy, zz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
+    d = zx * ex + zy * ey + zz * ez_
+    wx, wy, wz = zx - d * ex, zy - d * ey, zz - d * ez_
+    n = math.sqrt(wx * wx + wy * wy + wz * wz)
+    # any_perpendicular(e_x'): e_x' × (1, 0, 0) or × (0, 1, 0), normalised
+    px = abs(ex) < 0.9
+    ax_, ay_, az_ = (0.0, ez_, -ey) if px else (-ez_, 0.0, ex)
+    na = 1.0 / math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
+    small = n < 1e-12
+    ninv = 1.0 / (1.0 if small else n)
+    S[b + R_SPEED, i] = sp
+    S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i] = ex, ey, ez_
+    S[b + R_EZ, i] = ax_ * na if small else wx * ninv
+    S[b + R_EZ + 1, i] = ay_ * na if small else wy * ninv
+    S[b + R_EZ + 2, i] = az_ * na if small else wz * ninv
+
+
+@njit(**NOCACHE)
+def step_lanes(fp, pp, c6, c7, S0, hs, steps):
+    """`steps` engagement steps of W lanes: kick, drift, closest approach, frames, the
+    jinking prey's command, both birds' bird_step; falcon command held (sample and hold),
+    no jinking switch, no termination: the parts of a step that run every step."""
+    S = np.empty((NS, W))
+    for r in range(NS):
+        for j in range(W):
+            S[r, j] = S0[r, j]
+    rho, sw, clmax, l0, lcap = pp[S_RHO], pp[S_SW], pp[S_CLMAX], pp[S_L0], pp[S_LCAP]
+    m, g = pp[S_M], pp[S_G]
+    for _ in range(steps):
+        for i in range(W):
+            r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
+            r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
+            r0z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
+            for b in (F0, P0):  # kick and drift (Eq 2-3)
+                for k in range(3):
+                    vh = 0.5 * hs * S[b + B_A + k, i] + S[b + B_V + k, i]
+                    S[b + R_VH + k, i] = vh
+                    S[b + B_X + k, i] = hs * vh + S[b + B_X + k, i]
+            dx = S[F0 + B_X, i] - S[P0 + B_X, i] - r0x
+            dy = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i] - r0y
+            dz = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i] - r0z
+            dd = dx * dx + dy * dy + dz * dz
+            sc = min(1.0, max(0.0, -(r0x * dx + r0y * dy + r0z * dz) / (1.0 if dd <= 0.0 else dd)))
+            sc = sc if dd > 0.0 else 0.0
+            cx, cy, cz = sc * dx + r0x, sc * dy + r0y, sc * dz + r0z
+            S[G_MIND, i] = min(S[G_MIND, i], math.sqrt(cx * cx + cy * cy + cz * cz))
+            _frame_lanes(S, F0, i)
+            _frame_lanes(S, P0, i)
+            # the jinking prey's command (Eq 15, MODEL §7): c6 a_max q - c7 z e_z
+            v = S[P0 + R_SPEED, i]
+            q = 0.5 * rho * v * v
+            phi = min(1.0, math.sqrt(l0 / (q * sw * clmax)))
+            a = min(q * sw * phi * clmax, lcap) / m
+            a_max = math.sqrt(max(0.0, a * a - g * g))
+            f = c6 * a_max
+            S[P0 + R_ACMD, i] = S[G_Q, i] * f
+            S[P0 + R_ACMD + 1, i] = S[G_Q + 1, i] * f
+            S[P0 + R_ACMD + 2, i] = S[G_Q + 2, i] * f - c7 * S[P0 + B_X + 2, i]
+        _bird_lanes_rows(fp, S, hs, F0, F0 + R_OUT)
+        _bird_lanes_rows(pp, S, hs, P0, P0 + R_OUT)
+        for i in range(W):
+            for b in (F0, P0):
+                for k in range(3):
+                    S[b + B_V + k, i] = S[b + R_OUT + k, i]
+                    S[b + B_A + k, i] = S[b + R_OUT + 3 + k, i]
+                    S[b + R_EZ + k, i] = S[b + R_OUT + 6 + k, i]
+                S[b + R_OMEGA, i] = S[b + R_OUT + 9, i]
+    return S
+
+
+@njit(**JIT)
+def step_scalar(fp, pp, coef, S0, hs, steps):
+    """The same steps through the physics functions, one lane after the other."""
+    S = S0.copy()
+    for j in range(W):
+        xf = (S0[F0 + B_X, j], S0[F0 + B_X + 1, j], S0[F0 + B_X + 2, j])
+        vf = (S0[F0 + B_V, j], S0[F0 + B_V + 1, j], S0[F0 + B_V + 2, j])
+        af = (S0[F0 + B_A, j], S0[F0 + B_A + 1, j], S0[F0 + B_A + 2, j])
+        ezf = (S0[F0 + R_EZ, j], S0[F0 + R_EZ + 1, j], S0[F0 + R_EZ + 2, j])
+        xp = (S0[P0 + B_X, j], S0[P0 + B_X + 1, j], S0[P0 + B_X + 2, j])
+        vp = (S0[P0 + B_V, j], S0[P0 + B_V + 1, j], S0[P0 + B_V + 2, j])
+        ap = (S0[P0 + B_A, j], S0[P0 + B_A + 1, j], S0[P0 + B_A + 2, j])
+        ezp = (S0[P0 + R_EZ, j], S0[P0 + R_EZ + 1, j], S0[P0 + R_EZ + 2, j])
+        acmd_f = (S0[F0 + R_ACMD, j], S0[F0 + R_ACMD + 1, j], S0[F0 + R_ACMD + 2, j])
+        qj = (S0[G_Q, j], S0[G_Q + 1, j], S0[G_Q + 2, j])
+        wf, wp, min_d = S0[F0 + R_OMEGA, j], S0[P0 + R_OMEGA, j], S0[G_MIND, j]
+        st = np.uint64(0)
+        for _ in range(steps):
+            r0 = vec.sub(xf, xp)
+            vfh = vec.axpy(0.5 * hs, af, vf)
+            xf = vec.axpy(hs, vfh, xf)
+            vph = vec.axpy(0.5 * hs, ap, vp)
+            xp = vec.axpy(hs, vph, xp)
+            d_step, _s = closest_approach(r0, vec.sub(xf, xp))
+            min_d = min(min_d, d_step)
+            speed_f = vec.norm(vfh)
+            exf = vec.scale(vfh, 1.0 / speed_f)
+            ezf = flight.carry_frame(ezf, exf)
+            vf, af, ezf, wf, _a, _l, _m, _c, st = flight.bird_step(
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, 0, 1.0, hs, 0.0, 0.0, st
+            )
+            speed_p = vec.norm(vph)
+            exp_ = vec.scale(vph, 1.0 / speed_p)
+            ezp = flight.carry_frame(ezp, exp_)
+            acmd_p = prey.prey_command(
+                pp, coef, MOTION_JINKING, 0, 0.0, xp[2], exp_, vec.cross(ezp, exp_), speed_p,
+                qj, 1.0, qj,
+            )  # fmt: skip
+            vp, ap, ezp, wp, _a, _l, _m, _c, st = flight.bird_step(
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, 0, 1.0, hs, 0.0, 0.0, st
+            )
+        for k in range(3):
+            S[F0 + B_X + k, j], S[F0 + B_V + k, j], S[F0 + R_EZ + k, j] = xf[k], vf[k], ezf[k]
+            S[P0 + B_X + k, j], S[P0 + B_V + k, j], S[P0 + R_EZ + k, j] = xp[k], vp[k], ezp[k]
+        S[F0 + R_OMEGA, j], S[P0 + R_OMEGA, j], S[G_MIND, j] = wf, wp, min_d
+    return S
+
+
+def engagement_step(repeat: int, rng: np.random.Generator, steps: int = 20_000) -> dict:
+    from stoop.kernel import C_C1, C_C9, pack_model, species_tuple
+    from stoop.model import Model, PreyMotion
+
+    fpa, ppa, cfg = pack_model(Model(prey_motion=PreyMotion(motion="jinking")))
+    fp, pp = species_tuple(fpa), species_tuple(ppa)
+    coef = cfg[C_C1 : C_C9 + 1].copy()  # Table 3 c1..c9, as the kernel passes them
+    S0 = np.zeros((NS, W))
+    for b, speed in ((F0, 20.0), (P0, 10.0)):
+        ex = _units(rng, W)
+        S0[b + B_X : b + B_X + 3] = rng.normal(size=(3, W)) * 10.0 if b == F0 else 0.0
+        S0[b + B_V : b + B_V + 3] = (ex * speed).T
+        ez = _units(rng, W)
+        ez -= (ez * ex).sum(axis=1)[:, None] * ex
+        S0[b + R_EZ : b + R_EZ + 3] = (ez / np.linalg.norm(ez, axis=1)[:, None]).T
+    S0[F0 + R_ACMD : F0 + R_ACMD + 3] = rng.normal(size=(3, W)) * 60.0
+    S0[G_Q : G_Q + 3] = _units(rng, W).T
+    S0[G_MIND] = np.inf
+    hs = 1e-4
+    c6, c7 = float(coef[5]), float(coef[6])
+    a = step_lanes(fp, pp, c6, c7, S0, hs, 10_000)  # 1 s, compared below
+    b = step_scalar(fp, pp, coef, S0, hs, 10_000)
+    rows = [F0 + B_X, F0 + B_X + 1, F0 + B_X + 2, P0 + B_X, P0 + B_X + 1, P0 + B_X + 2,
+            F0 + B_V, F0 + B_V + 1, F0 + B_V + 2, P0 + B_V, P0 + B_V + 1, P0 + B_V + 2]  # fmt: skip
+    rel = float((np.abs(a[rows] - b[rows]) / np.maximum(np.abs(b[rows]), 1.0)).max())
+    calls = {
+        "scalar": lambda: step_scalar(fp, pp, coef, S0, hs, steps),
+        "lanes": lambda: step_lanes(fp, pp, c6, c7, S0, hs, steps),
+    }
+    ns = _timed(calls, repeat, steps * W)
+    return {
+        "ns_per_engagement_step": ns, "speedup": ns["scalar"] / ns["lanes"],
+        "max_rel_diff_x_v_after_1_s": rel,
+        "asm_lanes": _packed(step_lanes.inspect_asm(step_lanes.signatures[0])),
+    }  # fmt: skip
 
 
 # --- measurement ------------------------------------------------------------------------
@@ -412,6 +597,7 @@ def main() -> None:
         "affinity": sorted(os.sched_getaffinity(0)),
         "chunk": chunk(p, args.n, args.repeat, rng),
         "bird": bird(p, args.repeat, rng),
+        "engagement_step": engagement_step(args.repeat, rng),
         "kernel": {m: kernel(args.engagements, max(3, args.repeat // 2), m)
                    for m in ("straight", "smooth", "jinking")},
         "load_average_end": os.getloadavg(),
@@ -432,6 +618,11 @@ def main() -> None:
         print(f"bird  {name:11s} {x:7.2f} ns/lane-step")
     print(f"bird  lanes / bird_step speed-up x{b['speedup']:.2f}; asm {b['asm_lanes']}")
     print(f"bird  one step max rel diff {max(b['one_step_max_rel_diff']):.1e}")
+    e = doc["engagement_step"]
+    for name, x in e["ns_per_engagement_step"].items():
+        print(f"step  {name:11s} {x:7.2f} ns/engagement-step")
+    print(f"step  lanes speed-up x{e['speedup']:.2f}; x, v after 1 s max rel diff "
+          f"{e['max_rel_diff_x_v_after_1_s']:.1e}; asm {e['asm_lanes']}")
     for m, r in k.items():
         print(f"kernel {m:8s} species as arrays {r['ns_per_step']['arrays']:.1f} ns/step, "
               f"as tuples "

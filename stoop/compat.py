@@ -22,7 +22,7 @@ EQUIVALENT: dict[str, str] = {
     "dfc8e8d16c577502": "dc440dfd31aeee01",
     # issue #13: the species parameters reach the kernel as tuples, not arrays (no NRT
     # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
-    "dc440dfd31aeee01": "632b8e746328f275",
+    "dc440dfd31aeee01": "97e208d86a2b0499",
 }
 
 

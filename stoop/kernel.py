@@ -193,8 +193,8 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
     n_delay = int(cfg[C_DELAY_STEPS])
     fwd = cfg[C_FORWARD]
     # Table 3 c1..c9, read by stoop.physics.prey. It stays an array view (one NRT pair per
-    # step): as a tuple too, LLVM inlines prey_command and glide_span, fastmath contracts
-    # across the old call boundaries, and the last bits change (~1e-15, measured)
+    # step): as a tuple too, LLVM inlines prey_command, fastmath contracts multiply-adds
+    # across the old call boundary, and the last bits change (~1e-15, measured)
     coef = cfg[C_C1 : C_C9 + 1]
     c8 = cfg[C_C8]
     c9 = cfg[C_C9]
