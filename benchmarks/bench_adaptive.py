@@ -73,7 +73,8 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
         t0 = time.perf_counter()
         base = scenario_from_dict({"name": "bench", "n": n_round, "seed": seed})
         ada = [{"n": d.n_rows, "regret": regret(p.x_hat), "ci_width": p.ci_width,
-                "agree": p.agree_share, "converged": p.converged(s)}
+                "agree": p.agree_share, "median_regret": p.regret,
+                "converged": p.converged(s)}
                for _, d, p in ad.simulate(base, s, outcome)]  # fmt: skip
         st = draw(base.ranges, base.design, seed + 10_000, 0, uni_ns[-1])
         catch, speed = outcome(st, seed + 10_000)
@@ -146,7 +147,7 @@ def jinking(n: int, rounds: int, threads: int) -> dict:
             p = ad.posterior(data, ad.AdaptiveSettings(), base.seed)
             out[name] = {"rows": data.n_rows, "optimum": p.x_hat.tolist(), "p": p.p_hat,
                          "ci": list(p.ci), "ci_width": p.ci_width,
-                         "argmax_agree": p.agree_share,
+                         "argmax_agree": p.agree_share, "median_regret": p.regret,
                          "wall_s": time.perf_counter() - t0}  # fmt: skip
             print(f"jinking {name}: {out[name]}", flush=True)
     out["width_ratio_uniform_over_adaptive"] = (

@@ -7,9 +7,15 @@ over the covered box. Round r + 1 draws `fraction` of its engagements in a
 box around those argmax points (one picked uniformly per engagement) and the rest from
 the base design, so the whole surface stays estimated (`stoop.design.Focus`). The run
 stops when the 95 % interval of max P (the fitted P at the optimum, as `stoop analyze`
-reports it) is narrower than `target_ci` and 95 % of the
-argmax draws lie within ±`agree` of each axis range (N in log N) of the fitted
-optimum, or after `rounds` rounds.
+reports it) is narrower than `target_ci` and the draws agree on the optimum, or after
+`rounds` rounds. The draws agree when 95 % of their argmax lie within ±`agree` of each
+axis range (N in log N) of the fitted optimum, *or* when the posterior median regret of
+the fitted optimum is at most `regret`: over the draws, the median of (the draw's best P
+over the supported grid points, those whose ±4 cells hold ≥ 30 rows, minus the draw's P
+at the fitted optimum). The second form exists because on a flat ridge the argmax draws
+spread along it for ever (the location is not identified) while the reported optimum
+catches as well as any supported strategy; it bounds the typical, not the worst, draw
+(docs/analysis.md has the measurements that chose it).
 
 Every round is a sub-dataset, ``OUT/<partition>/round=r/``, and an ordinary scenario:
 its config (seed `round_seed(seed, r)`, the focus points) is a pure function of
@@ -27,11 +33,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sps
 from scipy.special import expit
 
 from stoop.analysis.dataset import ROUND_KEY, ScenarioData, load_scenario
 from stoop.analysis.gam import predict_interval, single_threaded_blas
-from stoop.analysis.optima import Settings, _refine, fit_surface
+from stoop.analysis.optima import Settings, SurfaceFit, _refine, fit_surface
+from stoop.analysis.support import supported_points
 from stoop.config import Scenario
 from stoop.design import Design, Focus, draw
 from stoop.errors import ConfigError
@@ -57,6 +65,7 @@ class AdaptiveSettings:
     fraction: float = 0.5
     half_width: float = 0.05
     agree: float = 0.05
+    regret: float = 0.01
     n_draws: int = 100
     n_grid: int = 31
     analysis: Settings = field(default_factory=Settings)
@@ -66,6 +75,8 @@ class AdaptiveSettings:
             raise ConfigError("--rounds", self.rounds, "an integer in [1, 1000]")
         if not 0.0 < self.target_ci < 1.0:
             raise ConfigError("--target-ci", self.target_ci, "a width of P in (0, 1)")
+        if not 0.0 < self.regret < 1.0:
+            raise ConfigError("--regret", self.regret, "a difference of P in (0, 1)")
 
 
 @dataclass
@@ -80,6 +91,7 @@ class Posterior:
     max_p: np.ndarray  # (K,) max P of each coefficient draw
     argmax: np.ndarray  # (K, 3) argmax of each draw (strategy coordinates)
     agree_share: float  # share of argmax draws within the agreement box
+    regret: float  # posterior median regret of x_hat over the supported grid (nan: none)
 
     @property
     def ci(self) -> tuple[float, float]:
@@ -91,7 +103,8 @@ class Posterior:
         return hi - lo
 
     def converged(self, s: AdaptiveSettings) -> bool:
-        return self.ci_width < s.target_ci and self.agree_share >= AGREE_SHARE
+        agree = self.agree_share >= AGREE_SHARE or self.regret <= s.regret  # nan: False
+        return self.ci_width < s.target_ci and agree
 
 
 def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
@@ -119,9 +132,35 @@ def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
     # the fitted optimum itself, refined off the grid as `stoop analyze` refines it
     pts[0] = _refine(fs.basis, fs.fit.beta, pts[0], fs.box)
     real = fs.scales.inverse(pts)
-    phat, lo, hi = predict_interval(fs.basis.matrix(pts[:1]), fs.fit, logit=True)
+    Xhat = fs.basis.matrix(pts[:1])
+    phat, lo, hi = predict_interval(Xhat, fs.fit, logit=True)
     return Posterior(data.n_rows, real[0], float(phat[0]), float(lo[0]), float(hi[0]), p[1:],
-                     real[1:], float(near.mean()))  # fmt: skip
+                     real[1:], float(near.mean()),
+                     _median_regret(fs, axes, eta[1:], pts[0], Xhat, betas[1:]))  # fmt: skip
+
+
+def _median_regret(fs: SurfaceFit, axes: list[np.ndarray], eta: np.ndarray, x_hat: np.ndarray,
+                   Xhat: sps.csr_matrix, betas: np.ndarray) -> float:
+    """Median over draws of (best P over the supported grid − P at the fitted optimum).
+
+    `eta` (draws, grid) are the draws' linear predictors on the grid `axes`, `x_hat` the
+    fitted optimum and `Xhat` its model row, `betas` the draws' coefficients (all model
+    coordinates); nan when no grid point, or the optimum itself, is supported.
+
+    Each draw's best is taken only where the rows can check a fit (`supported_points`):
+    over the whole box the draws' maxima sit in sparse corners, where the posterior is
+    wide, and the statistic never falls (the cliff surface: 0.11 at 18 000 rows while the
+    true regret was 0.001).
+    """
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    bins = len(fs.cells.centres[0])
+    mask = supported_points(fs.cells, fs.mdata.ranges, bins, grid)
+    # an optimum the rows cannot check is not agreed on, however its draws compare
+    if not mask.any() or not supported_points(fs.cells, fs.mdata.ranges, bins, x_hat[None])[0]:
+        return float("nan")
+    best = expit(eta[:, mask].max(axis=1))
+    at_hat = expit(np.asarray(Xhat @ betas.T).ravel())
+    return float(np.median(np.maximum(best - at_hat, 0.0)))
 
 
 def focus(r: int, base: Scenario, post: Posterior | None, s: AdaptiveSettings) -> Focus:

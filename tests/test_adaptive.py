@@ -155,6 +155,8 @@ def test_cli_refuses_adaptive_with_shards(tmp_path):
     assert r.returncode == 2 and "--adaptive = True: not with --shard" in r.stderr
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "0", cwd=tmp_path)
     assert r.returncode == 2 and "--rounds = 0: an integer in [1, 1000]" in r.stderr
+    r = cli("sweep", "tiny.toml", "--adaptive", "--regret", "1.5", cwd=tmp_path)
+    assert r.returncode == 2 and "--regret = 1.5: a difference of P in (0, 1)" in r.stderr
     assert sorted(os.listdir(tmp_path)) == ["tiny.toml"]
 
 
@@ -197,3 +199,19 @@ def test_adaptive_reaches_regret_001_with_fewer_engagements_than_uniform(synthet
     # uniform: neither the same 12 000 nor twice as many reach it (the margin: 2x)
     for m, p in uniform.items():
         assert _regret(p.x_hat) > 0.01, m
+
+
+def test_the_regret_rule_stops_where_the_optimum_is_already_good(synthetic):
+    # On the cliff surface the argmax draws never agree in location (the peak is a ridge
+    # in altitude and distance), so only the median-regret rule can stop the run; when it
+    # does, the fitted optimum must really be within the target regret of the truth.
+    rounds, _ = synthetic
+    s = ad.AdaptiveSettings(rounds=4)
+    stops = [r for r, _, p in rounds if p.converged(s)]
+    assert stops, [(p.ci_width, p.regret, p.agree_share) for _, _, p in rounds]
+    first = rounds[stops[0]][2]
+    assert first.agree_share < ad.AGREE_SHARE  # the location rule alone would not stop
+    assert first.regret <= s.regret and first.ci_width < s.target_ci
+    assert _regret(first.x_hat) <= s.regret
+    # before any round has rows around its optimum the rule cannot fire
+    assert np.isnan(rounds[0][2].regret) or not rounds[0][2].converged(s)

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import uniform_filter
 
 from stoop.analysis.dataset import Cells
 from stoop.stats import wilson
@@ -111,3 +112,17 @@ def covered_box(
         a, b = max(lo, float(U[:, i].min())), min(hi, float(U[:, i].max()))
         out.append((a, b) if b > a else (lo, hi))  # a single value: keep the box
     return out
+
+
+def supported_points(
+    cells: Cells, ranges: Sequence[tuple[float, float]], bins: int, points: np.ndarray,
+    min_rows: int = MIN_ROWS, radius: int = MAX_RADIUS,
+) -> np.ndarray:  # fmt: skip
+    """Per point (model coordinates, (n, 3)): do the ±`radius` cells around it hold at
+    least `min_rows` rows? The region where a raw rate can check the fit at all."""
+    w = 2 * radius + 1
+    m = cells.m.reshape(bins, bins, bins).astype(float)
+    # the cube sums as a box filter; zeros outside the box, as `neighbourhood` clips
+    counts = uniform_filter(m, size=w, mode="constant", cval=0.0) * w**3
+    c = cell_index(points, ranges, bins)
+    return counts[c[:, 0], c[:, 1], c[:, 2]] >= min_rows - 0.5

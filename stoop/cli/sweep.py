@@ -79,7 +79,13 @@ RoundsOpt = Annotated[int, typer.Option("--rounds", help="With --adaptive: at mo
 TargetCiOpt = Annotated[
     float,
     typer.Option("--target-ci", help="With --adaptive: stop once the 95 % interval of max P is "
-                 "narrower than W (and the argmax draws agree)."),
+                 "narrower than W (and the argmax draws agree on the optimum)."),
+]  # fmt: skip
+RegretOpt = Annotated[
+    float,
+    typer.Option("--regret", help="With --adaptive: the draws also agree when the posterior "
+                 "median regret of the fitted optimum over the supported region is at most "
+                 "this (docs/analysis.md)."),
 ]  # fmt: skip
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
@@ -327,6 +333,7 @@ def sweep(
     adaptive: AdaptiveOpt = False,
     rounds: RoundsOpt = 6,
     target_ci: TargetCiOpt = 0.05,
+    regret: RegretOpt = 0.01,
     log_every: LogEveryOpt = 30.0,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
@@ -341,8 +348,9 @@ def sweep(
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
     if adaptive:
+        other = shard or scheduler or local_cluster or dry_run
         code = _execute_adaptive(scenario, threads, fresh, quiet, log_every, rounds, target_ci,
-                                 other=shard or scheduler or local_cluster or dry_run)  # fmt: skip
+                                 regret, other=other)  # fmt: skip
         if code:
             raise typer.Exit(code)
         return
@@ -365,14 +373,15 @@ def sweep(
 
 
 def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
-                      log_every: float, rounds: int, target_ci: float, other: Any) -> int:
+                      log_every: float, rounds: int, target_ci: float, regret: float,
+                      other: Any) -> int:
     """Run the rounds of an adaptive sweep (`stoop.adaptive`), one ordinary sweep each."""
     from stoop import adaptive as ad
 
     if other:
         raise ConfigError("--adaptive", True, "not with --shard, --scheduler, --local-cluster "
                           "or --dry-run: rounds depend on the rounds before them")  # fmt: skip
-    settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci)
+    settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci, regret=regret)
     codes = []
 
     def run_round(sc: Scenario) -> bool:
@@ -390,8 +399,8 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
             f"round {r}: {post.n_rows:,} rows; optimum N {x[0]:.3g}, altitude {x[1]:.0f} m, "
             f"distance {x[2]:.0f} m; max P {post.p_hat:.3f}, 95 % [{lo:.3f}, {hi:.3f}] "
             f"(width {hi - lo:.3f}, target {target_ci:g}); argmax draws agreeing "
-            f"{post.agree_share:.0%}" + ("  [green]converged[/]" if post.converged(settings)
-                                          else ""),
+            f"{post.agree_share:.0%}, median regret {post.regret:.3f} (target {regret:g})"
+            + ("  [green]converged[/]" if post.converged(settings) else ""),
             highlight=False,
         )  # fmt: skip
     if codes and codes[-1]:

@@ -142,3 +142,20 @@ def test_sparse_fit_warns_that_the_optimum_cannot_be_checked():
     r = _analyze(_data(Surface(), 150, 3))
     assert not r.optimum.support.checkable, r.optimum.support
     assert any("too few rows near the optimum" in w for w in r.warnings)
+
+
+def test_supported_points_are_the_checkable_neighbourhoods():
+    from stoop.analysis.support import supported_points
+
+    rng = np.random.default_rng(4)
+    bins = 10
+    m = rng.poisson(0.08, bins**3).astype(float)
+    k = np.minimum(m, rng.poisson(0.04, bins**3))
+    z = np.zeros(bins**3)
+    cells = Cells([np.arange(bins)] * 3, k, m, z, z, 0.0, int(m.sum()))
+    box = [(0.0, 10.0)] * 3
+    pts = rng.uniform(0.0, 10.0, (200, 3))
+    got = supported_points(cells, box, bins, pts)
+    want = np.array([neighbourhood(cells, box, bins, p, 0.5).checkable for p in pts])
+    assert got.any() and not got.all()  # the fixture must exercise both answers
+    np.testing.assert_array_equal(got, want)
