@@ -1,0 +1,627 @@
+"""The lanes kernel (issue #13): W engagements per thread advanced together, step by step.
+
+The state of W engagements lives in one per-thread array `S[row, lane]` of constant shape
+(structure of arrays), allocated in the function that runs the step loop: LLVM then sees
+constant strides, proves the rows disjoint and vectorises the lane loops (zmm, W = 8;
+benchmarks/lane_simd_probe.py). Each step is
+
+1. `_drift_stage` (vector): kick, drift, closest approach so far, catch, both frames;
+2. per lane, scalar and rare: a vision sample and guidance command every τ
+   (`_sample`, the scalar physics functions), a jinking switch (`prey.jink_step`);
+3. `_force_stage` (vector): the prey's command and both birds' flight step, branch-free
+   with stoop.lanemath's atan2 / cbrt / sincos;
+4. `_end_stage` (vector): finiteness, near miss, timeout as selects;
+5. per lane, scalar: a finished lane writes its row and takes its share's next engagement.
+
+Every stage reads and writes one lane's column only, with the same instructions for every
+lane, so a row does not depend on its lane, its neighbours, the refill order, threads or
+splits (tests/test_lanes.py). Against the scalar kernel (stoop.kernel) rows agree to
+rounding (lanemath's ≤ 2 ulp, fused multiply-adds in other places), not bit for bit.
+
+Scope (`check_model`): the baseline readings with sample-and-hold vision, code mode rule,
+χ = 0, full dynamics, prey target, straight or jinking prey, fixed step, constant friction
+coefficients. Anything else raises ConfigError; `trace` stays scalar.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import prange
+
+from stoop import lanemath
+from stoop._jit import JIT, njit
+from stoop.codes import (
+    CATCH,
+    ERROR,
+    MOTION_JINKING,
+    NEAR_MISS,
+    NEAR_MISS_CONE,
+    TIMEOUT,
+)  # fmt: skip
+from stoop.errors import ConfigError
+from stoop.kernel import (
+    C_C1,
+    C_C6,
+    C_C7,
+    C_C8,
+    C_C9,
+    C_CATCH_R,
+    C_DT,
+    C_FORWARD,
+    C_HE,
+    C_LAW,
+    C_MODE_RULE,
+    C_MOTION,
+    C_NM_COS,
+    C_NM_R,
+    C_NOISE,
+    C_NSTEPS,
+    C_ORIG_R,
+    C_PURSUIT,
+    C_RULE,
+    C_SWITCH_RATE,
+    C_TAU,
+    C_VF0,
+    C_VP0,
+    C_XI,
+    C_XI_TIME,
+    N_OUT,
+    O_MIN_D,
+    O_T_END,
+    O_T_MIN,
+    O_T_SWITCH,
+    O_VF_MAX,
+    O_VF_MIN,
+    O_VP_MIN,
+    _strategy_matrix,
+    pack_model,
+    species_tuple,
+)  # fmt: skip
+from stoop.model import Model
+from stoop.physics import guidance, prey, vec, vision
+from stoop.physics.encounter import falcon_start, prey_start
+from stoop.physics.flight import start_acceleration
+from stoop.physics.vec import cross, dot, norm, unit
+from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
+from stoop.schema import RESULT_DTYPE
+from stoop.species import (
+    S_AR,
+    S_BMAX,
+    S_BMIN,
+    S_CBODY,
+    S_CFRIC,
+    S_CLMAX,
+    S_DB,
+    S_G,
+    S_IB,
+    S_ICONST,
+    S_IJ,
+    S_IWING,
+    S_L0,
+    S_LCAP,
+    S_M,
+    S_RCAP,
+    S_RHO,
+    S_SB,
+    S_SW,
+    S_THRUST,
+    S_VTHRESH,
+)  # fmt: skip
+
+#: Lanes per thread, a compile-time constant: one zmm register of float64.
+W = 8
+#: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
+LANE = dict(JIT, inline="always")
+
+# Rows of a bird's block of S: the flight step's inputs, its outputs, then x, v, a.
+R_ACMD, R_VH, R_SPEED, R_EX, R_EZ, R_OMEGA = 0, 3, 6, 7, 10, 13
+R_OUT = 14  # v (3), a (3), e_z' (3), ω
+B_X, B_V, B_A = 24, 27, 30
+NB_ROWS = 33
+F0, P0 = 0, NB_ROWS  # falcon, prey
+_g = 2 * NB_ROWS
+# per engagement: jinking q, heading d, relative position r1, closest approach so far
+# (distance, time, both speeds), max speed², steps, this step's distance and fraction,
+# caught, armed, outcome (-1 running), t_end, N
+G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
+(
+    G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
+    G_OUTCOME, G_TEND, G_NGAIN,
+) = range(_g + 9, _g + 22)  # fmt: skip
+NS = _g + 22
+# Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
+# next jinking switch; uint64 rows: vision and prey-forcing streams.
+L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
+NL = 12
+U_VIS, U_PREY = 0, 1
+
+
+def check_model(model: Model) -> None:
+    """Raise ConfigError for what the lanes kernel does not compute (module docstring)."""
+    g, f, pm = model.guidance, model.flight, model.prey_motion
+    refuse = (
+        ("guidance.delay", g.delay, g.delay != "sample_hold", "sample_hold"),
+        ("guidance.tau", g.tau, not g.tau > 0.0, "> 0"),
+        ("guidance.chi", g.chi, g.chi != 0.0, "0 (the control error draws per step)"),
+        ("flight.mode_rule", f.mode_rule, f.mode_rule != "code", "code"),
+        ("dynamics", model.dynamics, model.dynamics != "full", "full"),
+        ("target", model.target, model.target != "prey", "prey"),
+        ("prey.motion", pm.motion, pm.motion not in ("straight", "jinking"),
+         "straight or jinking (smooth needs a vector sin and pow)"),
+        ("integration.dt_far", model.integration.dt_far, model.integration.adaptive,
+         "unset (no range-adaptive step yet)"),
+    )  # fmt: skip
+    for key, value, bad, allowed in refuse:
+        if bad:
+            raise ConfigError(key, value, f"the lanes kernel supports only {allowed}")
+    for name, sp in zip(("falcon", "prey"), model.flown_species(), strict=True):
+        if sp.friction != "constant" or not sp.c_fric > 0.0:
+            allowed = "the lanes kernel supports only constant, with c_fric > 0"
+            raise ConfigError(f"species.{name}.friction", sp.friction, allowed)
+
+
+# --- vector stages: one lane per iteration, selects instead of branches ----------------
+
+
+@njit(**LANE)
+def _carry_frame(S, b, i):
+    """Speed, e_x' and e_z' carried onto it (flight.carry_frame, MODEL §1) of bird b."""
+    vx, vy, vz = S[b + R_VH, i], S[b + R_VH + 1, i], S[b + R_VH + 2, i]
+    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+    inv = 1.0 / sp
+    ex, ey, ez_ = vx * inv, vy * inv, vz * inv
+    zx, zy, zz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
+    d = zx * ex + zy * ey + zz * ez_
+    wx, wy, wz = zx - d * ex, zy - d * ey, zz - d * ez_
+    n = math.sqrt(wx * wx + wy * wy + wz * wz)
+    # vec.any_perpendicular(e_x'): e_x' × (1, 0, 0) or × (0, 1, 0), normalised
+    px = abs(ex) < 0.9
+    ax_, ay_, az_ = (0.0, ez_, -ey) if px else (-ez_, 0.0, ex)
+    na = 1.0 / math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
+    small = n < 1e-12
+    ninv = 1.0 / (1.0 if small else n)
+    S[b + R_SPEED, i] = sp
+    S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i] = ex, ey, ez_
+    S[b + R_EZ, i] = ax_ * na if small else wx * ninv
+    S[b + R_EZ + 1, i] = ay_ * na if small else wy * ninv
+    S[b + R_EZ + 2, i] = az_ * na if small else wz * ninv
+
+
+@njit(**LANE)
+def _kick_drift(S, b, i, hs):
+    """v½ = v + ½ a h, x += v½ h (Eq 2-3)."""
+    for k in range(3):
+        vh = 0.5 * hs * S[b + B_A + k, i] + S[b + B_V + k, i]
+        S[b + R_VH + k, i] = vh
+        S[b + B_X + k, i] = hs * vh + S[b + B_X + k, i]
+
+
+@njit(**LANE)
+def _drift_stage(S, hs, catch_r):
+    """Kick, drift, closest approach within the step (encounter.closest_approach), the
+    closest approach so far and its outputs, catch, both birds' frames."""
+    for i in range(W):
+        r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
+        r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
+        r0z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
+        _kick_drift(S, F0, i, hs)
+        _kick_drift(S, P0, i, hs)
+        r1x = S[F0 + B_X, i] - S[P0 + B_X, i]
+        r1y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
+        r1z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
+        S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i] = r1x, r1y, r1z
+        dx, dy, dz = r1x - r0x, r1y - r0y, r1z - r0z
+        dd = dx * dx + dy * dy + dz * dz
+        sc = min(1.0, max(0.0, -(r0x * dx + r0y * dy + r0z * dz) / (1.0 if dd <= 0.0 else dd)))
+        sc = sc if dd > 0.0 else 0.0
+        cx, cy, cz = sc * dx + r0x, sc * dy + r0y, sc * dz + r0z
+        d_step = math.sqrt(cx * cx + cy * cy + cz * cz)
+        n = S[G_N, i]
+        t_at = (n + sc) * hs
+        closer = d_step < S[G_MIND, i]
+        fx, fy, fz = S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i]
+        px, py, pz = S[P0 + R_VH, i], S[P0 + R_VH + 1, i], S[P0 + R_VH + 2, i]
+        vfn = math.sqrt(fx * fx + fy * fy + fz * fz)
+        vpn = math.sqrt(px * px + py * py + pz * pz)
+        S[G_MIND, i] = d_step if closer else S[G_MIND, i]
+        S[G_TMIN, i] = t_at if closer else S[G_TMIN, i]
+        S[G_VFMIN, i] = vfn if closer else S[G_VFMIN, i]
+        S[G_VPMIN, i] = vpn if closer else S[G_VPMIN, i]
+        caught = d_step <= catch_r
+        S[G_CAUGHT, i] = 1.0 if caught else 0.0
+        S[G_TEND, i] = t_at if caught else S[G_TEND, i]
+        S[G_DSTEP, i] = d_step
+        _carry_frame(S, F0, i)
+        _carry_frame(S, P0, i)
+
+
+@njit(**LANE)
+def _max_normal_acceleration(p, v):
+    """prey.max_normal_acceleration under the code mode rule (MODEL §7), branch-free."""
+    q = 0.5 * p[S_RHO] * v * v
+    phi = min(1.0, math.sqrt(p[S_L0] / (q * p[S_SW] * p[S_CLMAX])))  # max_lift_fraction
+    a = min(q * p[S_SW] * phi * p[S_CLMAX], p[S_LCAP]) / p[S_M]
+    return math.sqrt(max(0.0, a * a - p[S_G] * p[S_G]))
+
+
+@njit(**LANE)
+def _prey_command(S, i, pp, jinking, c6, c7):
+    """prey.straight_command or prey.jinking_command (Eq 15, Sec C.1), as selects."""
+    a_max = _max_normal_acceleration(pp, S[P0 + R_SPEED, i])
+    ex, ey, ez = S[P0 + R_EX, i], S[P0 + R_EX + 1, i], S[P0 + R_EX + 2, i]
+    hx, hy, hz = S[G_HEAD, i], S[G_HEAD + 1, i], S[G_HEAD + 2, i]
+    hd = hx * ex + hy * ey + hz * ez
+    wx, wy, wz = -hd * ex + hx, -hd * ey + hy, -hd * ez + hz
+    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
+    renorm = hd < 0.0 and nw > 1e-12
+    inv = 1.0 / (nw if renorm else 1.0)
+    sx, sy, sz = wx * inv * a_max, wy * inv * a_max, wz * inv * a_max
+    f = c6 * a_max
+    jx, jy = S[G_Q, i] * f, S[G_Q + 1, i] * f
+    jz = S[G_Q + 2, i] * f - c7 * S[P0 + B_X + 2, i]
+    S[P0 + R_ACMD, i] = jx if jinking else sx
+    S[P0 + R_ACMD + 1, i] = jy if jinking else sy
+    S[P0 + R_ACMD + 2, i] = jz if jinking else sz
+
+
+@njit(**LANE)
+def _bird_step(p, S, b, dt, fwd_on):
+    """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b: lift
+    demand (Eq 17-18), lift controller (Eq 19-29), bang-bang roll (Eq 30-36), force and
+    kick (Eq 4-8); branch-free, stoop.lanemath's transcendentals."""
+    rho, sw, clmax, l0, lcap = p[S_RHO], p[S_SW], p[S_CLMAX], p[S_L0], p[S_LCAP]
+    bmin, bmax, db = p[S_BMIN], p[S_BMAX], p[S_DB]
+    cfric, cbody, sb, m, g = p[S_CFRIC], p[S_CBODY], p[S_SB], p[S_M], p[S_G]
+    induced_k = 1.0 / (math.pi * p[S_AR])
+    o = b + R_OUT
+    for i in range(W):
+        exx, exy, exz = S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i]
+        ezx, ezy, ezz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
+        # lift demand (Eq 17-18)
+        asx, asy, asz = S[b + R_ACMD, i], S[b + R_ACMD + 1, i], S[b + R_ACMD + 2, i] + g
+        d = asx * exx + asy * exy + asz * exz
+        apx, apy, apz = asx - d * exx, asy - d * exy, asz - d * exz
+        n = math.sqrt(apx * apx + apy * apy + apz * apz)
+        small = n <= 1e-9
+        ninv = 1.0 / (1.0 if small else n)
+        ls = 0.0 if small else m * n
+        ux = ezx if small else apx * ninv
+        uy = ezy if small else apy * ninv
+        uz = ezz if small else apz * ninv
+        # lift controller, code rule (aero.lift_controller_code)
+        vi = S[b + R_SPEED, i]
+        q = 0.5 * rho * vi * vi
+        qs = q * sw
+        phi = min(1.0, math.sqrt(l0 / (qs * clmax)))
+        lg = q * sw * phi * clmax
+        lift = min(ls, min(lg, lcap))
+        cl = lift / qs
+        thrust = (1.0 - cl * cl / (clmax * clmax)) * p[S_THRUST] * min(1.0, p[S_VTHRESH] / vi)
+        df = thrust - q * (cbody * sb + cfric * sw) - qs * cl * cl * induced_k
+        rv2 = rho * vi * vi
+        lpos = max(lift, 1e-300)
+        bs = lanemath.cbrt(8.0 * db * lpos * lpos / (math.pi * cfric * sw * rv2 * rv2))
+        bs = min(max(bs, bmin), bmax, bmin + db * l0 / lpos)
+        area = sw * (bs - bmin) / db
+        b2 = min(max(bmin + db * lift / (q * sw * clmax), bmin), bmax)
+        bs = b2 if (area <= 0.0 or lift > q * area * clmax) else bs
+        bs = bmin if lift <= 0.0 else bs
+        area = sw * (bs - bmin) / db
+        ind = lpos * lpos / (math.pi * q * bs * bs)
+        dg = -q * cbody * sb - q * cfric * area - (ind if lift > 0.0 else 0.0)
+        fwd = dg if dg > df else df
+        # roll (roll.max_roll_acceleration, roll.roll_error, roll.bang_bang, vec.rotate)
+        inertia = p[S_IB] + 2.0 * (p[S_IWING] * phi * phi + p[S_ICONST] + p[S_IJ] * phi)
+        acc_max = min(lg * (bmin + db * phi) / (4.0 * inertia), p[S_RCAP])
+        cx, cy, cz = ezy * uz - ezz * uy, ezz * ux - ezx * uz, ezx * uy - ezy * ux
+        gamma = lanemath.atan2(cx * exx + cy * exy + cz * exz, ezx * ux + ezy * uy + ezz * uz)
+        w0 = S[b + R_OMEGA, i]
+        sgn = 1.0 if gamma > 0.0 else (-1.0 if gamma < 0.0 else 0.0)
+        brake = w0 * gamma > 0.0 and w0 * w0 > 2.0 * acc_max * abs(gamma)
+        acc = (-sgn if brake else sgn) * acc_max
+        w1 = w0 + acc * dt
+        sn, cs = lanemath.sincos(w1 * dt)
+        k = (exx * ezx + exy * ezy + exz * ezz) * (1.0 - cs)
+        wx, wy, wz = exy * ezz - exz * ezy, exz * ezx - exx * ezz, exx * ezy - exy * ezx
+        ezx, ezy, ezz = (ezx * cs + wx * sn + exx * k, ezy * cs + wy * sn + exy * k,
+                         ezz * cs + wz * sn + exz * k)  # fmt: skip
+        # force and kick (flight.flight_acceleration, Eq 4-8)
+        fm, lm = (fwd_on * fwd) / m, lift / m
+        ax, ay, az = fm * exx + ezx * lm, fm * exy + ezy * lm, fm * exz + ezz * lm - g
+        S[o, i] = 0.5 * dt * ax + S[b + R_VH, i]
+        S[o + 1, i] = 0.5 * dt * ay + S[b + R_VH + 1, i]
+        S[o + 2, i] = 0.5 * dt * az + S[b + R_VH + 2, i]
+        S[o + 3, i], S[o + 4, i], S[o + 5, i] = ax, ay, az
+        S[o + 6, i], S[o + 7, i], S[o + 8, i] = ezx, ezy, ezz
+        S[o + 9, i] = w1
+
+
+@njit(**LANE)
+def _force_stage(fp, pp, S, hs, fwd_on, jinking, c6, c7):
+    """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω."""
+    for i in range(W):
+        _prey_command(S, i, pp, jinking, c6, c7)
+    _bird_step(fp, S, F0, hs, fwd_on)
+    _bird_step(pp, S, P0, hs, fwd_on)
+    for i in range(W):
+        for b in (F0, P0):
+            for k in range(3):
+                S[b + B_V + k, i] = S[b + R_OUT + k, i]
+                S[b + B_A + k, i] = S[b + R_OUT + 3 + k, i]
+                S[b + R_EZ + k, i] = S[b + R_OUT + 6 + k, i]
+            S[b + R_OMEGA, i] = S[b + R_OUT + 9, i]
+
+
+@njit(**LANE)
+def _state_sum(S, b, i):
+    """x + v + e_z' components of bird b: one finiteness test for all (as stoop.kernel)."""
+    return (S[b + B_X, i] + S[b + B_X + 1, i] + S[b + B_X + 2, i] + S[b + B_V, i]
+            + S[b + B_V + 1, i] + S[b + B_V + 2, i] + S[b + R_EZ, i] + S[b + R_EZ + 1, i]
+            + S[b + R_EZ + 2, i])  # fmt: skip
+
+
+@njit(**LANE)
+def _end_stage(S, hs, n_steps, nm_r, nm_cos, cone, orig_r):
+    """Finiteness, max speed, near miss (encounter.near_miss), timeout; the outcome."""
+    for i in range(W):
+        total = _state_sum(S, F0, i) + _state_sum(S, P0, i)
+        err = not math.isfinite(total + S[F0 + R_OMEGA, i] + S[P0 + R_OMEGA, i])
+        caught = S[G_CAUGHT, i] != 0.0
+        vx, vy, vz = S[F0 + B_V, i], S[F0 + B_V + 1, i], S[F0 + B_V + 2, i]
+        v2 = vx * vx + vy * vy + vz * vz
+        S[G_VMAX2, i] = v2 if (v2 > S[G_VMAX2, i] and not caught and not err) else S[G_VMAX2, i]
+        armed = S[G_ARMED, i] != 0.0 or S[G_DSTEP, i] < nm_r
+        S[G_ARMED, i] = 1.0 if armed else 0.0
+        rx, ry, rz = S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i]
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        behind = rx * S[F0 + R_EX, i] + ry * S[F0 + R_EX + 1, i] + rz * S[F0 + R_EX + 2, i]
+        miss_cone = d > nm_r and behind >= nm_cos * d
+        miss_orig = d > orig_r or behind > 0.0
+        miss = armed and (miss_cone if cone else miss_orig)
+        n1 = S[G_N, i] + 1.0
+        t = n1 * hs
+        out_ = -1.0 if n1 < n_steps else float(TIMEOUT)
+        out_ = float(NEAR_MISS) if miss else out_
+        out_ = float(ERROR) if err else out_
+        out_ = float(CATCH) if caught else out_
+        S[G_OUTCOME, i] = out_
+        S[G_TEND, i] = S[G_TEND, i] if caught else t
+        S[G_N, i] = n1
+
+
+# --- scalar stages: per lane, rare -----------------------------------------------------
+
+
+@njit(**JIT)
+def _sample(S, L, U, i, t, xi, noise, law, pursuit, tau):
+    """A vision sample and the guidance command held until the next (Eq 9-12, MODEL §6)."""
+    r1 = (S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i])
+    xf = (S[F0 + B_X, i], S[F0 + B_X + 1, i], S[F0 + B_X + 2, i])
+    vfh = (S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i])
+    rt_prev = (L[L_RT, i], L[L_RT + 1, i], L[L_RT + 2, i])
+    r_prev = (L[L_R, i], L[L_R + 1, i], L[L_R + 2, i])
+    xf_prev = (L[L_XF, i], L[L_XF + 1, i], L[L_XF + 2, i])
+    rt, U[U_VIS, i] = vision.noisy_line_of_sight(r1, xi, U[U_VIS, i])
+    vd = vision.sampled_relative_velocity(
+        noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - L[L_TPREV, i]
+    )
+    lam = vision.line_of_sight_rate(rt, vd)
+    acmd = guidance.guidance_command(law, S[G_NGAIN, i], pursuit, lam, rt, vd, vfh)
+    for k in range(3):
+        S[F0 + R_ACMD + k, i] = acmd[k]
+        L[L_RT + k, i], L[L_R + k, i], L[L_XF + k, i] = rt[k], r1[k], xf[k]
+    L[L_TPREV, i] = t
+    L[L_NEXT, i] = (math.floor(t / tau + 1e-9) + 1.0) * tau
+
+
+@njit(**JIT)
+def _jink(S, L, U, i, t, rate, c8, c9):
+    """prey.jink_step: the jinking direction q after the switches due by t (Eq 16)."""
+    q = (S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i])
+    q, U[U_PREY, i], L[L_TSW, i] = prey.jink_step(q, U[U_PREY, i], t, L[L_TSW, i], rate, c8, c9)
+    S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i] = q
+
+
+@njit(**JIT)
+def _put_bird(S, b, i, x, v, a, ez):
+    for k in range(3):
+        S[b + B_X + k, i], S[b + B_V + k, i], S[b + B_A + k, i] = x[k], v[k], a[k]
+        S[b + R_EZ + k, i] = ez[k]
+        S[b + R_ACMD + k, i] = 0.0
+    S[b + R_OMEGA, i] = 0.0
+
+
+@njit(**JIT)
+def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
+    """Lane i starts engagement `index`: stoop.kernel._engage's initial state (MODEL §8)."""
+    tau = cfg[C_TAU]
+    noise = int(cfg[C_NOISE])
+    xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
+    mode_rule = int(cfg[C_MODE_RULE])
+    motion = int(cfg[C_MOTION])
+    coef = cfg[C_C1 : C_C9 + 1]
+    fwd = cfg[C_FORWARD]
+    st_vis = stream_key(seed, index, STREAM_VISION)
+    st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
+    st_init = stream_key(seed, index, STREAM_PREY_INIT)
+    v_f0 = cfg[C_VF0]
+    xf, vf, ezf = falcon_start(h, dist, psi, v_f0, cfg[C_HE])
+    vp, ezp, st_init = prey_start(st_init, cfg[C_VP0])
+    heading, side, q_jink, st_init = prey.forcing_start(st_init, cfg[C_C9])
+    t_switch, st_prey = prey.switch_start(st_prey, cfg[C_SWITCH_RATE])
+    xp = (0.0, 0.0, 0.0)
+    r_prev = vec.sub(xf, xp)
+    rt_prev, st_vis = vision.noisy_line_of_sight(r_prev, xi, st_vis)
+    zero = (0.0, 0.0, 0.0)
+    exf = unit(vf)
+    exp_ = unit(vp) if norm(vp) > 0.0 else (1.0, 0.0, 0.0)
+    af, _, _, _ = start_acceleration(fp, zero, v_f0, exf, ezf, mode_rule, fwd)
+    acmd_p = prey.prey_command(
+        pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading, side,
+        q_jink,
+    )  # fmt: skip
+    ap, _, _, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd)
+    _put_bird(S, F0, i, xf, vf, af, ezf)
+    _put_bird(S, P0, i, xp, vp, ap, ezp)
+    for k in range(3):
+        S[G_Q + k, i], S[G_HEAD + k, i] = q_jink[k], heading[k]
+        L[L_RT + k, i], L[L_R + k, i], L[L_XF + k, i] = rt_prev[k], r_prev[k], xf[k]
+    S[G_MIND, i] = math.inf
+    S[G_TMIN, i] = math.nan
+    S[G_VFMIN, i] = math.nan
+    S[G_VPMIN, i] = math.nan
+    S[G_VMAX2, i] = dot(vf, vf)
+    S[G_N, i] = 0.0
+    S[G_CAUGHT, i] = 0.0
+    S[G_ARMED, i] = 0.0
+    S[G_OUTCOME, i] = -1.0
+    S[G_TEND, i] = math.nan
+    S[G_NGAIN, i] = n_gain
+    L[L_TPREV, i] = 0.0
+    L[L_NEXT, i] = tau
+    L[L_TSW, i] = t_switch
+    U[U_VIS, i] = st_vis
+    U[U_PREY, i] = st_prey
+
+
+@njit(**JIT)
+def _finish(S, i, row, out_f, out_o, out_n):
+    """Write lane i's engagement to its row (as stoop.kernel._engage_row)."""
+    out_o[row] = int(S[G_OUTCOME, i])
+    out_n[row] = int(S[G_N, i])
+    if math.isfinite(S[G_MIND, i]):  # never closer than inf: the scalar kernel leaves NaN
+        out_f[row, O_MIN_D] = S[G_MIND, i]
+        out_f[row, O_T_MIN] = S[G_TMIN, i]
+        out_f[row, O_VF_MIN] = S[G_VFMIN, i]
+        out_f[row, O_VP_MIN] = S[G_VPMIN, i]
+    else:
+        out_o[row] = ERROR
+    out_f[row, O_T_END] = S[G_TEND, i]
+    out_f[row, O_VF_MAX] = math.sqrt(S[G_VMAX2, i])
+    out_f[row, O_T_SWITCH] = math.nan
+
+
+
+@njit(**JIT)
+def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
+    """Engagements first, first + stride, ... through the W lanes, each finished lane
+    refilled at once with the share's next engagement."""
+    S = np.zeros((NS, W))  # allocated here: constant shape and strides for the vectoriser
+    L = np.zeros((NL, W))
+    U = np.zeros((2, W), np.uint64)
+    row = np.full(W, -1, np.int64)
+    hs = cfg[C_DT]
+    n_steps = cfg[C_NSTEPS]
+    tau = cfg[C_TAU]
+    noise = int(cfg[C_NOISE])
+    xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
+    law = int(cfg[C_LAW])
+    pursuit = cfg[C_PURSUIT]
+    jinking = int(cfg[C_MOTION]) == MOTION_JINKING
+    rate, c6, c7, c8, c9 = cfg[C_SWITCH_RATE], cfg[C_C6], cfg[C_C7], cfg[C_C8], cfg[C_C9]
+    catch_r, nm_r, nm_cos, orig_r = cfg[C_CATCH_R], cfg[C_NM_R], cfg[C_NM_COS], cfg[C_ORIG_R]
+    cone = int(cfg[C_RULE]) == NEAR_MISS_CONE
+    fwd_on = cfg[C_FORWARD]
+    nxt = np.int64(first)  # a prange index is unsigned: uint64 + int64 would be a float
+    n = strat.shape[0]
+    live = 0
+    for i in range(W):
+        if nxt < n:
+            _start(fp, pp, cfg, S, L, U, i, strat[nxt, 0], strat[nxt, 1], strat[nxt, 2],
+                   strat[nxt, 3], seed, np.int64(strat[nxt, 4]))  # fmt: skip
+            row[i] = nxt
+            nxt += stride
+            live += 1
+    while live > 0:
+        _drift_stage(S, hs, catch_r)
+        for i in range(W):  # the rare, scalar parts of a step, lane by lane
+            if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
+                continue
+            t = (S[G_N, i] + 1.0) * hs
+            if t >= L[L_NEXT, i] - 1e-9 * hs:
+                _sample(S, L, U, i, t, xi, noise, law, pursuit, tau)
+            if jinking and L[L_TSW, i] <= t:
+                _jink(S, L, U, i, t, rate, c8, c9)
+        _force_stage(fp, pp, S, hs, fwd_on, jinking, c6, c7)
+        _end_stage(S, hs, n_steps, nm_r, nm_cos, cone, orig_r)
+        for i in range(W):  # finished lanes: write the row, refill at once
+            if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
+                continue
+            _finish(S, i, row[i], out_f, out_o, out_n)
+            if nxt < n:
+                _start(fp, pp, cfg, S, L, U, i, strat[nxt, 0], strat[nxt, 1], strat[nxt, 2],
+                       strat[nxt, 3], seed, np.int64(strat[nxt, 4]))  # fmt: skip
+                row[i] = nxt
+                nxt += stride
+            else:
+                row[i] = -1
+                live -= 1
+
+
+@njit(**dict(JIT, parallel=True))
+def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares):
+    for k in prange(shares):
+        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k, shares)
+
+
+@njit(**JIT)
+def _lanes_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n):
+    _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, 0, 1)
+
+
+def run_batch(
+    model: Model,
+    strategies: np.ndarray,
+    seed: int,
+    threads: int | None = None,
+    parallel: bool = True,
+    shares: int | None = None,
+) -> np.ndarray:
+    """stoop.kernel.run_batch through the lanes kernel: one RESULT_DTYPE row per strategy.
+
+    Engagements are dealt round-robin into `shares` (default 4 per thread, handed out one
+    at a time), each share through W lanes. A row does not depend on the number of shares.
+    """
+    check_model(model)
+    if not (0 <= int(seed) < 2**63):
+        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
+    fp, pp, cfg = pack_model(model)
+    fp, pp = species_tuple(fp), species_tuple(pp)
+    strat = _strategy_matrix(strategies)
+    n = strat.shape[0]
+    out_f = np.full((n, N_OUT), np.nan)
+    out_o = np.empty(n, np.int8)
+    out_n = np.empty(n, np.int64)
+    if parallel and n > 1:
+        old = numba.get_num_threads()
+        old_chunk = numba.get_parallel_chunksize()
+        if threads is not None:
+            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        k = shares or 4 * numba.get_num_threads()
+        k = max(1, min(k, -(-n // W)))
+        numba.set_parallel_chunksize(1)  # shares last very differently: one at a time
+        try:
+            _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
+        finally:
+            numba.set_parallel_chunksize(old_chunk)
+            numba.set_num_threads(old)
+    else:
+        _lanes_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n)
+    res = np.empty(n, RESULT_DTYPE)
+    for name in ("index", "N", "altitude", "distance", "azimuth"):
+        res[name] = strategies[name]
+    res["outcome"] = out_o
+    res["t_end"] = out_f[:, O_T_END]
+    res["min_distance"] = out_f[:, O_MIN_D]
+    res["t_min_distance"] = out_f[:, O_T_MIN]
+    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
+    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
+    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
+    res["n_steps"] = out_n
+    return res
+
+
+__all__ = ["W", "check_model", "run_batch"]
