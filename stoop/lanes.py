@@ -563,13 +563,11 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
 
 @njit(**dict(JIT, parallel=True))
 def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares):
+    """Every call goes through here, serial runs as one share: `_share` has this one
+    caller, so one compiled copy of the step (a second caller could be optimised into
+    other last bits, with fastmath's arcp, as measured with a serial twin)."""
     for k in prange(shares):
         _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k, shares)
-
-
-@njit(**JIT)
-def _lanes_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n):
-    _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, 0, 1)
 
 
 def run_batch(
@@ -595,21 +593,18 @@ def run_batch(
     out_f = np.full((n, N_OUT), np.nan)
     out_o = np.empty(n, np.int8)
     out_n = np.empty(n, np.int64)
-    if parallel and n > 1:
-        old = numba.get_num_threads()
-        old_chunk = numba.get_parallel_chunksize()
-        if threads is not None:
-            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-        k = shares or 4 * numba.get_num_threads()
-        k = max(1, min(k, -(-n // W)))
-        numba.set_parallel_chunksize(1)  # shares last very differently: one at a time
-        try:
-            _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
-        finally:
-            numba.set_parallel_chunksize(old_chunk)
-            numba.set_num_threads(old)
-    else:
-        _lanes_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n)
+    old = numba.get_num_threads()
+    old_chunk = numba.get_parallel_chunksize()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    k = (shares or 4 * numba.get_num_threads()) if parallel else 1
+    k = max(1, min(k, -(-n // W)))
+    numba.set_parallel_chunksize(1)  # shares last very differently: one at a time
+    try:
+        _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
+    finally:
+        numba.set_parallel_chunksize(old_chunk)
+        numba.set_num_threads(old)
     res = np.empty(n, RESULT_DTYPE)
     for name in ("index", "N", "altitude", "distance", "azimuth"):
         res[name] = strategies[name]

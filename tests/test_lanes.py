@@ -1,0 +1,176 @@
+"""The lanes kernel (stoop.lanes, issue #13) against itself and against the scalar kernel.
+
+1. A row does not depend on its lane, its lane neighbours, the refill order, threads,
+   shares or batch splits: bit-identical rows, as for the scalar kernel.
+2. Against the scalar kernel, over tests/equivalence.py's set (every case the lanes
+   kernel supports): to 1e-9 relative over the first guidance interval τ; over the first
+   1 s the same outcomes and step counts, and differences no larger than the scalar
+   kernel's own under a 1-ulp change of the start distance. (1e-9 over 1 s does not
+   hold for every engagement, for the scalar kernel against itself either: the falcon's
+   bang-bang roll chatters on its switching surface, where the last bits of γ decide
+   the sign of ω̇; README "Issue #13".)
+3. Whole engagements, statistically: catch rates (two-proportion z-test), outcome
+   distributions (chi-square) and mean intercept speed (Welch) at 99 %, here a few
+   hundred strategies per prey; scripts/lanes_vs_scalar.py runs 10^4 per prey.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from stoop import lanes
+from stoop.errors import ConfigError
+from stoop.kernel import CATCH, OUTCOMES, run_batch
+from stoop.model import Flight, Guidance, Integration, Model, PreyMotion
+from stoop.sampling import Ranges, draw_strategies
+from tests import equivalence
+from tests.conftest import with_tmax
+
+FLOATS = ("t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
+          "prey_speed_at_min", "falcon_max_speed")  # fmt: skip
+
+
+def _model(motion: str, t_max: float = 2.0) -> Model:
+    return with_tmax(Model(prey_motion=PreyMotion(motion=motion)), t_max)
+
+
+@pytest.mark.parametrize("motion", ["straight", "jinking"])
+def test_row_independent_of_lane_neighbours_order_threads(motion: str) -> None:
+    m = _model(motion)
+    s = draw_strategies(equivalence.RANGES, 11, 0, 3 * lanes.W + 3)
+    serial = lanes.run_batch(m, s, 11, parallel=False)
+    runs = {
+        "threads=1": lanes.run_batch(m, s, 11, threads=1),
+        "threads=2": lanes.run_batch(m, s, 11, threads=2),
+        "shares=3": lanes.run_batch(m, s, 11, threads=2, shares=3),
+        "splits": np.concatenate([lanes.run_batch(m, s[a:b], 11, threads=2)
+                                  for a, b in ((0, 5), (5, 6), (6, len(s)))]),
+        "reversed": lanes.run_batch(m, s[::-1].copy(), 11, parallel=False)[::-1],
+        "alone": np.concatenate([lanes.run_batch(m, s[i : i + 1], 11) for i in range(len(s))]),
+    }  # fmt: skip
+    perm = np.random.default_rng(3).permutation(len(s))
+    runs["shuffled"] = lanes.run_batch(m, s[perm], 11, parallel=False)[np.argsort(perm)]
+    for name, other in runs.items():
+        assert other.tobytes() == serial.tobytes(), name
+    # the set has catches, near misses and timeouts: lanes were refilled mid-run
+    assert len(set(serial["outcome"].tolist())) >= 2
+
+
+def _supported() -> list[str]:
+    names = []
+    for name, model in equivalence.cases().items():
+        try:
+            lanes.check_model(model)
+        except ConfigError:
+            continue
+        names.append(name)
+    return names
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Largest relative difference of the float outputs per row (an absolute µm near 0)."""
+    out = []
+    for f in FLOATS:
+        x, y = a[f], b[f]
+        assert np.array_equal(np.isnan(x), np.isnan(y)), f
+        d = np.abs(np.nan_to_num(x) - np.nan_to_num(y)) / np.maximum(np.abs(np.nan_to_num(y)), 1e-6)
+        out.append(d)
+    return np.max(out, axis=0)
+
+
+def _pair(name: str, t_max: float) -> tuple[np.ndarray, np.ndarray, Model, np.ndarray]:
+    k = list(equivalence.cases()).index(name)
+    model = equivalence.cases()[name]
+    model = replace(model, integration=replace(model.integration, t_max=t_max))
+    s = equivalence.strategies(k)
+    scalar = run_batch(model, s, equivalence.SEED, parallel=False)
+    lane = lanes.run_batch(model, s, equivalence.SEED, parallel=False)
+    return lane, scalar, model, s
+
+
+def test_supported_cases_cover_both_prey_and_the_readings() -> None:
+    names = set(_supported())
+    assert {"straight", "jinking", "jinking_c5_1", "noise_per_sample", "noise_direction_only",
+            "noise_own_velocity", "termination_original"} <= names  # fmt: skip
+
+
+@pytest.mark.parametrize("name", _supported())
+def test_first_guidance_interval_agrees_to_1e9(name: str) -> None:
+    """Up to the first vision sample (τ = 0.05 s) the rows agree to 1e-9 relative."""
+    lane, scalar, _, _ = _pair(name, equivalence.cases()[name].guidance.tau)
+    assert np.array_equal(lane["outcome"], scalar["outcome"])
+    assert np.array_equal(lane["n_steps"], scalar["n_steps"])
+    assert _rel(lane, scalar).max() <= 1e-9
+
+
+@pytest.mark.parametrize("name", _supported())
+def test_first_second_within_the_scalar_kernels_own_rounding(name: str) -> None:
+    """Over 1 s: same outcomes and steps; the differences are no larger than what a 1-ulp
+    change of the start distance makes in the scalar kernel itself."""
+    lane, scalar, model, s = _pair(name, 1.0)
+    assert np.array_equal(lane["outcome"], scalar["outcome"])
+    assert np.array_equal(lane["n_steps"], scalar["n_steps"])
+    s2 = s.copy()
+    s2["distance"] = np.nextafter(s["distance"], np.inf)
+    own = _rel(run_batch(model, s2, equivalence.SEED, parallel=False), scalar)
+    rel = _rel(lane, scalar)
+    assert np.median(rel) <= 1e-12
+    assert rel.max() <= 10.0 * max(own.max(), 1e-12), (rel.max(), own.max())
+
+
+def _two_proportion_p(k1: int, k2: int, n: int) -> float:
+    p = (k1 + k2) / (2 * n)
+    if p in (0.0, 1.0):
+        return 1.0
+    z = (k1 - k2) / n / np.sqrt(p * (1 - p) * 2 / n)
+    return float(2 * stats.norm.sf(abs(z)))
+
+
+def compare(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """p-values of the whole-engagement comparisons (also scripts/lanes_vs_scalar.py)."""
+    n = len(a)
+    ca, cb = int((a["outcome"] == CATCH).sum()), int((b["outcome"] == CATCH).sum())
+    counts = np.array([[np.sum(r["outcome"] == c) for c in range(len(OUTCOMES))] for r in (a, b)])
+    counts = counts[:, counts.sum(axis=0) > 0]
+    p_out = 1.0 if counts.shape[1] < 2 else float(stats.chi2_contingency(counts)[1])
+    va = a["falcon_speed_at_min"][a["outcome"] == CATCH]
+    vb = b["falcon_speed_at_min"][b["outcome"] == CATCH]
+    p_speed = 1.0
+    if len(va) > 1 and len(vb) > 1 and (va.std() > 0 or vb.std() > 0):
+        p_speed = float(stats.ttest_ind(va, vb, equal_var=False).pvalue)
+    return {
+        "catch_p": _two_proportion_p(ca, cb, n), "outcomes_p": p_out,
+        "intercept_speed_p": p_speed, "catch_rate_a": ca / n, "catch_rate_b": cb / n,
+        "same_outcome": float(np.mean(a["outcome"] == b["outcome"])),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("motion", ["straight", "jinking"])
+def test_whole_engagements_statistically_equal(motion: str) -> None:
+    m = _model(motion, 4.0)
+    s = draw_strategies(Ranges(), 2018, 0, 300)
+    scalar = run_batch(m, s, 2018, threads=2)
+    lane = lanes.run_batch(m, s, 2018, threads=2)
+    res = compare(lane, scalar)
+    for key in ("catch_p", "outcomes_p", "intercept_speed_p"):
+        assert res[key] > 0.01, (key, res)
+
+
+@pytest.mark.parametrize(
+    "model, key",
+    [
+        (Model(prey_motion=PreyMotion(motion="smooth")), "prey.motion"),
+        (Model(guidance=Guidance(delay="continuous")), "guidance.delay"),
+        (Model(guidance=Guidance(chi=0.01)), "guidance.chi"),
+        (Model(flight=Flight(mode_rule="paper_text")), "flight.mode_rule"),
+        (Model(integration=Integration(dt=1e-4, t_max=5.0, dt_far=1e-3)), "integration.dt_far"),
+    ],
+)  # fmt: skip
+def test_unsupported_readings_refused(model: Model, key: str) -> None:
+    s = draw_strategies(Ranges(), 1, 0, 2)
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        lanes.run_batch(model, s, 1)
