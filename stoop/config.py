@@ -63,7 +63,9 @@ else:  # pragma: no cover - Python 3.10 needs the tomli backport
 #: Where the shipped scenario files live (repository checkout).
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
-RUN_KEYS = ("name", "n", "seed", "chunk", "out")
+RUN_KEYS = ("name", "n", "seed", "chunk", "out", "kernel")
+#: `[run] kernel`: the batch kernel (stoop.kernel, stoop.lanes); "scalar" is the default.
+KERNELS = ("scalar", "lanes")
 SECTIONS = (
     "run", "sampling", "prey", "guidance", "flight", "integration", "termination", "start",
     "model", "atmosphere", "species",
@@ -103,6 +105,8 @@ class Scenario:
         Everything else one engagement needs.
     derived : dict
         Values computed while resolving (e.g. caps at a speed), for provenance.
+    kernel : str
+        The batch kernel, "scalar" or "lanes" (`[run] kernel`).
     """
 
     name: str
@@ -114,8 +118,11 @@ class Scenario:
     model: Model = field(default_factory=Model)
     derived: Mapping[str, str] = field(default_factory=dict)
     design: Design = field(default_factory=Design)
+    kernel: str = "scalar"
 
     def __post_init__(self) -> None:
+        if self.kernel not in KERNELS:
+            raise ConfigError("run.kernel", self.kernel, f"one of {', '.join(KERNELS)}")
         self.design.check(self.ranges)
         _check_int("n", self.n, 1, MAX_N)
         _check_int("seed", self.seed, 0, MAX_SEED - 1)
@@ -172,6 +179,8 @@ class Scenario:
             "species": {"falcon": m.falcon.to_dict(), "prey": m.prey.to_dict()},
             "derived": dict(self.derived),
         }  # fmt: skip
+        if self.kernel != "scalar":  # only then: configs without the key keep their hash
+            d["run"]["kernel"] = self.kernel
         return _json_safe(d)
 
     def config_hash(self) -> str:
@@ -417,6 +426,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
     return Scenario(
         name=name, n=run["n"], seed=run["seed"], chunk=run["chunk"], out=Path(out),
         ranges=ranges, model=model, derived=derived, design=design,
+        kernel=run.get("kernel", "scalar"),
     )  # fmt: skip
 
 

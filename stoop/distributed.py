@@ -40,9 +40,9 @@ import dask
 import numba
 from distributed import Client, KilledWorker, LocalCluster, TimeoutError, get_worker, wait
 
+from stoop.batch import run_batch
 from stoop.config import Scenario
 from stoop.errors import ConfigError, DataError
-from stoop.kernel import run_batch
 from stoop.plan import Chunk
 from stoop.sampling import draw_strategies
 from stoop.store import ParquetStore
@@ -152,7 +152,8 @@ def warm_up(scenario: Scenario, threads: int | None) -> dict[str, Any]:
     info = configure_worker(threads)
     t0 = time.perf_counter()
     strategies = draw_strategies(scenario.ranges, scenario.seed, 0, min(2, scenario.n))
-    run_batch(scenario.model, strategies, scenario.seed, threads=info["threads"])
+    run_batch(scenario.model, strategies, scenario.seed, threads=info["threads"],
+              kernel=scenario.kernel)  # fmt: skip
     return dict(
         info, warm_s=time.perf_counter() - t0, pid=os.getpid(), host=socket.gethostname(),
         layer=_layer_started(), cache_dir=numba.config.CACHE_DIR,

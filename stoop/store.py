@@ -641,7 +641,10 @@ class ParquetStore(Store):
                    for c, r in sorted(self.damaged.items())]  # fmt: skip
         return {
             "damaged": damaged, "quarantined": self.quarantined(),
-            "kernel": kernel_status(str(ident.get("kernel_hash"))),
+            "kernel": kernel_status(
+                str(ident.get("kernel_hash")),
+                ident.get("config", {}).get("run", {}).get("kernel", "scalar"),
+            ),
             "directory": str(self.dir), "identity": ident, "rows": rows,
             "finished": sorted(done), "missing": missing,
             "finished_text": ranges_text(done), "missing_text": ranges_text(missing),
@@ -674,13 +677,15 @@ def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool
     return False
 
 
-def kernel_status(found: str) -> dict[str, Any]:
+def kernel_status(found: str, kernel: str = "scalar") -> dict[str, Any]:
     """How a directory's kernel hash relates to this checkout's kernel (for `info`, `analyze`).
+
+    `kernel` is the batch kernel the directory's config names (`[run] kernel`).
 
     Returns ``{"hash", "current", "same", "equivalent", "note"}``; `note` is the one line
     of `stoop.compat.note` when the two differ but are proven equivalent, else None.
     """
-    current = _cache.kernel_hash()
+    current = _cache.kernel_hash(kernel)
     return {
         "hash": found, "current": current, "same": found == current,
         "equivalent": compat.equivalent(found, current), "note": compat.note(found, current),

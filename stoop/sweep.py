@@ -29,10 +29,12 @@ import numpy as np
 import pyarrow as pa
 
 import stoop
+from stoop._cache import kernel_hash
+from stoop.batch import run_batch
 from stoop.config import Scenario
 from stoop.design import draw
 from stoop.errors import DataError
-from stoop.kernel import OUTCOMES, kernel_hash, run_batch
+from stoop.kernel import OUTCOMES
 from stoop.plan import Chunk, Shard, plan
 from stoop.store import FORMAT_VERSION, ParquetStore, Store, results_to_table
 
@@ -123,7 +125,7 @@ def identity(scenario: Scenario) -> dict[str, Any]:
         "n_chunks": scenario.n_chunks,
         "seed": scenario.seed,
         "config_hash": scenario.config_hash(),
-        "kernel_hash": kernel_hash(),
+        "kernel_hash": kernel_hash(scenario.kernel),
         "config": scenario.resolved(),
         "created": _now(),
         "stoop_version": stoop.__version__,
@@ -131,12 +133,12 @@ def identity(scenario: Scenario) -> dict[str, Any]:
     }
 
 
-def environment() -> dict[str, Any]:
-    """Software and host fields of the provenance."""
-    return {
+def environment(kernel: str = "scalar") -> dict[str, Any]:
+    """Software and host fields of the provenance (`kernel`: the batch kernel, `[run] kernel`)."""
+    env = {
         "stoop_version": stoop.__version__,
         "git_commit": git_commit(),
-        "kernel_hash": kernel_hash(),
+        "kernel_hash": kernel_hash(kernel),
         "numba_version": numba.__version__,
         "numpy_version": np.__version__,
         "pyarrow_version": pa.__version__,
@@ -145,6 +147,9 @@ def environment() -> dict[str, Any]:
         "host": socket.gethostname(),
         "pid": os.getpid(),
     }
+    if kernel != "scalar":  # the scalar kernel's provenance stays as it was
+        env["kernel"] = kernel
+    return env
 
 
 class Sweep:
@@ -231,7 +236,7 @@ class Sweep:
         if self.dry_run:
             raise RuntimeError("a dry-run Sweep cannot run")
         sc = self.scenario
-        env = environment()
+        env = environment(sc.kernel)
         sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
         for ch in list(self.todo):
             started, t0 = _now(), time.perf_counter()
@@ -296,7 +301,9 @@ def chunk_batches(
         stop = min(ch.stop, pos + sizer.size)
         strategies = draw(scenario.ranges, scenario.design, scenario.seed, pos, stop)
         tk = time.perf_counter()
-        res = run_batch(scenario.model, strategies, scenario.seed, threads=threads)
+        res = run_batch(
+            scenario.model, strategies, scenario.seed, threads=threads, kernel=scenario.kernel
+        )
         dk = time.perf_counter() - tk
         if not np.array_equal(res["index"], strategies["index"]):
             raise DataError(f"kernel returned rows out of order in [{pos}, {stop})")
@@ -380,7 +387,8 @@ def compute_chunk(
     started, t0 = _now(), time.perf_counter()
     sizer = BatchSizer(target_batch_s, _first_batch(threads))
     parts = list(chunk_batches(scenario, ch, threads, sizer))
-    return chunk_output(scenario, ch, parts, environment(), config_hash, started, t0,
+    env = environment(scenario.kernel)
+    return chunk_output(scenario, ch, parts, env, config_hash, started, t0,
                         threads=threads, **extra)  # fmt: skip
 
 
@@ -398,9 +406,10 @@ def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> di
     strategies = np.concatenate(
         [draw(scenario.ranges, scenario.design, scenario.seed, int(i), int(i) + 1) for i in idx]
     )
-    run_batch(scenario.model, strategies[:1], scenario.seed, threads=threads)  # load/compile
+    kw = dict(threads=threads, kernel=scenario.kernel)
+    run_batch(scenario.model, strategies[:1], scenario.seed, **kw)  # load/compile
     t0 = time.perf_counter()
-    res = run_batch(scenario.model, strategies, scenario.seed, threads=threads)
+    res = run_batch(scenario.model, strategies, scenario.seed, **kw)
     dt = time.perf_counter() - t0
     steps = int(res["n_steps"].sum())
     return {

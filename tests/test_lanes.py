@@ -180,3 +180,59 @@ def test_unsupported_readings_refused(model: Model, key: str) -> None:
     s = draw_strategies(Ranges(), 1, 0, 2)
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         lanes.run_batch(model, s, 1)
+
+
+def test_unknown_kernel_refused() -> None:
+    from stoop.batch import run_batch as any_run_batch
+
+    s = draw_strategies(Ranges(), 1, 0, 1)
+    with pytest.raises(ValueError, match="kernel = 'vector': must be one of scalar, lanes"):
+        any_run_batch(Model(), s, 1, kernel="vector")
+
+
+def test_config_key_only_changes_the_hash_when_set() -> None:
+    from stoop.config import scenario_from_dict
+
+    base = {"name": "k", "n": 10}
+    plain = scenario_from_dict(base)
+    scalar = scenario_from_dict({**base, "run": {"kernel": "scalar"}})
+    lane = scenario_from_dict({**base, "run": {"kernel": "lanes"}})
+    assert plain.kernel == scalar.kernel == "scalar" and lane.kernel == "lanes"
+    assert plain.config_hash() == scalar.config_hash() != lane.config_hash()
+    assert "kernel" not in plain.resolved()["run"]
+    assert lane.resolved()["run"]["kernel"] == "lanes"
+    with pytest.raises(ConfigError, match="run.kernel = 'simd'"):
+        scenario_from_dict({**base, "run": {"kernel": "simd"}})
+
+
+def test_kernel_hash_per_kernel() -> None:
+    from stoop import compat
+    from stoop._cache import kernel_hash
+
+    assert kernel_hash("lanes") != kernel_hash() == kernel_hash("scalar")
+    # the scalar kernel's sources are untouched by the lanes kernel: its hash is main's
+    assert kernel_hash() in compat.EQUIVALENT.values() or kernel_hash() == "97e208d86a2b0499"
+
+
+def test_sweep_records_the_kernel(tmp_path) -> None:
+    import json
+
+    import pyarrow.parquet as pq
+
+    from stoop._cache import kernel_hash
+    from stoop.sweep import Sweep
+    from tests.test_sweep import tiny
+
+    sc = tiny(tmp_path, run={"kernel": "lanes"})
+    assert sc.kernel == "lanes"
+    sw = Sweep(sc, threads=2)
+    list(sw.run())
+    for path in sw.written:
+        p = json.loads(pq.read_metadata(path).metadata[b"stoop.provenance"])
+        assert p["kernel"] == "lanes" and p["kernel_hash"] == kernel_hash("lanes")
+    got = sw.store.read()
+    order = np.argsort(got.column("index").to_numpy())
+    want = lanes.run_batch(sc.model, draw_strategies(sc.ranges, sc.seed, 0, sc.n), sc.seed)
+    assert list(got.column("outcome").to_numpy()[order]) == [OUTCOMES[o] for o in want["outcome"]]
+    for col in ("min_distance", "n_steps"):
+        assert np.array_equal(got.column(col).to_numpy()[order], want[col]), col

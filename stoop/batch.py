@@ -1,0 +1,37 @@
+"""`run_batch` through the batch kernel a scenario names (`[run] kernel`, issue #13).
+
+"scalar" is stoop.kernel (the default); "lanes" is stoop.lanes, imported on first use so
+that the scalar path never compiles it. Kept out of stoop/kernel.py so that the scalar
+kernel's sources, and with them its kernel hash, stay as they were.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stoop._cache import KERNELS
+from stoop.model import Model
+
+
+def run_batch(
+    model: Model,
+    strategies: np.ndarray,
+    seed: int,
+    threads: int | None = None,
+    parallel: bool = True,
+    kernel: str = "scalar",
+) -> np.ndarray:
+    """stoop.kernel.run_batch (kernel="scalar") or stoop.lanes.run_batch ("lanes").
+
+    The lanes kernel's rows agree with the scalar kernel's to rounding, not bit for bit
+    (tests/test_lanes.py); each kernel's rows are bit-identical for any threads and splits.
+    """
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
+    if kernel == "lanes":
+        from stoop import lanes
+
+        return lanes.run_batch(model, strategies, seed, threads=threads, parallel=parallel)
+    from stoop.kernel import run_batch as scalar_run_batch
+
+    return scalar_run_batch(model, strategies, seed, threads=threads, parallel=parallel)
