@@ -6,7 +6,9 @@ and the parallel driver; ns/step = wall time / total steps. Compile time is meas
 in a subprocess with an empty numba cache, warm start (import + first call from the
 cache) in a second subprocess. Where a C compiler is present, the hand-written C
 baseline (benchmarks/baseline_c) runs the same strategies in the same job, and the
-ratio numba / C is reported.
+ratio numba / C is reported. For the prey the lanes kernel supports (straight, jinking;
+issue #13, stoop.lanes) it runs too, alternating with the scalar kernel's serial runs in
+the same process (`--no-lanes` to skip): lanes ns per engagement-step and scalar / lanes.
 
 Usage: python benchmarks/bench_kernel.py [--n 200] [--repeat 3]
 """
@@ -96,6 +98,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=200, help="strategies per prey (default 200)")
     ap.add_argument("--repeat", type=int, default=3, help="timed repeats; the median is kept")
     ap.add_argument("--skip-compile", action="store_true", help="skip the cold-compile probe")
+    ap.add_argument("--no-lanes", action="store_true", help="skip the lanes kernel")
     args = ap.parse_args()
 
     compile_s = warm_s = None
@@ -107,6 +110,7 @@ def main() -> None:
     import numba
 
     import stoop
+    from stoop import lanes
     from stoop.kernel import run_batch
     from stoop.model import Model, PreyMotion
     from stoop.sampling import Ranges, draw_strategies
@@ -117,11 +121,18 @@ def main() -> None:
     for motion in ("straight", "smooth", "jinking"):
         model = Model(prey_motion=PreyMotion(motion=motion))
         run_batch(model, strategies[:2], seed, parallel=False)  # warm
-        serial, parallel = [], []
-        for _ in range(args.repeat):
+        with_lanes = not args.no_lanes and motion in ("straight", "jinking")
+        if with_lanes:
+            lanes.run_batch(model, strategies[:2], seed, parallel=False)
+        serial, parallel, lane_serial = [], [], []
+        for _ in range(args.repeat):  # alternating: the same load for both kernels
             t0 = time.perf_counter()
             res = run_batch(model, strategies, seed, parallel=False)
             serial.append(time.perf_counter() - t0)
+            if with_lanes:
+                t0 = time.perf_counter()
+                res_l = lanes.run_batch(model, strategies, seed, parallel=False)
+                lane_serial.append(time.perf_counter() - t0)
         steps = int(res["n_steps"].sum())
         threads = numba.config.NUMBA_NUM_THREADS
         for _ in range(args.repeat):
@@ -140,6 +151,20 @@ def main() -> None:
             "parallel_speedup": float(np.median(serial) / np.median(parallel)),
             "catch_rate": float(np.mean(res["outcome"] == 0)),
         }
+        if with_lanes:
+            steps_l = int(res_l["n_steps"].sum())
+            lane_par = []
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                res_lp = lanes.run_batch(model, strategies, seed, threads=threads)
+                lane_par.append(time.perf_counter() - t0)
+            assert res_lp.tobytes() == res_l.tobytes(), "lanes: parallel and serial differ"
+            row["lanes_ns_per_step"] = 1e9 * float(np.median(lane_serial)) / steps_l
+            row["lanes_ns_per_step_runs"] = [1e9 * x / steps_l for x in lane_serial]
+            row["lanes_parallel_ns_per_step"] = 1e9 * float(np.median(lane_par)) / steps_l
+            row["scalar_over_lanes"] = row["ns_per_step"] / row["lanes_ns_per_step"]
+            row["lanes_steps"] = steps_l
+            row["lanes_catch_rate"] = float(np.mean(res_l["outcome"] == 0))
         c = c_baseline(strategies, motion, seed)
         if c is not None:
             row["c_baseline_ns_per_step"] = c["ns_per_step"]
@@ -156,6 +181,11 @@ def main() -> None:
         "compile_s": compile_s,
         "warm_start_s": warm_s,
         "ns_per_step": {m: r["ns_per_step"] for m, r in rows.items()},
+        "lanes_ns_per_step": {m: r["lanes_ns_per_step"] for m, r in rows.items()
+                              if "lanes_ns_per_step" in r},
+        "lanes_width": lanes.W,
+        "load_average_end": os.getloadavg(),
+        "affinity": sorted(os.sched_getaffinity(0)),
         "per_prey": rows,
         "targets": {"jinking_ns_per_step_max": 250, "warm_start_s_max": 2.0},
     }
@@ -178,6 +208,12 @@ def main() -> None:
         print(f"{m:<9}{r['ns_per_step']:>9.1f}{runs:>24}{r['mean_steps_per_engagement']:>11.0f}"
               f"{r['parallel_ns_per_step']:>12.1f}{r['parallel_speedup']:>9.2f}"
               f"{c_s:>11}{ratio_s:>9}")  # fmt: skip
+    for m, r in rows.items():
+        if "lanes_ns_per_step" in r:
+            runs = ",".join(f"{x:.0f}" for x in r["lanes_ns_per_step_runs"])
+            print(f"{m:<9}lanes {r['lanes_ns_per_step']:.1f} ns/step ({runs}), parallel "
+                  f"{r['lanes_parallel_ns_per_step']:.1f}; scalar / lanes "
+                  f"{r['scalar_over_lanes']:.2f}")  # fmt: skip
     print(f"wrote {RESULTS / 'kernel.json'}")
 
 
