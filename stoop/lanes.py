@@ -19,8 +19,8 @@ splits (tests/test_lanes.py). Against the scalar kernel (stoop.kernel) rows agre
 rounding (lanemath's ≤ 2 ulp, fused multiply-adds in other places), not bit for bit.
 
 Scope (`check_model`): the baseline readings with sample-and-hold vision, code mode rule,
-χ = 0, full dynamics, prey target, straight or jinking prey, fixed step, constant friction
-coefficients. Anything else raises ConfigError; `trace` stays scalar.
+χ = 0, full dynamics, prey target, straight or jinking prey, fixed or range-adaptive
+step, constant friction coefficients. Anything else raises ConfigError; `trace` stays scalar.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ from stoop.kernel import (
     C_C9,
     C_CATCH_R,
     C_DT,
+    C_DT_FAR,
     C_FORWARD,
     C_HE,
     C_LAW,
@@ -62,7 +63,9 @@ from stoop.kernel import (
     C_ORIG_R,
     C_PURSUIT,
     C_RULE,
+    C_SWITCH_D,
     C_SWITCH_RATE,
+    C_T_MAX,
     C_TAU,
     C_VF0,
     C_VP0,
@@ -125,13 +128,15 @@ F0, P0 = 0, NB_ROWS  # falcon, prey
 _g = 2 * NB_ROWS
 # per engagement: jinking q, heading d, relative position r1, closest approach so far
 # (distance, time, both speeds), max speed², steps, this step's distance and fraction,
-# caught, armed, outcome (-1 running), t_end, N
+# caught, armed, outcome (-1 running), t_end, N; the step (range-adaptive, MODEL §2):
+# its length h, t_base and n_base (time is t_base + (n - n_base) h), far, when it went
+# fine, and the time t at the end of this step
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
-    G_OUTCOME, G_TEND, G_NGAIN,
-) = range(_g + 9, _g + 22)  # fmt: skip
-NS = _g + 22
+    G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T,
+) = range(_g + 9, _g + 28)  # fmt: skip
+NS = _g + 28
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
 # next jinking switch; uint64 rows: vision and prey-forcing streams.
 L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
@@ -151,8 +156,6 @@ def check_model(model: Model) -> None:
         ("target", model.target, model.target != "prey", "prey"),
         ("prey.motion", pm.motion, pm.motion not in ("straight", "jinking"),
          "straight or jinking (smooth needs a vector sin and pow)"),
-        ("integration.dt_far", model.integration.dt_far, model.integration.adaptive,
-         "unset (no range-adaptive step yet)"),
     )  # fmt: skip
     for key, value, bad, allowed in refuse:
         if bad:
@@ -191,8 +194,9 @@ def _carry_frame(S, b, i):
 
 
 @njit(**LANE)
-def _kick_drift(S, b, i, hs):
-    """v½ = v + ½ a h, x += v½ h (Eq 2-3)."""
+def _kick_drift(S, b, i):
+    """v½ = v + ½ a h, x += v½ h (Eq 2-3), h the lane's step."""
+    hs = S[G_HS, i]
     for k in range(3):
         vh = 0.5 * hs * S[b + B_A + k, i] + S[b + B_V + k, i]
         S[b + R_VH + k, i] = vh
@@ -200,15 +204,15 @@ def _kick_drift(S, b, i, hs):
 
 
 @njit(**LANE)
-def _drift_stage(S, hs, catch_r):
+def _drift_stage(S, catch_r):
     """Kick, drift, closest approach within the step (encounter.closest_approach), the
     closest approach so far and its outputs, catch, both birds' frames."""
     for i in range(W):
         r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
         r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
         r0z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
-        _kick_drift(S, F0, i, hs)
-        _kick_drift(S, P0, i, hs)
+        _kick_drift(S, F0, i)
+        _kick_drift(S, P0, i)
         r1x = S[F0 + B_X, i] - S[P0 + B_X, i]
         r1y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
         r1z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
@@ -219,8 +223,9 @@ def _drift_stage(S, hs, catch_r):
         sc = sc if dd > 0.0 else 0.0
         cx, cy, cz = sc * dx + r0x, sc * dy + r0y, sc * dz + r0z
         d_step = math.sqrt(cx * cx + cy * cy + cz * cz)
-        n = S[G_N, i]
-        t_at = (n + sc) * hs
+        hs, t_base, k_n = S[G_HS, i], S[G_TBASE, i], S[G_N, i] - S[G_NBASE, i]
+        S[G_T, i] = t_base + (k_n + 1.0) * hs
+        t_at = t_base + (k_n + sc) * hs
         closer = d_step < S[G_MIND, i]
         fx, fy, fz = S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i]
         px, py, pz = S[P0 + R_VH, i], S[P0 + R_VH + 1, i], S[P0 + R_VH + 2, i]
@@ -268,7 +273,7 @@ def _prey_command(S, i, pp, jinking, c6, c7):
 
 
 @njit(**LANE)
-def _bird_step(p, S, b, dt, fwd_on):
+def _bird_step(p, S, b, fwd_on):
     """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b: lift
     demand (Eq 17-18), lift controller (Eq 19-29), bang-bang roll (Eq 30-36), force and
     kick (Eq 4-8); branch-free, stoop.lanemath's transcendentals."""
@@ -278,6 +283,7 @@ def _bird_step(p, S, b, dt, fwd_on):
     induced_k = 1.0 / (math.pi * p[S_AR])
     o = b + R_OUT
     for i in range(W):
+        dt = S[G_HS, i]
         exx, exy, exz = S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i]
         ezx, ezy, ezz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
         # lift demand (Eq 17-18)
@@ -340,12 +346,12 @@ def _bird_step(p, S, b, dt, fwd_on):
 
 
 @njit(**LANE)
-def _force_stage(fp, pp, S, hs, fwd_on, jinking, c6, c7):
+def _force_stage(fp, pp, S, fwd_on, jinking, c6, c7):
     """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω."""
     for i in range(W):
         _prey_command(S, i, pp, jinking, c6, c7)
-    _bird_step(fp, S, F0, hs, fwd_on)
-    _bird_step(pp, S, P0, hs, fwd_on)
+    _bird_step(fp, S, F0, fwd_on)
+    _bird_step(pp, S, P0, fwd_on)
     for i in range(W):
         for b in (F0, P0):
             for k in range(3):
@@ -364,8 +370,9 @@ def _state_sum(S, b, i):
 
 
 @njit(**LANE)
-def _end_stage(S, hs, n_steps, nm_r, nm_cos, cone, orig_r):
-    """Finiteness, max speed, near miss (encounter.near_miss), timeout; the outcome."""
+def _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt):
+    """Finiteness, max speed, near miss (encounter.near_miss), timeout, the switch to the
+    fine step (as stoop.kernel._engage, in its order); the outcome."""
     for i in range(W):
         total = _state_sum(S, F0, i) + _state_sum(S, P0, i)
         err = not math.isfinite(total + S[F0 + R_OMEGA, i] + S[P0 + R_OMEGA, i])
@@ -382,13 +389,25 @@ def _end_stage(S, hs, n_steps, nm_r, nm_cos, cone, orig_r):
         miss_orig = d > orig_r or behind > 0.0
         miss = armed and (miss_cone if cone else miss_orig)
         n1 = S[G_N, i] + 1.0
-        t = n1 * hs
-        out_ = -1.0 if n1 < n_steps else float(TIMEOUT)
+        t = S[G_T, i]
+        hs = S[G_HS, i]
+        at_t_max = adaptive and t >= t_max - 1e-9 * hs  # the fixed step ends by the count
+        exhausted = n1 >= n_steps
+        out_ = float(TIMEOUT) if (at_t_max or exhausted) else -1.0
         out_ = float(NEAR_MISS) if miss else out_
         out_ = float(ERROR) if err else out_
         out_ = float(CATCH) if caught else out_
         S[G_OUTCOME, i] = out_
-        S[G_TEND, i] = S[G_TEND, i] if caught else t
+        # t_end: as _engage, n_steps dt when the loop count ends a (fixed-step) run
+        t_end = n_steps * dt if (exhausted and not at_t_max and not miss and not err) else t
+        S[G_TEND, i] = S[G_TEND, i] if caught else t_end
+        # from the next step on, the baseline dt (MODEL §2)
+        go_fine = S[G_FAR, i] != 0.0 and d < switch_d and out_ < 0.0
+        S[G_FAR, i] = 0.0 if go_fine else S[G_FAR, i]
+        S[G_TBASE, i] = t if go_fine else S[G_TBASE, i]
+        S[G_NBASE, i] = n1 if go_fine else S[G_NBASE, i]
+        S[G_HS, i] = dt if go_fine else hs
+        S[G_TSWITCH, i] = t if go_fine else S[G_TSWITCH, i]
         S[G_N, i] = n1
 
 
@@ -480,6 +499,12 @@ def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
     S[G_OUTCOME, i] = -1.0
     S[G_TEND, i] = math.nan
     S[G_NGAIN, i] = n_gain
+    adaptive = cfg[C_DT_FAR] != cfg[C_DT]
+    S[G_HS, i] = cfg[C_DT_FAR]
+    S[G_TBASE, i] = 0.0
+    S[G_NBASE, i] = 0.0
+    S[G_FAR, i] = 1.0 if adaptive else 0.0
+    S[G_TSWITCH, i] = math.nan
     L[L_TPREV, i] = 0.0
     L[L_NEXT, i] = tau
     L[L_TSW, i] = t_switch
@@ -501,7 +526,7 @@ def _finish(S, i, row, out_f, out_o, out_n):
         out_o[row] = ERROR
     out_f[row, O_T_END] = S[G_TEND, i]
     out_f[row, O_VF_MAX] = math.sqrt(S[G_VMAX2, i])
-    out_f[row, O_T_SWITCH] = math.nan
+    out_f[row, O_T_SWITCH] = S[G_TSWITCH, i]
 
 
 
@@ -513,8 +538,10 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     L = np.zeros((NL, W))
     U = np.zeros((2, W), np.uint64)
     row = np.full(W, -1, np.int64)
-    hs = cfg[C_DT]
+    dt = cfg[C_DT]
     n_steps = cfg[C_NSTEPS]
+    adaptive = cfg[C_DT_FAR] != dt
+    t_max, switch_d = cfg[C_T_MAX], cfg[C_SWITCH_D]
     tau = cfg[C_TAU]
     noise = int(cfg[C_NOISE])
     xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
@@ -536,17 +563,17 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
             nxt += stride
             live += 1
     while live > 0:
-        _drift_stage(S, hs, catch_r)
+        _drift_stage(S, catch_r)
         for i in range(W):  # the rare, scalar parts of a step, lane by lane
             if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
                 continue
-            t = (S[G_N, i] + 1.0) * hs
-            if t >= L[L_NEXT, i] - 1e-9 * hs:
+            t = S[G_T, i]
+            if t >= L[L_NEXT, i] - 1e-9 * S[G_HS, i]:
                 _sample(S, L, U, i, t, xi, noise, law, pursuit, tau)
             if jinking and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, rate, c8, c9)
-        _force_stage(fp, pp, S, hs, fwd_on, jinking, c6, c7)
-        _end_stage(S, hs, n_steps, nm_r, nm_cos, cone, orig_r)
+        _force_stage(fp, pp, S, fwd_on, jinking, c6, c7)
+        _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
                 continue

@@ -128,6 +128,30 @@ def test_agrees_with_scalar_kernel_within_its_own_rounding(name: str, horizon: s
     assert rel.max() <= max(1e-9, 2.0 * own.max()), (rel.max(), own.max())
 
 
+def _adaptive(motion: str, t_max: float) -> Model:
+    it = Integration(dt=1e-4, t_max=t_max, dt_far=1e-3, switch_distance=50.0)
+    return replace(_model(motion), integration=it)
+
+
+@pytest.mark.parametrize("motion", ["straight", "jinking"])
+def test_adaptive_step_rows_independent_and_agree(motion: str) -> None:
+    """Lanes on different step lengths (range-adaptive step, MODEL §2) do not disturb each
+    other; over 1 s the rows agree with the scalar kernel's as in the fixed step."""
+    m = _adaptive(motion, 1.0)
+    s = draw_strategies(Ranges(distance=(20.0, 120.0)), 2, 0, 5 * lanes.W + 1)
+    a = lanes.run_batch(m, s, 2, parallel=False)
+    for other in (lanes.run_batch(m, s, 2, threads=2),
+                  np.concatenate([lanes.run_batch(m, s[i : i + 1], 2) for i in range(len(s))])):
+        assert other.tobytes() == a.tobytes()  # fmt: skip
+    ref = run_batch(m, s, 2, parallel=False)
+    assert np.array_equal(a["outcome"], ref["outcome"])
+    assert np.array_equal(a["n_steps"], ref["n_steps"])
+    assert len(set(ref["n_steps"].tolist())) > 1  # some went fine: both step lengths
+    rel = _rel(a, ref)
+    assert np.median(rel) <= 1e-12
+    assert int((rel > 1e-9).sum()) <= len(s) // 4, rel.max()
+
+
 def _two_proportion_p(k1: int, k2: int, n: int) -> float:
     p = (k1 + k2) / (2 * n)
     if p in (0.0, 1.0):
@@ -173,7 +197,7 @@ def test_whole_engagements_statistically_equal(motion: str) -> None:
         (Model(guidance=Guidance(delay="continuous")), "guidance.delay"),
         (Model(guidance=Guidance(chi=0.01)), "guidance.chi"),
         (Model(flight=Flight(mode_rule="paper_text")), "flight.mode_rule"),
-        (Model(integration=Integration(dt=1e-4, t_max=5.0, dt_far=1e-3)), "integration.dt_far"),
+        (Model(dynamics="ideal"), "dynamics"),
     ],
 )  # fmt: skip
 def test_unsupported_readings_refused(model: Model, key: str) -> None:
