@@ -10,7 +10,32 @@ from __future__ import annotations
 import numpy as np
 
 from stoop._cache import KERNELS
+from stoop.errors import ConfigError
 from stoop.model import Model
+
+
+def check_lanes_model(model: Model) -> None:
+    """Raise ConfigError for what the lanes kernel does not compute (stoop.lanes docstring).
+
+    Here, not in stoop.lanes, so that a scenario can be checked without compiling it."""
+    g, f, pm = model.guidance, model.flight, model.prey_motion
+    refuse = (
+        ("guidance.delay", g.delay, g.delay != "sample_hold", "sample_hold"),
+        ("guidance.tau", g.tau, not g.tau > 0.0, "> 0"),
+        ("guidance.chi", g.chi, g.chi != 0.0, "0 (the control error draws per step)"),
+        ("flight.mode_rule", f.mode_rule, f.mode_rule != "code", "code"),
+        ("dynamics", model.dynamics, model.dynamics != "full", "full"),
+        ("target", model.target, model.target != "prey", "prey"),
+        ("prey.motion", pm.motion, pm.motion not in ("straight", "jinking"),
+         "straight or jinking (smooth needs a vector sin and pow)"),
+    )  # fmt: skip
+    for key, value, bad, allowed in refuse:
+        if bad:
+            raise ConfigError(key, value, f"the lanes kernel supports only {allowed}")
+    for name, sp in zip(("falcon", "prey"), model.flown_species(), strict=True):
+        if sp.friction != "constant" or not sp.c_fric > 0.0:
+            allowed = "the lanes kernel supports only constant, with c_fric > 0"
+            raise ConfigError(f"species.{name}.friction", sp.friction, allowed)
 
 
 def run_batch(

@@ -123,6 +123,10 @@ class Scenario:
     def __post_init__(self) -> None:
         if self.kernel not in KERNELS:
             raise ConfigError("run.kernel", self.kernel, f"one of {', '.join(KERNELS)}")
+        if self.kernel == "lanes":  # refuse what it does not compute before any run starts
+            from stoop.batch import check_lanes_model
+
+            check_lanes_model(self.model)
         self.design.check(self.ranges)
         _check_int("n", self.n, 1, MAX_N)
         _check_int("seed", self.seed, 0, MAX_SEED - 1)

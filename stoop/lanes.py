@@ -33,6 +33,7 @@ from numba import prange
 
 from stoop import lanemath
 from stoop._jit import JIT, njit
+from stoop.batch import check_lanes_model as check_model
 from stoop.codes import (
     CATCH,
     ERROR,
@@ -41,7 +42,6 @@ from stoop.codes import (
     NEAR_MISS_CONE,
     TIMEOUT,
 )  # fmt: skip
-from stoop.errors import ConfigError
 from stoop.kernel import (
     C_C1,
     C_C6,
@@ -142,28 +142,6 @@ NS = _g + 28
 L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
 NL = 12
 U_VIS, U_PREY = 0, 1
-
-
-def check_model(model: Model) -> None:
-    """Raise ConfigError for what the lanes kernel does not compute (module docstring)."""
-    g, f, pm = model.guidance, model.flight, model.prey_motion
-    refuse = (
-        ("guidance.delay", g.delay, g.delay != "sample_hold", "sample_hold"),
-        ("guidance.tau", g.tau, not g.tau > 0.0, "> 0"),
-        ("guidance.chi", g.chi, g.chi != 0.0, "0 (the control error draws per step)"),
-        ("flight.mode_rule", f.mode_rule, f.mode_rule != "code", "code"),
-        ("dynamics", model.dynamics, model.dynamics != "full", "full"),
-        ("target", model.target, model.target != "prey", "prey"),
-        ("prey.motion", pm.motion, pm.motion not in ("straight", "jinking"),
-         "straight or jinking (smooth needs a vector sin and pow)"),
-    )  # fmt: skip
-    for key, value, bad, allowed in refuse:
-        if bad:
-            raise ConfigError(key, value, f"the lanes kernel supports only {allowed}")
-    for name, sp in zip(("falcon", "prey"), model.flown_species(), strict=True):
-        if sp.friction != "constant" or not sp.c_fric > 0.0:
-            allowed = "the lanes kernel supports only constant, with c_fric > 0"
-            raise ConfigError(f"species.{name}.friction", sp.friction, allowed)
 
 
 # --- vector stages: one lane per iteration, selects instead of branches ----------------

@@ -227,15 +227,19 @@ def test_config_key_only_changes_the_hash_when_set() -> None:
     assert lane.resolved()["run"]["kernel"] == "lanes"
     with pytest.raises(ConfigError, match="run.kernel = 'simd'"):
         scenario_from_dict({**base, "run": {"kernel": "simd"}})
+    # what the lanes kernel does not compute is refused with the scenario, before any run
+    with pytest.raises(ConfigError, match=r"prey\.motion = 'smooth'"):
+        scenario_from_dict({**base, "run": {"kernel": "lanes"}, "prey": {"motion": "smooth"}})
+    assert scenario_from_dict({**base, "prey": {"motion": "smooth"}}).kernel == "scalar"
 
 
 def test_kernel_hash_per_kernel() -> None:
-    from stoop import compat
+    from stoop import _cache
     from stoop._cache import kernel_hash
 
     assert kernel_hash("lanes") != kernel_hash() == kernel_hash("scalar")
-    # the scalar kernel's sources are untouched by the lanes kernel: its hash is main's
-    assert kernel_hash() in compat.EQUIVALENT.values() or kernel_hash() == "97e208d86a2b0499"
+    # the scalar kernel's hash does not cover the lanes kernel's files: it stays as it was
+    assert not {"lanes.py", "lanemath.py", "batch.py"} & set(_cache._JIT_FILES)
 
 
 def test_sweep_records_the_kernel(tmp_path) -> None:
