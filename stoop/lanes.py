@@ -585,8 +585,9 @@ def run_batch(
 ) -> np.ndarray:
     """stoop.kernel.run_batch through the lanes kernel: one RESULT_DTYPE row per strategy.
 
-    Engagements are dealt round-robin into `shares` (default 4 per thread, handed out one
-    at a time), each share through W lanes. A row does not depend on the number of shares.
+    Engagements are dealt round-robin into `shares` (default 4 per thread, but no fewer
+    than 4 W engagements per share; handed out one at a time), each share through W
+    lanes; `parallel=False` is one share. A row does not depend on the number of shares.
     """
     check_model(model)
     if not (0 <= int(seed) < 2**63):
@@ -603,7 +604,8 @@ def run_batch(
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     k = (shares or 4 * numba.get_num_threads()) if parallel else 1
-    k = max(1, min(k, -(-n // W)))
+    # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry
+    k = max(1, min(k, -(-n // (W if shares else 4 * W))))
     numba.set_parallel_chunksize(1)  # shares last very differently: one at a time
     try:
         _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
