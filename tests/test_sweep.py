@@ -154,6 +154,9 @@ t_max = 2.0
         (["--shard", "2/2"], r"--shard = '2/2': I/M with 0 <= I < M"),
         (["--threads", "0"], r"--threads = 0: an integer >= 1"),
         (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'"),
+        (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'"),
+        (["--kernel", "lanes", "--prey", "smooth"],
+         r"prey.motion = 'smooth': the lanes kernel supports only straight or jinking"),
     ],
 )
 def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
@@ -209,6 +212,18 @@ def test_short_form_uses_the_baseline_of_the_prey():
     assert (
         sc.config_hash()
         == resolve_scenario(CONFIG_DIR / "baseline-smooth.toml", n=1000).config_hash()
+    )
+
+
+def test_kernel_flag_overrides_the_file_and_enters_the_hash():
+    from stoop.cli.sweep import resolve_scenario
+
+    plain = resolve_scenario(None, n=1000, prey="jinking")
+    lanes = resolve_scenario(None, n=1000, prey="jinking", kernel="lanes")
+    assert (plain.kernel, lanes.kernel) == ("scalar", "lanes")
+    assert lanes.config_hash() != plain.config_hash()  # a lanes run never resumes a scalar one
+    assert resolve_scenario(None, n=1000, prey="jinking", kernel="scalar").config_hash() == (
+        plain.config_hash()
     )
 
 

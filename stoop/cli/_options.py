@@ -15,12 +15,16 @@ from typing import Annotated, Any
 import typer
 
 from stoop.cli._app import console_err
+from stoop._cache import KERNELS
 from stoop.codes import MOTION_CODES
 
 #: Prey motion, one of stoop.codes.MOTION_CODES.
 Prey = Enum("Prey", {m: m for m in MOTION_CODES}, type=str)  # type: ignore[misc]
 #: A prey motion or all of them.
 PreyOrAll = Enum("PreyOrAll", {**{m: m for m in MOTION_CODES}, "all": "all"}, type=str)  # type: ignore[misc]
+
+#: The batch kernel, one of stoop._cache.KERNELS (`[run] kernel`).
+Kernel = Enum("Kernel", {k: k for k in KERNELS}, type=str)  # type: ignore[misc]
 
 PreyOpt = Annotated[Prey, typer.Option(help="Prey motion.")]
 OutOpt = Annotated[Path | None, typer.Option(help="Results directory (overrides `out`).")]

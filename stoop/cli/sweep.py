@@ -21,7 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from rich.table import Table
 
 from stoop.cli._app import app, console, console_err
-from stoop.cli._options import OutOpt, Prey, StopSignal, ThreadsOpt
+from stoop.cli._options import Kernel, OutOpt, Prey, StopSignal, ThreadsOpt
 from stoop.config import Scenario, baseline_scenario, load_scenario
 from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
@@ -87,6 +87,12 @@ RegretOpt = Annotated[
                  "median regret of the fitted optimum over the supported region is at most "
                  "this (docs/analysis.md)."),
 ]  # fmt: skip
+KernelOpt = Annotated[
+    Kernel | None,
+    typer.Option("--kernel", help="Batch kernel (overrides run.kernel): scalar, or lanes, "
+                 "W engagements per thread at once, ~4x faster, same statistics, other last "
+                 "bits (README, 'Kernels')."),
+]  # fmt: skip
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
@@ -99,10 +105,12 @@ def resolve_scenario(
     seed: int | None = None,
     out: Path | None = None,
     chunk: int | None = None,
+    kernel: Kernel | str | None = None,
 ) -> Scenario:
     """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
     prey_value = prey.value if isinstance(prey, Prey) else prey
     overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
+    overrides["kernel"] = kernel.value if isinstance(kernel, Kernel) else kernel
     overrides["prey.motion"] = prey_value
     if config is None:
         if prey_value is None:
@@ -334,6 +342,7 @@ def sweep(
     rounds: RoundsOpt = 6,
     target_ci: TargetCiOpt = 0.05,
     regret: RegretOpt = 0.01,
+    kernel: KernelOpt = None,
     log_every: LogEveryOpt = 30.0,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
@@ -343,7 +352,7 @@ def sweep(
     `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
     _check_executor(scheduler, local_cluster, return_tables, shard)
-    scenario = resolve_scenario(config, n, prey, seed, out, chunk)
+    scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
