@@ -14,8 +14,8 @@ from typing import Annotated, Any
 
 import typer
 
-from stoop.cli._app import console_err
 from stoop._cache import KERNELS
+from stoop.cli._app import console_err
 from stoop.codes import MOTION_CODES
 
 #: Prey motion, one of stoop.codes.MOTION_CODES.
