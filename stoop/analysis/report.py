@@ -186,23 +186,26 @@ def render(run: AnalysisRun, console: Console) -> None:
         )
         if r.fig5 is not None:
             f5 = r.fig5
-            c = Table(title="conditional optima (Fig 5)", title_justify="left")
-            for col in ("speed band (m/s)", "best N", "N", "best speed (m/s)"):
-                c.add_column(col, justify="right")
-            left = [
-                (f"{s:.1f}", f"{n:.2f}")
-                for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
-                if np.isfinite(n)
-            ]
-            right = [
-                (f"{f5['N'][i]:.2f}", f"{f5['best_speed_by_N'][i]:.1f}")
-                for i in _every(len(f5["N"]), 12)
-            ]
-            for i in range(max(len(left), len(right))):
-                a = left[i] if i < len(left) else ("", "")
-                b = right[i] if i < len(right) else ("", "")
-                c.add_row(*a, *b)
-            console.print(c)
+            # two tables, each under a heading line: the two conditional optima run over
+            # different axes (speed bands, N) and lengths, so side by side they read as one
+            # table; a heading, not a title, since rich wraps a title to the table's width
+            console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
+                          highlight=False)  # fmt: skip
+            a = Table()
+            for col in ("speed band (m/s)", "best N"):
+                a.add_column(col, justify="right")
+            for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True):
+                if np.isfinite(n):
+                    a.add_row(f"{s:.1f}", f"{n:.2f}")
+            console.print(a)
+            console.print("conditional optima (Fig 5b): best intercept speed for each N",
+                          highlight=False)  # fmt: skip
+            b = Table()
+            for col in ("N", "best speed (m/s)"):
+                b.add_column(col, justify="right")
+            for i in _every(len(f5["N"]), 12):
+                b.add_row(f"{f5['N'][i]:.2f}", f"{f5['best_speed_by_N'][i]:.1f}")
+            console.print(b)
         cur = Table(title="maximum P(catch) over the other axes (Fig 6)", title_justify="left")
         for col in ("N", "max P  [95 %]", "altitude (m)", "max P  [95 %] "):
             cur.add_column(col, justify="right")

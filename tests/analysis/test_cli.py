@@ -41,6 +41,9 @@ def test_table_output(small, monkeypatch, capsys):
     assert code == 0, err
     assert "baseline-smooth" in out and "paper Table 1 (smooth)" in out
     assert "conditional optima" in out and "Fig 6" in out
+    # Fig 5 as two labelled tables, not two of different length side by side
+    assert "Fig 5a): best N in each intercept-speed band" in out
+    assert "Fig 5b): best intercept speed for each N" in out
 
 
 def test_json_and_plots(small, tmp_path, monkeypatch, capsys):
