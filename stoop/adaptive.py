@@ -42,7 +42,7 @@ from stoop.analysis.optima import Settings, SurfaceFit, _refine, fit_surface
 from stoop.analysis.support import supported_points
 from stoop.config import Scenario
 from stoop.design import Design, Focus, draw
-from stoop.errors import ConfigError
+from stoop.errors import ConfigError, DataError
 from stoop.store import SCENARIO_FILE, ParquetStore, open_results
 
 #: Seed step between rounds (the SplitMix64 increment): round r runs seed + r·step.
@@ -210,6 +210,22 @@ def plan(base: Scenario, r: int, post: Posterior | None, s: AdaptiveSettings) ->
     return rec if rec is not None else round_scenario(base, focus(r, base, post, s))
 
 
+def check_no_plain_sweep(base: Scenario) -> None:
+    """Refuse an output directory whose scenario partition holds a plain (non-adaptive) sweep.
+
+    Its rows would sit beside the rounds' ``round=r/`` directories, so round 0 would run
+    the same engagements again and the pooled read would then fail on the mixed depths.
+    Not adopted as round 0: round 0's config (and hash) records its `[sampling.adaptive]`
+    plan and its own n, so the plain sweep's files would fail the round's resume check.
+    """
+    d = base.out / base.partition
+    if (d / SCENARIO_FILE).exists() or any(d.glob("*.parquet")):
+        raise DataError(
+            f"results directory '{d}' holds a plain sweep of this scenario; an adaptive sweep "
+            "writes its rounds under it and cannot adopt it: use another --out"
+        )
+
+
 def run(
     base: Scenario,
     s: AdaptiveSettings,
@@ -220,6 +236,7 @@ def run(
     Yields (round, its scenario, the posterior after it) and returns after the round that
     converged, after `s.rounds` rounds, or when `run_round` returns False.
     """
+    check_no_plain_sweep(base)
     post = None
     for r in range(s.rounds):
         sc = plan(base, r, post, s)

@@ -149,6 +149,19 @@ def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path):
     assert "integration.t_max: 2.0 -> 1.5" in " ".join(r.stderr.split()), r.stderr
 
 
+def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path):
+    # before: round 0 ran the plain sweep's engagements again under round=0/, then the
+    # pooled read failed on the mixed depths, leaving a directory analyze cannot read
+    (tmp_path / "tiny.toml").write_text(TINY)
+    r = cli("sweep", "tiny.toml", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    before = sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*"))
+    r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
+    assert r.returncode == 2
+    assert "holds a plain sweep of this scenario" in " ".join(r.stderr.split()), r.stderr
+    assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*")) == before
+
+
 def test_cli_refuses_adaptive_with_shards(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY)
     r = cli("sweep", "tiny.toml", "--adaptive", "--shard", "0/2", cwd=tmp_path)
