@@ -14,15 +14,27 @@ Jinking part (the real kernel, optional `--jinking N`): `configs/baseline-jinkin
 as R adaptive rounds of N/R and as one uniform sweep of N, both through `stoop sweep`;
 there is no truth, so only the interval width of max P and the optimum are compared.
 
+Jinking criteria (the real kernel, optional `--jinking-reference M`): the same preset on
+the lanes kernel through `stoop.batch.run_batch`, rows cached on disk by their inputs
+(`--cache`). A reference uniform sweep of M engagements (its own seed) stands in for the
+truth: regret is P_ref(x*_ref) − P_ref(x̂) with its delta-method standard error, and the
+reference's split-half regret says how far it resolves one. Per seed: the adaptive rounds
+(`stoop.adaptive.simulate`) and a uniform sweep fitted at checkpoints up to
+`--jinking-max`; engagements to regret ≤ 0.01 (0.02, 0.03, 0.05) and to an interval < 0.05.
+`--jinking-fill PART` only runs (and caches) one part's engagements, e.g. in a second
+process.
+
 Writes benchmarks/results/adaptive.json.
 
 Usage: python benchmarks/bench_adaptive.py [--seeds 3] [--round 2000] [--rounds 12]
-           [--max-uniform 1000000] [--jinking 0] [--threads 1]
+           [--max-uniform 1000000] [--jinking 0] [--threads 1] [--skip-synthetic]
+           [--jinking-reference 100000 --jinking-max 100000 --jinking-seeds 1,2]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import subprocess
 import sys
@@ -151,7 +163,233 @@ def jinking(n: int, rounds: int, threads: int) -> dict:
                          "wall_s": time.perf_counter() - t0}  # fmt: skip
             print(f"jinking {name}: {out[name]}", flush=True)
     out["width_ratio_uniform_over_adaptive"] = (
-        out["uniform"]["ci_width"] / out["adaptive"]["ci_width"])
+        out["uniform"]["ci_width"] / out["adaptive"]["ci_width"]
+    )
+    return out
+
+
+# --- the real jinking kernel, engagements to criterion -------------------------------------
+#: Regret thresholds reported for the jinking part: the issue's 0.01, and coarser ones in
+#: case the reference cannot resolve 0.01 (its own resolution is reported beside them).
+JINK_REGRETS = (0.01, 0.02, 0.03, 0.05)
+#: Seed of the reference sweep: none of the test designs' seeds (1.., 10 001.., their
+#: round seeds) can equal it.
+REF_SEED = 777_000_001
+#: Engagements per cached kernel call (uniform designs): prefixes are whole chunks.
+CACHE_CHUNK = 10_000
+
+
+class Engine:
+    """The jinking-fast preset on the lanes kernel, rows cached on disk by their inputs.
+
+    The preset's file is read, never written: `[run] kernel = "lanes"` is an override of
+    the loaded scenario. Rows depend only on (model, seed, strategies) (MODEL §9), so the
+    cache is keyed by a hash of the kernel hash, the model and the strategies, and a
+    rerun (or a second process filling the same cache) gets the same rows."""
+
+    def __init__(self, cache: Path, threads: int) -> None:
+        from stoop._cache import kernel_hash
+        from stoop.config import load_scenario
+
+        self.cfg = HERE.parent / "configs" / "baseline-jinking-fast.toml"
+        self.base = load_scenario(self.cfg, {"kernel": "lanes"})
+        self.cache = cache
+        self.threads = threads
+        self.key = f"{kernel_hash('lanes')}:{self.base.config_hash()}"
+        cache.mkdir(parents=True, exist_ok=True)
+        self.kernel_s = 0.0
+        self.engagements = 0
+
+    def outcome(self, st: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """(catch, falcon speed at closest approach) of strategies `st` under `seed`."""
+        import hashlib
+
+        from stoop.batch import run_batch
+        from stoop.codes import OUTCOME_CODES
+
+        h = hashlib.sha256(f"{self.key}:{seed}".encode() + st.tobytes()).hexdigest()[:32]
+        path = self.cache / f"{h}.npz"
+        if path.exists():
+            z = np.load(path)
+            return z["catch"], z["speed"]
+        t0 = time.perf_counter()
+        res = run_batch(self.base.model, st, seed, threads=self.threads, kernel="lanes")
+        self.kernel_s += time.perf_counter() - t0
+        self.engagements += len(st)
+        if np.any(res["outcome"] == OUTCOME_CODES["error"]):
+            raise RuntimeError(f"error rows in a jinking batch (seed {seed})")
+        catch = res["outcome"] == OUTCOME_CODES["catch"]
+        speed = res["falcon_speed_at_min"].astype(float)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, catch=catch, speed=speed)
+        tmp.replace(path)  # atomic: a second process never reads half a file
+        return catch, speed
+
+    def uniform(self, seed: int, n: int):
+        """The first n engagements of the preset's own (uniform) design under `seed`."""
+        from stoop.design import draw
+
+        b = self.base
+        parts, step = [], min(CACHE_CHUNK, n)
+        for start in range(0, n, step):
+            st = draw(b.ranges, b.design, seed, start, start + step)
+            parts.append((st, *self.outcome(st, seed)))
+        st = np.concatenate([p[0] for p in parts])[:n]
+        X = np.column_stack([st["N"], st["altitude"], st["distance"]])
+        catch = np.concatenate([p[1] for p in parts])[:n]
+        speed = np.concatenate([p[2] for p in parts])[:n]
+        return X, catch, speed
+
+    def data(self, X, catch, speed, label: str):
+        from stoop.analysis.dataset import ScenarioData
+
+        b = self.base
+        ranges = [b.ranges.N, b.ranges.altitude, b.ranges.distance]
+        return ScenarioData({"s": label}, X, catch, speed, ranges, "config")
+
+
+def analyze_optimum(fs, n_grid: int = 61) -> dict:
+    """The global optimum exactly as `stoop analyze` computes it from the fit `fs`
+    (optima.analyze_scenario: 61-point grid argmax, continuous refinement, 95 % interval)."""
+    from stoop.analysis.gam import predict_interval
+    from stoop.analysis.optima import _refine
+
+    axes = [np.linspace(lo, hi, n_grid) for lo, hi in fs.box]
+    eta = fs.basis.grid_eta(fs.fit.beta, axes)
+    i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
+    x = _refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
+    p, lo, hi = (float(v[0]) for v in predict_interval(fs.basis.matrix(x[None, :]), fs.fit,
+                                                        logit=True))  # fmt: skip
+    return {"x_model": x, "optimum": fs.scales.inverse(x).tolist(), "p": p, "ci": [lo, hi],
+            "ci_width": hi - lo}  # fmt: skip
+
+
+class Reference:
+    """A large independent uniform fit: P_ref and the regret of a candidate under it."""
+
+    def __init__(self, fs) -> None:
+        self.fs = fs
+        self.opt = analyze_optimum(fs)
+
+    def _row(self, x_real: np.ndarray) -> np.ndarray:
+        u = self.fs.scales.forward(np.asarray(x_real, float)[None, :])
+        return np.asarray(self.fs.basis.matrix(u).todense()).ravel()
+
+    def regret(self, x_real) -> tuple[float, float]:
+        """(P_ref(x*_ref) − P_ref(x̂), its posterior standard error under the reference).
+
+        The se is the delta method on the difference of the two fitted P (both from the
+        same coefficients, so their covariance enters)."""
+        from scipy.special import expit
+
+        a = np.asarray(self.fs.basis.matrix(self.opt["x_model"][None, :]).todense()).ravel()
+        b = self._row(x_real)
+        beta, V = self.fs.fit.beta, self.fs.fit.cov
+        pa, pb = expit(a @ beta), expit(b @ beta)
+        g = pa * (1 - pa) * a - pb * (1 - pb) * b
+        return float(pa - pb), float(np.sqrt(max(g @ V @ g, 0.0)))
+
+
+def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int],
+                     n_round: int, rounds: int, fill: str | None) -> dict:  # fmt: skip
+    """Engagements to (a) regret ≤ δ under the reference and (b) max-P interval < 0.05."""
+    from stoop import adaptive as ad
+    from stoop.analysis.gam import single_threaded_blas
+    from stoop.analysis.optima import fit_surface
+
+    s = ad.AdaptiveSettings(rounds=rounds)
+    t0 = time.perf_counter()
+    if fill in (None, "reference"):
+        Xr, cr, vr = eng.uniform(REF_SEED, ref_n)
+    if fill == "reference":
+        return {}
+    if fill in (None, "adaptive"):
+        ada_runs = {}
+        for seed in seeds:
+            base = dataclasses.replace(eng.base, n=n_round, seed=seed)
+            ada_runs[seed] = [(d, p) for _, d, p in ad.simulate(base, s, eng.outcome)]
+            print(f"jinking adaptive seed {seed}: {len(ada_runs[seed])} rounds, "
+                  f"{eng.engagements} engagements run", flush=True)  # fmt: skip
+    if fill in (None, "uniform"):
+        for seed in seeds:
+            eng.uniform(seed + 10_000, max_uniform)
+            print(f"jinking uniform seed {seed}: {eng.engagements} run", flush=True)
+    if fill is not None:
+        return {}
+
+    # the reference: its fit, its own interval and how far it resolves a regret
+    with single_threaded_blas():
+        ref = Reference(fit_surface(eng.data(Xr, cr, vr, "ref"), s.analysis))
+        h = ref_n // 2
+        halves = [Reference(fit_surface(eng.data(Xr[sl], cr[sl], vr[sl], "half"), s.analysis))
+                  for sl in (slice(0, h), slice(h, ref_n))]  # fmt: skip
+    split = [halves[1].regret(halves[0].opt["optimum"]), halves[0].regret(halves[1].opt["optimum"])]
+    out: dict = {
+        "config": eng.cfg.name, "kernel": "lanes", "reference": {
+            "n": ref_n, "seed": REF_SEED, "catch_rate": float(cr.mean()),
+            "optimum": ref.opt["optimum"], "p": ref.opt["p"], "ci": ref.opt["ci"],
+            "ci_width": ref.opt["ci_width"],
+            "halves": [{"optimum": x.opt["optimum"], "p": x.opt["p"], "ci": x.opt["ci"]}
+                       for x in halves],
+            "split_half_regret": [{"regret": r, "se": e} for r, e in split]},
+        "n_round": n_round, "rounds": rounds, "regret_thresholds": list(JINK_REGRETS),
+        "width": WIDTH, "runs": [],
+    }  # fmt: skip
+    print(f"jinking reference {ref_n}: optimum {ref.opt['optimum']} P {ref.opt['p']:.3f} "
+          f"{ref.opt['ci']}; split-half regrets {split}", flush=True)  # fmt: skip
+
+    def score(d) -> dict:
+        with single_threaded_blas():
+            o = analyze_optimum(fit_surface(d, s.analysis))
+        r, se = ref.regret(np.array(o["optimum"]))
+        return {"n": d.n_rows, "optimum": o["optimum"], "p": o["p"], "ci": o["ci"],
+                "ci_width": o["ci_width"], "regret": r, "regret_se": se}  # fmt: skip
+
+    uni_ns = sorted({n_round * k for k in range(1, rounds + 1)}
+                    | {n for n in (30_000, 40_000, 60_000, 80_000, 100_000, 150_000,
+                                   200_000)} | {max_uniform})  # fmt: skip
+    uni_ns = [n for n in uni_ns if n <= max_uniform]
+    for seed in seeds:
+        base = dataclasses.replace(eng.base, n=n_round, seed=seed)
+        ada = []
+        for _, d, p in ad.simulate(base, s, eng.outcome):
+            row = score(d)
+            row.update({"converged": p.converged(s), "median_regret": p.regret,
+                        "agree": p.agree_share})  # fmt: skip
+            ada.append(row)
+        X, c, v = eng.uniform(seed + 10_000, max_uniform)
+        uni = [score(eng.data(X[:m], c[:m], v[:m], "u")) for m in uni_ns]
+        run = {
+            "seed": seed,
+            "uniform_seed": seed + 10_000,
+            "adaptive": ada,
+            "uniform": uni,
+            "adaptive_stops_at": next((r["n"] for r in ada if r["converged"]), None),
+        }
+        for key, rows in (("adaptive", ada), ("uniform", uni)):
+            ns = [r["n"] for r in rows]
+            for dl in JINK_REGRETS:
+                run[f"{key}_needed_regret_{dl}"] = needed(ns, [r["regret"] <= dl for r in rows])
+            run[f"{key}_needed_width"] = needed(ns, [r["ci_width"] < WIDTH for r in rows])
+        out["runs"].append(run)
+        print(f"jinking seed {seed}: " + ", ".join(
+            f"{k}={v}" for k, v in run.items() if "needed" in k or k == "adaptive_stops_at"),
+            flush=True)  # fmt: skip
+    for crit in [f"regret_{dl}" for dl in JINK_REGRETS] + ["width"]:
+        a = [r[f"adaptive_needed_{crit}"] for r in out["runs"]]
+        u = [r[f"uniform_needed_{crit}"] for r in out["runs"]]
+        a_med, u_med = _median(a, n_round * rounds), _median(u, uni_ns[-1])
+        out[f"needed_{crit}"] = {
+            "adaptive_median": a_med, "uniform_median": u_med,
+            "adaptive_max_n": n_round * rounds, "uniform_max_n": uni_ns[-1],
+            "adaptive_reached": sum(x is not None for x in a),
+            "uniform_reached": sum(x is not None for x in u),
+            # a median "never" is reported as "> max n": then the ratio is a bound
+            "ratio_uniform_over_adaptive": None if not (a_med and u_med) else u_med / a_med,
+            "ratio_bound": (f"> {uni_ns[-1] / a_med:.1f}" if (a_med and not u_med) else None),
+        }  # fmt: skip
+    out["uniform_checkpoints"] = uni_ns
+    out["wall_s"] = time.perf_counter() - t0
     return out
 
 
@@ -161,8 +399,36 @@ def main() -> None:
     ap.add_argument("--round", type=int, default=2000)
     ap.add_argument("--rounds", type=int, default=12)
     ap.add_argument("--max-uniform", type=int, default=1_000_000)
-    ap.add_argument("--jinking", type=int, default=0, help="engagements per design (0: skip)")
+    ap.add_argument(
+        "--skip-synthetic",
+        action="store_true",
+        help="keep the synthetic results already in adaptive.json",
+    )
+    ap.add_argument(
+        "--jinking",
+        type=int,
+        default=0,
+        help="interval widths only, engagements per design (0: skip)",
+    )
     ap.add_argument("--jinking-rounds", type=int, default=3)
+    ap.add_argument("--jinking-reference", type=int, default=0,
+                    help="engagements to criterion on the real kernel: the reference's size"
+                         " (0: skip)")  # fmt: skip
+    ap.add_argument("--jinking-max", type=int, default=100_000, help="largest uniform n")
+    ap.add_argument("--jinking-round", type=int, default=2000)
+    ap.add_argument("--jinking-adaptive-rounds", type=int, default=12)
+    ap.add_argument("--jinking-seeds", type=str, default="1,2,3", help="comma-separated")
+    ap.add_argument(
+        "--jinking-fill",
+        choices=("reference", "adaptive", "uniform"),
+        help="only run (and cache) that part's engagements, write nothing",
+    )
+    ap.add_argument(
+        "--cache",
+        type=Path,
+        default=Path(tempfile.gettempdir()) / "stoop-bench-adaptive",
+        help="kernel rows cached by their inputs (safe to share, to delete)",
+    )
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args()
 
@@ -171,25 +437,65 @@ def main() -> None:
 
     from stoop.analysis.synthetic import CliffSurface, Surface
 
+    path = HERE / "results" / "adaptive.json"
+    if a.jinking_fill:
+        eng = Engine(a.cache, a.threads)
+        jinking_criteria(eng, a.jinking_reference, a.jinking_max,
+                         [int(x) for x in a.jinking_seeds.split(",")], a.jinking_round,
+                         a.jinking_adaptive_rounds, a.jinking_fill)  # fmt: skip
+        print(f"filled {a.jinking_fill}: {eng.engagements} engagements in {eng.kernel_s:.0f} s")
+        return
     t0 = time.perf_counter()
     load0 = _load()
     seeds = list(range(1, a.seeds + 1))
-    doc: dict = {"machine": machine(), "load_before": load0, "criteria": {
-        "regret": REGRET, "ci_width": WIDTH,
-        "needed": "first checkpoint from which the criterion holds at every later one"}}
-    doc["synthetic"] = [
-        synthetic(CliffSurface(), "CliffSurface", seeds, a.round, a.rounds, a.max_uniform),
-        synthetic(Surface(), "Surface", seeds, a.round, a.rounds, a.max_uniform),
-    ]
+    old = json.loads(path.read_text()) if path.exists() else {}
+    doc: dict = {
+        "machine": machine(),
+        "load_before": load0,
+        "criteria": {
+            "regret": REGRET,
+            "ci_width": WIDTH,
+            "needed": "first checkpoint from which the criterion holds at every later one",
+        },
+    }
+    if a.skip_synthetic:
+        doc["synthetic"] = old.get("synthetic")
+        doc["synthetic_run"] = old.get(
+            "synthetic_run",
+            {
+                "machine": old.get("machine"),
+                "load_before": old.get("load_before"),
+                "load_after": old.get("load_after"),
+                "wall_s": old.get("wall_s"),
+            },
+        )
+    else:
+        doc["synthetic"] = [
+            synthetic(CliffSurface(), "CliffSurface", seeds, a.round, a.rounds, a.max_uniform),
+            synthetic(Surface(), "Surface", seeds, a.round, a.rounds, a.max_uniform),
+        ]
     if a.jinking:
         doc["jinking"] = jinking(a.jinking, a.jinking_rounds, a.threads)
+    elif "jinking" in old:
+        doc["jinking"] = old["jinking"]
+    if a.jinking_reference:
+        eng = Engine(a.cache, a.threads)
+        doc["jinking_criteria"] = jinking_criteria(
+            eng, a.jinking_reference, a.jinking_max, [int(x) for x in a.jinking_seeds.split(",")],
+            a.jinking_round, a.jinking_adaptive_rounds, None)  # fmt: skip
+        doc["jinking_criteria"]["kernel_s_this_run"] = eng.kernel_s
+        doc["jinking_criteria"]["engagements_run_this_run"] = eng.engagements
+    elif "jinking_criteria" in old:
+        doc["jinking_criteria"] = old["jinking_criteria"]
     doc["load_after"] = _load()
     doc["wall_s"] = time.perf_counter() - t0
-    path = HERE / "results" / "adaptive.json"
     path.write_text(json.dumps(doc, indent=2, default=float) + "\n")
-    for s in doc["synthetic"]:
+    for s in doc["synthetic"] or []:
         for crit in ("regret", "width"):
             print(s["surface"], crit, s[f"needed_{crit}"])
+    for k, v in (doc.get("jinking_criteria") or {}).items():
+        if k.startswith("needed_"):
+            print("jinking", k, v)
     print(f"wrote {path}")
 
 
