@@ -8,8 +8,8 @@
    off than a 1-ulp change of the start state moves the scalar kernel's own rows. 1e-9
    for every engagement does not hold, for the scalar kernel against itself either
    (18-30 of 40 rows per case beyond 1e-9 after 1 s): a bird's bang-bang roll chatters
-   on its switching surface, where the last bits of γ decide the sign of ω̇ (README
-   "Issue #13").
+   on its switching surface, where the last bits of γ decide the sign of ω̇
+   (docs/kernels.md).
 3. Whole engagements, statistically: catch rates (two-proportion z-test), outcome
    distributions (chi-square) and mean intercept speed (Welch) at 99 %, here a few
    hundred strategies per prey; scripts/lanes_vs_scalar.py runs 10^4 per prey.
