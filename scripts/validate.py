@@ -18,6 +18,7 @@ import numpy as np
 from stoop import envelope, sanity
 from stoop.converge import PAPER_TABLE5, convergence_table
 from stoop.model import Model, PreyMotion
+from stoop.physics import libm
 from stoop.physics.flight import roll_step
 from stoop.species import BUILTIN, FALCON, pack_species
 
@@ -33,7 +34,9 @@ def bank_reversal_error() -> float:
         for k in range(round(0.1 / dt) + 1):
             if k % every == 0:
                 out.append(math.atan2(-ez[1], ez[2]))
-            ez, w, _ = roll_step(p, 100.0, (1.0, 0.0, 0.0), ez, (0.0, -1e-12, -1.0), w, dt)
+            ez, w, _ = roll_step(
+                p, 100.0, (1.0, 0.0, 0.0), ez, (0.0, -1e-12, -1.0), w, dt, libm.atan2, libm.sincos
+            )
         return np.unwrap(out)
 
     return float(np.abs(run(1e-4) - run(1e-5)).max())

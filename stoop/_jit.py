@@ -21,6 +21,18 @@ JIT = dict(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 INLINE = dict(inline="always")
 
 
+def _into_lanes(expr, caller, callee) -> bool:
+    """numba's inline cost model: inline a physics function at IR level only into a
+    function of stoop.lanes (the lanes kernel's loops over lanes must be call-free to
+    vectorise); everywhere else it stays a separately compiled call, as before."""
+    return caller.func_id.modname == "stoop.lanes"
+
+
+#: For the physics functions (stoop/physics/): one source, two drivers. The scalar kernel
+#: calls them as before (same bits); the lanes kernel inlines them into its lane loops.
+PHYS = dict(inline=_into_lanes)
+
+
 def njit(fn=None, **kw):
     """`numba.njit` with the project's options (overridable per function)."""
     opts = dict(JIT, **kw)

@@ -23,6 +23,9 @@ EQUIVALENT: dict[str, str] = {
     # issue #13: the species parameters reach the kernel as tuples, not arrays (no NRT
     # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
     "dc440dfd31aeee01": "97e208d86a2b0499",
+    # issue #13: the physics functions take their atan2 / cbrt / sincos as arguments (libm
+    # in the scalar kernel, stoop.lanemath in the lanes kernel); the same libm calls
+    "97e208d86a2b0499": "8cae39619bdf33fe",
 }
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from stoop.codes import MODE_RULE_CODES
-from stoop.physics import aero, roll
+from stoop.physics import aero, libm, roll
 from stoop.species import S_G, S_M, Atmosphere, Species, pack_species
 
 # MODEL §10 / paper Fig 3 and Section K: (low, high) or a single value; None = not given.
@@ -64,7 +64,7 @@ def level_acceleration(
     """Forward acceleration in level flight with lift = weight (Fig 3a); NaN if unattainable."""
     p = _packed(species, air)
     w = p[S_M] * p[S_G]
-    lift, forward, _, _, _ = aero.lift_controller(p, v, w, _rule(mode_rule))
+    lift, forward, _, _, _ = aero.lift_controller(p, v, w, _rule(mode_rule), libm.cbrt)
     return forward / p[S_M] if lift >= w * (1 - 1e-12) else math.nan
 
 
@@ -73,7 +73,7 @@ def dive_acceleration(
 ) -> float:
     """Acceleration in a vertical dive, gravity included, zero lift (Fig 3b)."""
     p = _packed(species, air)
-    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0, _rule(mode_rule))
+    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0, _rule(mode_rule), libm.cbrt)
     return p[S_G] + forward / p[S_M]
 
 

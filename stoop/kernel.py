@@ -41,7 +41,7 @@ from stoop.codes import (
     TIMEOUT,
 )  # fmt: skip
 from stoop.model import Model
-from stoop.physics import guidance, prey, vec, vision
+from stoop.physics import guidance, libm, prey, vec, vision
 from stoop.physics.encounter import closest_approach, falcon_start, near_miss, prey_start
 from stoop.physics.flight import bird_step, carry_frame, start_acceleration
 from stoop.physics.vec import axpy, cross, dot, norm, reject, scale, unit
@@ -246,14 +246,18 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         cl_prev = 0.0
     else:
         # Δc_l of step 1 starts from the c_l of this force
-        af, lf, mf, cl_prev = start_acceleration(fp, acmd_f, v_f0, exf, ezf, mode_rule, fwd)
+        af, lf, mf, cl_prev = start_acceleration(
+            fp, acmd_f, v_f0, exf, ezf, mode_rule, fwd, libm.cbrt
+        )
     acmd_p = (0.0, 0.0, 0.0)
     if target == TARGET_PREY:
         acmd_p = prey.prey_command(
             pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading,
-            side, q_jink,
+            side, q_jink, prey.smooth_turn,
         )  # fmt: skip
-        ap, lp, mp, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd)
+        ap, lp, mp, _ = start_acceleration(
+            pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd, libm.cbrt
+        )
     else:
         lp, mp = 0.0, 0
         ap = (0.0, 0.0, 0.0)
@@ -348,8 +352,9 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             vf = scale(vf, v_f0 / norm(vf))
         else:
             vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = bird_step(
-                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, hs, chi, cl_prev, st_ctl
-            )
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, hs, chi, cl_prev, st_ctl,
+                libm.atan2, libm.cbrt, libm.sincos,
+            )  # fmt: skip
 
         # prey forcing, forces, roll, kick (MODEL §7)
         if target == TARGET_PREY:
@@ -362,11 +367,12 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                 )
             acmd_p = prey.prey_command(
                 pp, coef, motion, mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading,
-                side, q_jink,
+                side, q_jink, prey.smooth_turn,
             )  # fmt: skip
             vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
-                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, hs, 0.0, 0.0, st_ctl
-            )
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, hs, 0.0, 0.0, st_ctl,
+                libm.atan2, libm.cbrt, libm.sincos,
+            )  # fmt: skip
         else:
             vp = tv
 

@@ -84,7 +84,7 @@ from stoop.kernel import (
     species_tuple,
 )  # fmt: skip
 from stoop.model import Model
-from stoop.physics import guidance, prey, vec, vision
+from stoop.physics import guidance, libm, prey, vec, vision
 from stoop.physics.encounter import falcon_start, prey_start
 from stoop.physics.flight import start_acceleration
 from stoop.physics.vec import cross, dot, norm, unit
@@ -455,12 +455,12 @@ def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
     zero = (0.0, 0.0, 0.0)
     exf = unit(vf)
     exp_ = unit(vp) if norm(vp) > 0.0 else (1.0, 0.0, 0.0)
-    af, _, _, _ = start_acceleration(fp, zero, v_f0, exf, ezf, mode_rule, fwd)
+    af, _, _, _ = start_acceleration(fp, zero, v_f0, exf, ezf, mode_rule, fwd, libm.cbrt)
     acmd_p = prey.prey_command(
         pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading, side,
-        q_jink,
+        q_jink, prey.smooth_turn,
     )  # fmt: skip
-    ap, _, _, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd)
+    ap, _, _, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd, libm.cbrt)
     _put_bird(S, F0, i, xf, vf, af, ezf)
     _put_bird(S, P0, i, xp, vp, ap, ezp)
     for k in range(3):

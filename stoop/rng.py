@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stoop._jit import njit
+from stoop._jit import PHYS, njit
 
 GAMMA = np.uint64(0x9E3779B97F4A7C15)
 M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -28,7 +28,7 @@ STREAM_VISION = 3
 STREAM_CONTROL = 4
 
 
-@njit
+@njit(**PHYS)
 def mix64(z):
     """SplitMix64 finaliser of a uint64."""
     z = (z ^ (z >> S30)) * M1
@@ -44,7 +44,7 @@ def stream_key(seed, index, stream):
     return mix64(k ^ (np.uint64(stream) * GAMMA))
 
 
-@njit
+@njit(**PHYS)
 def next_uniform(state):
     """(new state, U[0, 1) double with 53 random bits)."""
     state = state + GAMMA

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from stoop._jit import njit
+from stoop._jit import PHYS, njit
 from stoop.codes import MODE_RULE_PAPER_TEXT
 from stoop.species import (
     S_AR,
@@ -34,13 +34,13 @@ MODE_GLIDE = 1
 
 
 
-@njit
+@njit(**PHYS)
 def dynamic_pressure(p, v):
     """q = ½ ρ v² (Eq 21-23)."""
     return 0.5 * p[S_RHO] * v * v
 
 
-@njit
+@njit(**PHYS)
 def friction_coefficient(p, v, area, span):
     """Wing friction drag coefficient: Table 4 constant, or Blasius (Eq 42-43, MODEL §3)."""
     if p[S_FRICTION] == 0.0:
@@ -52,13 +52,13 @@ def friction_coefficient(p, v, area, span):
     return 2.0 * 1.328 / math.sqrt(re)
 
 
-@njit
+@njit(**PHYS)
 def flap_lift_limit(p, q):
     """L_f,max = min(L0, q S_w c_l,max), and the mechanism cap (MODEL §4.2)."""
     return min(p[S_L0], q * p[S_SW] * p[S_CLMAX], p[S_LCAP])
 
 
-@njit
+@njit(**PHYS)
 def max_lift_fraction(p, q):
     """φ_ml, the span fraction that maximises gliding lift (Eq 19, MODEL §4.3)."""
     qsc = q * p[S_SW] * p[S_CLMAX]
@@ -67,19 +67,19 @@ def max_lift_fraction(p, q):
     return math.sqrt(p[S_L0] / qsc)
 
 
-@njit
+@njit(**PHYS)
 def glide_lift_limit_uncapped(p, q):
     """L_g,max = q S_w φ_ml c_l,max (Eq 19-21), without the mechanism cap."""
     return q * p[S_SW] * max_lift_fraction(p, q) * p[S_CLMAX]
 
 
-@njit
+@njit(**PHYS)
 def glide_lift_limit(p, q):
     """L_g,max with the mechanism cap (MODEL §4.3)."""
     return min(glide_lift_limit_uncapped(p, q), p[S_LCAP])
 
 
-@njit
+@njit(**PHYS)
 def flap_forward_force(p, v, q, lift):
     """D_f: thrust minus drag when flapping at full span (Eq 22-24, MODEL §4.2)."""
     qs = q * p[S_SW]
@@ -93,8 +93,8 @@ def flap_forward_force(p, v, q, lift):
     return thrust - parasite - induced
 
 
-@njit
-def glide_span(p, v, q, lift):
+@njit(**PHYS)
+def glide_span(p, v, q, lift, cbrt):
     """Drag-minimising span for a gliding lift (Eq 27-29, MODEL §4.3)."""
     b_min = p[S_BMIN]
     b_max = p[S_BMAX]
@@ -104,7 +104,7 @@ def glide_span(p, v, q, lift):
     rv2 = p[S_RHO] * v * v
     c_fric = friction_coefficient(p, v, p[S_SW], b_max)
     if c_fric > 0.0:
-        b = (8.0 * db * lift * lift / (math.pi * c_fric * p[S_SW] * rv2 * rv2)) ** (1.0 / 3.0)
+        b = cbrt(8.0 * db * lift * lift / (math.pi * c_fric * p[S_SW] * rv2 * rv2))
     else:
         b = b_max
     b = min(max(b, b_min), b_max, b_min + db * p[S_L0] / lift)
@@ -115,7 +115,7 @@ def glide_span(p, v, q, lift):
     return b
 
 
-@njit
+@njit(**PHYS)
 def glide_forward_force(p, v, q, lift, span):
     """D_g = -q c_body S_b - q c_fric S - L²/(π q b²) (MODEL §4.3)."""
     area = p[S_SW] * (span - p[S_BMIN]) / p[S_DB]
@@ -124,33 +124,33 @@ def glide_forward_force(p, v, q, lift, span):
     return -q * p[S_CBODY] * p[S_SB] - q * c_fric * area - induced
 
 
-@njit
-def lift_controller(p, v, lift_desired, rule):
+@njit(**PHYS)
+def lift_controller(p, v, lift_desired, rule, cbrt):
     """Choose flap or glide for a desired lift (MODEL §4.2-4.4).
 
     Returns (lift, forward force, mode, lift limit of the chosen mode, span).
     """
     if rule == MODE_RULE_PAPER_TEXT:
-        return lift_controller_paper_text(p, v, lift_desired)
-    return lift_controller_code(p, v, lift_desired)
+        return lift_controller_paper_text(p, v, lift_desired, cbrt)
+    return lift_controller_code(p, v, lift_desired, cbrt)
 
 
-@njit
-def lift_controller_code(p, v, lift_desired):
+@njit(**PHYS)
+def lift_controller_code(p, v, lift_desired, cbrt):
     """One lift L = min(L*, L_max) for both modes; the larger forward force wins, ties flap."""
     q = dynamic_pressure(p, v)
     l_max = glide_lift_limit(p, q)
     lift = min(lift_desired, l_max)
     df = flap_forward_force(p, v, q, lift)
-    bg = glide_span(p, v, q, lift)
+    bg = glide_span(p, v, q, lift, cbrt)
     dg = glide_forward_force(p, v, q, lift, bg)
     if dg > df:
         return lift, dg, MODE_GLIDE, l_max, bg
     return lift, df, MODE_FLAP, l_max, p[S_BMAX]
 
 
-@njit
-def lift_controller_paper_text(p, v, lift_desired):
+@njit(**PHYS)
+def lift_controller_paper_text(p, v, lift_desired, cbrt):
     """Flapping capped at L0; the lift closer to L* wins, ties the larger forward force."""
     q = dynamic_pressure(p, v)
     lf_max = flap_lift_limit(p, q)
@@ -158,7 +158,7 @@ def lift_controller_paper_text(p, v, lift_desired):
     lf = min(lift_desired, lf_max)
     lg = min(lift_desired, lg_max)
     df = flap_forward_force(p, v, q, lf)
-    bg = glide_span(p, v, q, lg)
+    bg = glide_span(p, v, q, lg, cbrt)
     dg = glide_forward_force(p, v, q, lg, bg)
     short_f = lift_desired - lf
     short_g = lift_desired - lg
@@ -167,7 +167,7 @@ def lift_controller_paper_text(p, v, lift_desired):
     return lf, df, MODE_FLAP, lf_max, p[S_BMAX]
 
 
-@njit
+@njit(**PHYS)
 def max_lift(p, v, rule):
     """The lift limit at airspeed v (MODEL §4.2, §7): L_max, or under "paper_text" the
     larger of the two modes' limits."""
@@ -177,7 +177,7 @@ def max_lift(p, v, rule):
     return glide_lift_limit(p, q)
 
 
-@njit
+@njit(**PHYS)
 def lift_coefficient(p, v, lift, span):
     """Wingbeat-averaged c_l = L / (q S) at span b (Eq 22, 25)."""
     q = dynamic_pressure(p, v)

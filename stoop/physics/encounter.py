@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from stoop._jit import njit
+from stoop._jit import PHYS, njit
 from stoop.codes import NEAR_MISS_CONE
 from stoop.physics import vec
 from stoop.physics.flight import carry_frame
@@ -12,7 +12,7 @@ from stoop.physics.vec import axpy, cross, dot, norm, scale, unit
 from stoop.rng import next_uniform
 
 
-@njit
+@njit(**PHYS)
 def closest_approach(r0, r1):
     """Minimum of |r0 + s (r1 - r0)| over s in [0, 1], and s (MODEL §8)."""
     d = (r1[0] - r0[0], r1[1] - r0[1], r1[2] - r0[2])
@@ -23,7 +23,7 @@ def closest_approach(r0, r1):
     return norm(axpy(s, d, r0)), s
 
 
-@njit
+@njit(**PHYS)
 def near_miss(rule, r_d, ex, radius, cos_cone, exit_radius):
     """The armed falcon has missed: MODEL §8 cone rule, or the original code's rule.
 

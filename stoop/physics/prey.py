@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from stoop._jit import INLINE, njit
+from stoop._jit import INLINE, PHYS, njit
 from stoop.codes import MOTION_SMOOTH, MOTION_STRAIGHT
 from stoop.physics.aero import max_lift
 from stoop.physics.vec import axpy, cross, dot, norm, scale, unit
@@ -17,7 +17,7 @@ from stoop.rng import next_uniform
 from stoop.species import S_G, S_M
 
 
-@njit
+@njit(**PHYS)
 def max_normal_acceleration(p, v, rule):
     """a_max = sqrt(max(0, (L_max/m)² - g²)), L_max of the mode rule (MODEL §7)."""
     a = max_lift(p, v, rule) / p[S_M]
@@ -36,7 +36,7 @@ def random_direction(state, elev_max_deg):
     return (ce * math.cos(az), ce * math.sin(az), math.sin(el)), state
 
 
-@njit
+@njit(**PHYS)
 def straight_command(heading, ex, a_max):
     """Straight flight: steer towards a fixed heading d (Sec C.1, MODEL §7)."""
     w = axpy(-dot(heading, ex), ex, heading)
@@ -47,7 +47,7 @@ def straight_command(heading, ex, a_max):
     return scale(w, a_max)
 
 
-@njit
+@njit(**PHYS)
 def horizontal_normal(ex, ey):
     """h = normalise(e_x' × e_z) (Eq 14); e_y' when flying vertically."""
     h = cross(ex, (0.0, 0.0, 1.0))
@@ -57,11 +57,25 @@ def horizontal_normal(ex, ey):
     return scale(h, 1.0 / nh)
 
 
-@njit
-def smooth_command(side, t, kappa, ex, ey, a_max, c1, c2, c3, c4):
-    """Smooth turning a* = s h (c1 sin(c2 t) + c1)^c3 a_max - c4 κ e_z (Eq 13)."""
+@njit(**INLINE)
+def smooth_turn(t, c1, c2, c3):
+    """The smooth turn's time factor (c1 sin(c2 t) + c1)^c3 (Eq 13), by libm."""
+    return (c1 * math.sin(c2 * t) + c1) ** c3
+
+
+@njit(**INLINE)
+def given_turn(f, c1, c2, c3):
+    """`smooth_turn`'s stand-in for a caller that computed the factor f itself (stoop.lanes:
+    per lane, by `smooth_turn`, out of its vector loop) and passes it in place of t."""
+    return f
+
+
+@njit(**PHYS)
+def smooth_command(side, t, kappa, ex, ey, a_max, c1, c2, c3, c4, turn):
+    """Smooth turning a* = s h (c1 sin(c2 t) + c1)^c3 a_max - c4 κ e_z (Eq 13); the time
+    factor is turn(t, c1, c2, c3): `smooth_turn`, or `given_turn` with t the factor."""
     h = horizontal_normal(ex, ey)
-    mag = side * (c1 * math.sin(c2 * t) + c1) ** c3 * a_max
+    mag = side * turn(t, c1, c2, c3) * a_max
     a = scale(h, mag)
     return (a[0], a[1], a[2] - c4 * kappa)
 
@@ -136,7 +150,7 @@ def jink_step(q, state, t, t_switch, rate, c8, c9):
     return mix_direction(q, big_q, c8), state, t_switch
 
 
-@njit
+@njit(**PHYS)
 def jinking_command(q, kappa, a_max, c6, c7):
     """Non-smooth turning a* = c6 a_max q - c7 κ e_z (Eq 15)."""
     a = scale(q, c6 * a_max)
@@ -146,14 +160,15 @@ def jinking_command(q, kappa, a_max, c6, c7):
 K_C1, K_C2, K_C3, K_C4, K_C5, K_C6, K_C7, K_C8, K_C9 = range(9)
 
 
-@njit
-def prey_command(pp, coef, motion, mode_rule, t, z, ex, ey, speed, heading, side, q):
-    """The prey's commanded acceleration a* of its motion (Eq 13-16, MODEL §7)."""
+@njit(**PHYS)
+def prey_command(pp, coef, motion, mode_rule, t, z, ex, ey, speed, heading, side, q, turn):
+    """The prey's commanded acceleration a* of its motion (Eq 13-16, MODEL §7); `turn`
+    gives smooth motion's time factor (`smooth_command`)."""
     a_max = max_normal_acceleration(pp, speed, mode_rule)
     if motion == MOTION_STRAIGHT:
         return straight_command(heading, ex, a_max)
     if motion == MOTION_SMOOTH:
         return smooth_command(
-            side, t, z, ex, ey, a_max, coef[K_C1], coef[K_C2], coef[K_C3], coef[K_C4]
+            side, t, z, ex, ey, a_max, coef[K_C1], coef[K_C2], coef[K_C3], coef[K_C4], turn
         )
     return jinking_command(q, z, a_max, coef[K_C6], coef[K_C7])

@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import math
-
-from stoop._jit import njit
+from stoop._jit import PHYS, njit
 from stoop.physics.aero import dynamic_pressure, glide_lift_limit_uncapped, max_lift_fraction
 from stoop.physics.vec import cross, dot
 from stoop.species import S_BMIN, S_DB, S_IB, S_ICONST, S_IJ, S_IWING, S_RCAP
 
 
-@njit
+@njit(**PHYS)
 def roll_inertia(p, phi):
     """I_x(φ) = I_b + 2 (I_wing φ² + ¼·0.098²·m^0.70·m_w + 0.098·m^0.35·J·φ) (Eq 88)."""
     return p[S_IB] + 2.0 * (p[S_IWING] * phi * phi + p[S_ICONST] + p[S_IJ] * phi)
 
 
-@njit
+@njit(**PHYS)
 def max_roll_acceleration(p, v):
     """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) at the lift-maximising span (Sec I, MODEL §5)."""
     q = dynamic_pressure(p, v)
@@ -26,13 +24,13 @@ def max_roll_acceleration(p, v):
     return min(acc, p[S_RCAP])
 
 
-@njit
-def roll_error(ez, u, ex):
+@njit(**PHYS)
+def roll_error(ez, u, ex, atan2):
     """Signed angle γ from e_z' to u about e_x' (Eq 30, full range, MODEL §5)."""
-    return math.atan2(dot(cross(ez, u), ex), dot(ez, u))
+    return atan2(dot(cross(ez, u), ex), dot(ez, u))
 
 
-@njit
+@njit(**PHYS)
 def bang_bang(gamma, omega, acc_max):
     """Roll acceleration: towards γ, reversed once braking must start (Eq 33-36)."""
     if gamma > 0.0:

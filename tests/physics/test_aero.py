@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 from stoop import codes, envelope
-from stoop.physics import aero
+from stoop.physics import aero, libm
 from stoop.species import FALCON, S_CLMAX, S_SW, STARLING, pack_species
 
 G, RHO = 9.81, 1.2
@@ -27,7 +27,7 @@ def test_lift_within_mode_limits_and_span_bounds(sp, rule) -> None:
     for v in np.linspace(0.5, 150.0, 120):
         q = 0.5 * RHO * v * v
         for demand in np.linspace(0.0, 30.0, 61) * w:
-            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, code)
+            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, code, libm.cbrt)
             assert 0.0 <= lift <= limit * (1 + 1e-12)
             assert lift <= demand * (1 + 1e-12)
             assert b_min - 1e-12 <= span <= sp.b_max + 1e-12
@@ -114,7 +114,7 @@ def test_glide_span_minimises_drag() -> None:
     for v in (20.0, 40.0, 80.0):
         q = 0.5 * RHO * v * v
         for lift in (1.0, 3.0, 6.0):
-            b = aero.glide_span(p, v, q, lift)
+            b = aero.glide_span(p, v, q, lift, libm.cbrt)
             best = aero.glide_forward_force(p, v, q, lift, b)
             for other in np.linspace(b_min + 1e-6, b_max, 400):
                 area = FALCON.S_w * (other - b_min) / (b_max - b_min)
@@ -132,9 +132,11 @@ def test_code_rule_flies_the_mode_with_more_forward_force(sp) -> None:
     for v in np.linspace(2.0, 140.0, 70):
         q = 0.5 * RHO * v * v
         for demand in np.linspace(0.0, 20.0, 41) * w:
-            lift, fwd, mode, limit, span = aero.lift_controller(p, v, demand, codes.MODE_RULE_CODE)
+            lift, fwd, mode, limit, span = aero.lift_controller(
+                p, v, demand, codes.MODE_RULE_CODE, libm.cbrt
+            )
             d_flap = aero.flap_forward_force(p, v, q, lift)
-            b = aero.glide_span(p, v, q, lift)
+            b = aero.glide_span(p, v, q, lift, libm.cbrt)
             d_glide = aero.glide_forward_force(p, v, q, lift, b)
             assert fwd == max(d_flap, d_glide)
             assert mode == (aero.MODE_GLIDE if d_glide > d_flap else aero.MODE_FLAP)
@@ -149,8 +151,10 @@ def test_code_rule_flaps_above_l0_at_speed() -> None:
     p = pack_species(STARLING)
     w = STARLING.m * G
     v = 20.0
-    lift_c, _, mode_c, _, _ = aero.lift_controller(p, v, 3.0 * w, codes.MODE_RULE_CODE)
-    lift_p, _, mode_p, _, _ = aero.lift_controller(p, v, 3.0 * w, codes.MODE_RULE_PAPER_TEXT)
+    lift_c, _, mode_c, _, _ = aero.lift_controller(p, v, 3.0 * w, codes.MODE_RULE_CODE, libm.cbrt)
+    lift_p, _, mode_p, _, _ = aero.lift_controller(
+        p, v, 3.0 * w, codes.MODE_RULE_PAPER_TEXT, libm.cbrt
+    )
     assert lift_c == pytest.approx(3.0 * w, rel=1e-12)
     assert mode_c == aero.MODE_FLAP
     assert mode_p == aero.MODE_GLIDE

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from stoop import rng
-from stoop.physics import flight
+from stoop.physics import flight, libm
 from stoop.species import FALCON, STARLING, pack_species
+
+LIBM = (libm.atan2, libm.cbrt, libm.sincos)
 
 FP = pack_species(FALCON)
 
@@ -47,10 +49,10 @@ def test_bird_step_kicks_and_draws_only_with_control_error(species) -> None:
     vh, ex, ez = (15.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
     st = np.uint64(rng.stream_key(1, 2, rng.STREAM_CONTROL))
     v, a, ez2, w, acc, L, mode, cl, st2 = flight.bird_step(
-        p, (0.0, 3.0, 0.0), vh, 15.0, ex, ez, 0.0, 0, 1.0, 1e-4, 0.0, 0.25, st)
+        p, (0.0, 3.0, 0.0), vh, 15.0, ex, ez, 0.0, 0, 1.0, 1e-4, 0.0, 0.25, st, *LIBM)
     assert st2 == st and cl == 0.25  # χ = 0 draws nothing, keeps c_l
     np.testing.assert_allclose(v, np.asarray(vh) + 0.5e-4 * np.asarray(a), rtol=0, atol=1e-15)
     assert acc != 0.0 and w == pytest.approx(acc * 1e-4)  # rolls towards the +y demand
     *_, cl3, st3 = flight.bird_step(
-        p, (0.0, 3.0, 0.0), vh, 15.0, ex, ez, 0.0, 0, 1.0, 1e-4, 0.01, 0.25, st)
+        p, (0.0, 3.0, 0.0), vh, 15.0, ex, ez, 0.0, 0, 1.0, 1e-4, 0.01, 0.25, st, *LIBM)
     assert st3 != st and cl3 != 0.25

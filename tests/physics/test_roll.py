@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from stoop.envelope import max_roll_acceleration
-from stoop.physics import roll
+from stoop.physics import libm, roll
 from stoop.physics.flight import roll_step
 from stoop.species import FALCON, STARLING, pack_species
 
@@ -55,7 +55,7 @@ def _bank_reversal(dt: float, t_end: float = 0.1, every_s: float = 1e-4) -> np.n
     for k in range(n + 1):
         if k % every == 0:
             out.append(math.atan2(-ez[1], ez[2]))  # bank angle about +x
-        ez, omega, _ = roll_step(p, 100.0, ex, ez, target, omega, dt)
+        ez, omega, _ = roll_step(p, 100.0, ex, ez, target, omega, dt, libm.atan2, libm.sincos)
     return np.unwrap(np.array(out))
 
 
@@ -85,4 +85,4 @@ def test_roll_error_signed_full_range() -> None:
     ex, ez = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
     for ang in np.linspace(-3.1, 3.1, 25):
         u = (0.0, -math.sin(ang), math.cos(ang))  # ez rotated by ang about +x
-        assert roll.roll_error(ez, u, ex) == pytest.approx(ang, abs=1e-12)
+        assert roll.roll_error(ez, u, ex, libm.atan2) == pytest.approx(ang, abs=1e-12)
