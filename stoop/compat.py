@@ -24,8 +24,9 @@ EQUIVALENT: dict[str, str] = {
     # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
     "dc440dfd31aeee01": "97e208d86a2b0499",
     # issue #13: the physics functions take their atan2 / cbrt / sincos as arguments (libm
-    # in the scalar kernel, stoop.lanemath in the lanes kernel); the same libm calls
-    "97e208d86a2b0499": "8cae39619bdf33fe",
+    # in the scalar kernel, stoop.lanemath in the lanes kernel), aero.max_lift_fraction
+    # takes its root unconditionally; the same libm calls, the same arithmetic
+    "97e208d86a2b0499": "95644b7a10b5e235",
 }
 
 

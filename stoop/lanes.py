@@ -30,6 +30,7 @@ import math
 import numba
 import numpy as np
 from numba import prange
+from numba.cpython.unsafe.tuple import tuple_setitem
 
 from stoop import lanemath
 from stoop._jit import JIT, njit
@@ -37,15 +38,16 @@ from stoop.batch import check_lanes_model as check_model
 from stoop.codes import (
     CATCH,
     ERROR,
+    FRICTION_CONSTANT,
+    MODE_RULE_CODE,
     MOTION_JINKING,
+    MOTION_STRAIGHT,
     NEAR_MISS,
     NEAR_MISS_CONE,
     TIMEOUT,
 )  # fmt: skip
 from stoop.kernel import (
     C_C1,
-    C_C6,
-    C_C7,
     C_C8,
     C_C9,
     C_CATCH_R,
@@ -86,38 +88,18 @@ from stoop.kernel import (
 from stoop.model import Model
 from stoop.physics import guidance, libm, prey, vec, vision
 from stoop.physics.encounter import falcon_start, prey_start
-from stoop.physics.flight import start_acceleration
-from stoop.physics.vec import cross, dot, norm, unit
+from stoop.physics.flight import bird_step, carry_frame, start_acceleration
+from stoop.physics.vec import cross, dot, norm, scale, unit
 from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
 from stoop.schema import RESULT_DTYPE
-from stoop.species import (
-    S_AR,
-    S_BMAX,
-    S_BMIN,
-    S_CBODY,
-    S_CFRIC,
-    S_CLMAX,
-    S_DB,
-    S_G,
-    S_IB,
-    S_ICONST,
-    S_IJ,
-    S_IWING,
-    S_L0,
-    S_LCAP,
-    S_M,
-    S_RCAP,
-    S_RHO,
-    S_SB,
-    S_SW,
-    S_THRUST,
-    S_VTHRESH,
-)  # fmt: skip
+from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
 W = 8
 #: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
 LANE = dict(JIT, inline="always")
+#: bird_step's control-error stream: unused at χ = 0
+_NO_STREAM = np.uint64(0)
 
 # Rows of a bird's block of S: the flight step's inputs, its outputs, then x, v, a.
 R_ACMD, R_VH, R_SPEED, R_EX, R_EZ, R_OMEGA = 0, 3, 6, 7, 10, 13
@@ -148,27 +130,26 @@ U_VIS, U_PREY = 0, 1
 
 
 @njit(**LANE)
+def _get3(S, r, i):
+    """Rows r, r + 1, r + 2 of lane i as a vector (tuple)."""
+    return (S[r, i], S[r + 1, i], S[r + 2, i])
+
+
+@njit(**LANE)
+def _put3(S, r, i, a):
+    """Store the vector a in rows r, r + 1, r + 2 of lane i."""
+    S[r, i], S[r + 1, i], S[r + 2, i] = a[0], a[1], a[2]
+
+
+@njit(**LANE)
 def _carry_frame(S, b, i):
     """Speed, e_x' and e_z' carried onto it (flight.carry_frame, MODEL §1) of bird b."""
-    vx, vy, vz = S[b + R_VH, i], S[b + R_VH + 1, i], S[b + R_VH + 2, i]
-    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
-    inv = 1.0 / sp
-    ex, ey, ez_ = vx * inv, vy * inv, vz * inv
-    zx, zy, zz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
-    d = zx * ex + zy * ey + zz * ez_
-    wx, wy, wz = zx - d * ex, zy - d * ey, zz - d * ez_
-    n = math.sqrt(wx * wx + wy * wy + wz * wz)
-    # vec.any_perpendicular(e_x'): e_x' × (1, 0, 0) or × (0, 1, 0), normalised
-    px = abs(ex) < 0.9
-    ax_, ay_, az_ = (0.0, ez_, -ey) if px else (-ez_, 0.0, ex)
-    na = 1.0 / math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
-    small = n < 1e-12
-    ninv = 1.0 / (1.0 if small else n)
-    S[b + R_SPEED, i] = sp
-    S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i] = ex, ey, ez_
-    S[b + R_EZ, i] = ax_ * na if small else wx * ninv
-    S[b + R_EZ + 1, i] = ay_ * na if small else wy * ninv
-    S[b + R_EZ + 2, i] = az_ * na if small else wz * ninv
+    vh = _get3(S, b + R_VH, i)
+    speed = norm(vh)
+    ex = scale(vh, 1.0 / speed)
+    S[b + R_SPEED, i] = speed
+    _put3(S, b + R_EX, i, ex)
+    _put3(S, b + R_EZ, i, carry_frame(_get3(S, b + R_EZ, i), ex))
 
 
 @njit(**LANE)
@@ -222,112 +203,44 @@ def _drift_stage(S, catch_r):
 
 
 @njit(**LANE)
-def _max_normal_acceleration(p, v):
-    """prey.max_normal_acceleration under the code mode rule (MODEL §7), branch-free."""
-    q = 0.5 * p[S_RHO] * v * v
-    phi = min(1.0, math.sqrt(p[S_L0] / (q * p[S_SW] * p[S_CLMAX])))  # max_lift_fraction
-    a = min(q * p[S_SW] * phi * p[S_CLMAX], p[S_LCAP]) / p[S_M]
-    return math.sqrt(max(0.0, a * a - p[S_G] * p[S_G]))
-
-
-@njit(**LANE)
-def _prey_command(S, i, pp, jinking, c6, c7):
-    """prey.straight_command or prey.jinking_command (Eq 15, Sec C.1), as selects."""
-    a_max = _max_normal_acceleration(pp, S[P0 + R_SPEED, i])
-    ex, ey, ez = S[P0 + R_EX, i], S[P0 + R_EX + 1, i], S[P0 + R_EX + 2, i]
-    hx, hy, hz = S[G_HEAD, i], S[G_HEAD + 1, i], S[G_HEAD + 2, i]
-    hd = hx * ex + hy * ey + hz * ez
-    wx, wy, wz = -hd * ex + hx, -hd * ey + hy, -hd * ez + hz
-    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
-    renorm = hd < 0.0 and nw > 1e-12
-    inv = 1.0 / (nw if renorm else 1.0)
-    sx, sy, sz = wx * inv * a_max, wy * inv * a_max, wz * inv * a_max
-    f = c6 * a_max
-    jx, jy = S[G_Q, i] * f, S[G_Q + 1, i] * f
-    jz = S[G_Q + 2, i] * f - c7 * S[P0 + B_X + 2, i]
-    S[P0 + R_ACMD, i] = jx if jinking else sx
-    S[P0 + R_ACMD + 1, i] = jy if jinking else sy
-    S[P0 + R_ACMD + 2, i] = jz if jinking else sz
+def _prey_command(S, i, pp, coef, motion):
+    """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7)."""
+    ex, ez = _get3(S, P0 + R_EX, i), _get3(S, P0 + R_EZ, i)
+    a = prey.prey_command(
+        pp, coef, motion, MODE_RULE_CODE, 0.0, S[P0 + B_X + 2, i], ex, cross(ez, ex),
+        S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), 0.0, _get3(S, G_Q, i), prey.given_turn,
+    )  # fmt: skip
+    _put3(S, P0 + R_ACMD, i, a)
 
 
 @njit(**LANE)
 def _bird_step(p, S, b, fwd_on):
-    """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b: lift
-    demand (Eq 17-18), lift controller (Eq 19-29), bang-bang roll (Eq 30-36), force and
-    kick (Eq 4-8); branch-free, stoop.lanemath's transcendentals."""
-    rho, sw, clmax, l0, lcap = p[S_RHO], p[S_SW], p[S_CLMAX], p[S_L0], p[S_LCAP]
-    bmin, bmax, db = p[S_BMIN], p[S_BMAX], p[S_DB]
-    cfric, cbody, sb, m, g = p[S_CFRIC], p[S_CBODY], p[S_SB], p[S_M], p[S_G]
-    induced_k = 1.0 / (math.pi * p[S_AR])
+    """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b, with
+    stoop.lanemath's transcendentals: inlined, the lane loop is call-free and vectorises."""
     o = b + R_OUT
     for i in range(W):
-        dt = S[G_HS, i]
-        exx, exy, exz = S[b + R_EX, i], S[b + R_EX + 1, i], S[b + R_EX + 2, i]
-        ezx, ezy, ezz = S[b + R_EZ, i], S[b + R_EZ + 1, i], S[b + R_EZ + 2, i]
-        # lift demand (Eq 17-18)
-        asx, asy, asz = S[b + R_ACMD, i], S[b + R_ACMD + 1, i], S[b + R_ACMD + 2, i] + g
-        d = asx * exx + asy * exy + asz * exz
-        apx, apy, apz = asx - d * exx, asy - d * exy, asz - d * exz
-        n = math.sqrt(apx * apx + apy * apy + apz * apz)
-        small = n <= 1e-9
-        ninv = 1.0 / (1.0 if small else n)
-        ls = 0.0 if small else m * n
-        ux = ezx if small else apx * ninv
-        uy = ezy if small else apy * ninv
-        uz = ezz if small else apz * ninv
-        # lift controller, code rule (aero.lift_controller_code)
-        vi = S[b + R_SPEED, i]
-        q = 0.5 * rho * vi * vi
-        qs = q * sw
-        phi = min(1.0, math.sqrt(l0 / (qs * clmax)))
-        lg = q * sw * phi * clmax
-        lift = min(ls, min(lg, lcap))
-        cl = lift / qs
-        thrust = (1.0 - cl * cl / (clmax * clmax)) * p[S_THRUST] * min(1.0, p[S_VTHRESH] / vi)
-        df = thrust - q * (cbody * sb + cfric * sw) - qs * cl * cl * induced_k
-        rv2 = rho * vi * vi
-        lpos = max(lift, 1e-300)
-        bs = lanemath.cbrt(8.0 * db * lpos * lpos / (math.pi * cfric * sw * rv2 * rv2))
-        bs = min(max(bs, bmin), bmax, bmin + db * l0 / lpos)
-        area = sw * (bs - bmin) / db
-        b2 = min(max(bmin + db * lift / (q * sw * clmax), bmin), bmax)
-        bs = b2 if (area <= 0.0 or lift > q * area * clmax) else bs
-        bs = bmin if lift <= 0.0 else bs
-        area = sw * (bs - bmin) / db
-        ind = lpos * lpos / (math.pi * q * bs * bs)
-        dg = -q * cbody * sb - q * cfric * area - (ind if lift > 0.0 else 0.0)
-        fwd = dg if dg > df else df
-        # roll (roll.max_roll_acceleration, roll.roll_error, roll.bang_bang, vec.rotate)
-        inertia = p[S_IB] + 2.0 * (p[S_IWING] * phi * phi + p[S_ICONST] + p[S_IJ] * phi)
-        acc_max = min(lg * (bmin + db * phi) / (4.0 * inertia), p[S_RCAP])
-        cx, cy, cz = ezy * uz - ezz * uy, ezz * ux - ezx * uz, ezx * uy - ezy * ux
-        gamma = lanemath.atan2(cx * exx + cy * exy + cz * exz, ezx * ux + ezy * uy + ezz * uz)
-        w0 = S[b + R_OMEGA, i]
-        sgn = 1.0 if gamma > 0.0 else (-1.0 if gamma < 0.0 else 0.0)
-        brake = w0 * gamma > 0.0 and w0 * w0 > 2.0 * acc_max * abs(gamma)
-        acc = (-sgn if brake else sgn) * acc_max
-        w1 = w0 + acc * dt
-        sn, cs = lanemath.sincos(w1 * dt)
-        k = (exx * ezx + exy * ezy + exz * ezz) * (1.0 - cs)
-        wx, wy, wz = exy * ezz - exz * ezy, exz * ezx - exx * ezz, exx * ezy - exy * ezx
-        ezx, ezy, ezz = (ezx * cs + wx * sn + exx * k, ezy * cs + wy * sn + exy * k,
-                         ezz * cs + wz * sn + exz * k)  # fmt: skip
-        # force and kick (flight.flight_acceleration, Eq 4-8)
-        fm, lm = (fwd_on * fwd) / m, lift / m
-        ax, ay, az = fm * exx + ezx * lm, fm * exy + ezy * lm, fm * exz + ezz * lm - g
-        S[o, i] = 0.5 * dt * ax + S[b + R_VH, i]
-        S[o + 1, i] = 0.5 * dt * ay + S[b + R_VH + 1, i]
-        S[o + 2, i] = 0.5 * dt * az + S[b + R_VH + 2, i]
-        S[o + 3, i], S[o + 4, i], S[o + 5, i] = ax, ay, az
-        S[o + 6, i], S[o + 7, i], S[o + 8, i] = ezx, ezy, ezz
-        S[o + 9, i] = w1
+        v, a, ez, omega, _, _, _, _, _ = bird_step(
+            p, _get3(S, b + R_ACMD, i), _get3(S, b + R_VH, i), S[b + R_SPEED, i],
+            _get3(S, b + R_EX, i), _get3(S, b + R_EZ, i), S[b + R_OMEGA, i], MODE_RULE_CODE,
+            fwd_on, S[G_HS, i], 0.0, 0.0, _NO_STREAM, lanemath.atan2, lanemath.cbrt,
+            lanemath.sincos,
+        )  # fmt: skip
+        _put3(S, o, i, v)
+        _put3(S, o + 3, i, a)
+        _put3(S, o + 6, i, ez)
+        S[o + 9, i] = omega
 
 
 @njit(**LANE)
-def _force_stage(fp, pp, S, fwd_on, jinking, c6, c7):
+def _force_stage(fp, pp, S, fwd_on, coef, motion):
     """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω."""
-    for i in range(W):
-        _prey_command(S, i, pp, jinking, c6, c7)
+    # the motion a constant in each loop: its other commands fold away
+    if motion == MOTION_JINKING:
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_JINKING)
+    else:
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
     _bird_step(fp, S, F0, fwd_on)
     _bird_step(pp, S, P0, fwd_on)
     for i in range(W):
@@ -387,6 +300,22 @@ def _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d
         S[G_HS, i] = dt if go_fine else hs
         S[G_TSWITCH, i] = t if go_fine else S[G_TSWITCH, i]
         S[G_N, i] = n1
+
+
+@njit(**LANE)
+def _constant_friction(p):
+    """Species parameters p with the friction rule a compile-time constant: check_model
+    allows constant friction only, and so the Blasius branch of aero.friction_coefficient
+    folds away instead of being computed in every lane of every step."""
+    return tuple_setitem(p, S_FRICTION, FRICTION_CONSTANT)
+
+
+@njit(**LANE)
+def _coefficients(cfg):
+    """The prey's c1..c9 as a tuple: constants in the lane loops, where loads from an
+    array that might alias S stopped the vectoriser."""
+    c = cfg[C_C1 : C_C9 + 1]
+    return (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
 
 
 # --- scalar stages: per lane, rare -----------------------------------------------------
@@ -512,6 +441,7 @@ def _finish(S, i, row, out_f, out_o, out_n):
 def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     """Engagements first, first + stride, ... through the W lanes, each finished lane
     refilled at once with the share's next engagement."""
+    fp, pp = _constant_friction(fp), _constant_friction(pp)
     S = np.zeros((NS, W))  # allocated here: constant shape and strides for the vectoriser
     L = np.zeros((NL, W))
     U = np.zeros((2, W), np.uint64)
@@ -525,8 +455,10 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
     law = int(cfg[C_LAW])
     pursuit = cfg[C_PURSUIT]
-    jinking = int(cfg[C_MOTION]) == MOTION_JINKING
-    rate, c6, c7, c8, c9 = cfg[C_SWITCH_RATE], cfg[C_C6], cfg[C_C7], cfg[C_C8], cfg[C_C9]
+    motion = int(cfg[C_MOTION])
+    jinking = motion == MOTION_JINKING
+    coef = _coefficients(cfg)
+    rate, c8, c9 = cfg[C_SWITCH_RATE], cfg[C_C8], cfg[C_C9]
     catch_r, nm_r, nm_cos, orig_r = cfg[C_CATCH_R], cfg[C_NM_R], cfg[C_NM_COS], cfg[C_ORIG_R]
     cone = int(cfg[C_RULE]) == NEAR_MISS_CONE
     fwd_on = cfg[C_FORWARD]
@@ -550,7 +482,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
                 _sample(S, L, U, i, t, xi, noise, law, pursuit, tau)
             if jinking and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, rate, c8, c9)
-        _force_stage(fp, pp, S, fwd_on, jinking, c6, c7)
+        _force_stage(fp, pp, S, fwd_on, coef, motion)
         _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:

@@ -62,9 +62,10 @@ def flap_lift_limit(p, q):
 def max_lift_fraction(p, q):
     """φ_ml, the span fraction that maximises gliding lift (Eq 19, MODEL §4.3)."""
     qsc = q * p[S_SW] * p[S_CLMAX]
-    if qsc <= p[S_L0]:
-        return 1.0
-    return math.sqrt(p[S_L0] / qsc)
+    # the root taken either way, and of abs() (the ratio is >= 0: the same value), so that
+    # LLVM emits the sqrt instruction, not libm's (errno), which stops the lanes' vectoriser
+    phi = math.sqrt(abs(p[S_L0] / qsc))
+    return 1.0 if qsc <= p[S_L0] else phi
 
 
 @njit(**PHYS)
