@@ -21,11 +21,15 @@ JIT = dict(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 INLINE = dict(inline="always")
 
 
+#: Modules whose functions the physics functions are inlined into (a probe may add its own).
+LANE_MODULES = {"stoop.lanes"}
+
+
 def _into_lanes(expr, caller, callee) -> bool:
     """numba's inline cost model: inline a physics function at IR level only into a
-    function of stoop.lanes (the lanes kernel's loops over lanes must be call-free to
+    function of LANE_MODULES (the lanes kernel's loops over lanes must be call-free to
     vectorise); everywhere else it stays a separately compiled call, as before."""
-    return caller.func_id.modname == "stoop.lanes"
+    return caller.func_id.modname in LANE_MODULES
 
 
 #: For the physics functions (stoop/physics/): one source, two drivers. The scalar kernel

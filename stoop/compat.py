@@ -25,8 +25,9 @@ EQUIVALENT: dict[str, str] = {
     "dc440dfd31aeee01": "97e208d86a2b0499",
     # issue #13: the physics functions take their atan2 / cbrt / sincos as arguments (libm
     # in the scalar kernel, stoop.lanemath in the lanes kernel), aero.max_lift_fraction
-    # takes its root unconditionally; the same libm calls, the same arithmetic
-    "97e208d86a2b0499": "95644b7a10b5e235",
+    # takes its root unconditionally, run_batch's rows assembled in one place (with
+    # stoop.lanes); the same libm calls, the same arithmetic
+    "97e208d86a2b0499": "0bb3f8cd2d570ecd",
 }
 
 

@@ -454,6 +454,35 @@ def _strategy_matrix(strategies: np.ndarray) -> np.ndarray:
     return m
 
 
+def prepare_batch(model: Model, strategies: np.ndarray, seed: int):
+    """The batch kernels' inputs and outputs (stoop.kernel, stoop.lanes): species tuples,
+    configuration and strategy matrix; float outputs (NaN), outcomes, step counts."""
+    if not (0 <= int(seed) < 2**63):
+        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
+    fp, pp, cfg = pack_model(model)
+    fp, pp = species_tuple(fp), species_tuple(pp)
+    strat = _strategy_matrix(strategies)
+    n = strat.shape[0]
+    out = (np.full((n, N_OUT), np.nan), np.empty(n, np.int8), np.empty(n, np.int64))
+    return fp, pp, cfg, strat, out
+
+
+def result_rows(strategies: np.ndarray, out_f, out_o, out_n) -> np.ndarray:
+    """One RESULT_DTYPE row per strategy from a batch kernel's outputs."""
+    res = np.empty(len(strategies), RESULT_DTYPE)
+    for name in ("index", "N", "altitude", "distance", "azimuth"):
+        res[name] = strategies[name]
+    res["outcome"] = out_o
+    res["t_end"] = out_f[:, O_T_END]
+    res["min_distance"] = out_f[:, O_MIN_D]
+    res["t_min_distance"] = out_f[:, O_T_MIN]
+    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
+    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
+    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
+    res["n_steps"] = out_n
+    return res
+
+
 def run_batch(
     model: Model,
     strategies: np.ndarray,
@@ -481,15 +510,8 @@ def run_batch(
     Row i depends only on (model, strategy i, seed): bit-identical for any thread
     count and any split of the batch (MODEL §9).
     """
-    if not (0 <= int(seed) < 2**63):
-        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
-    fp, pp, cfg = pack_model(model)
-    fp, pp = species_tuple(fp), species_tuple(pp)
-    strat = _strategy_matrix(strategies)
+    fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
-    out_f = np.full((n, N_OUT), np.nan)
-    out_o = np.empty(n, np.int8)
-    out_n = np.empty(n, np.int64)
     delay_rows = max(1, int(cfg[C_DELAY_STEPS]))
     if parallel and n > 1:
         old = numba.get_num_threads()
@@ -506,17 +528,7 @@ def run_batch(
             numba.set_num_threads(old)
     else:
         _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows)
-    res = np.empty(n, RESULT_DTYPE)
-    for name in ("index", "N", "altitude", "distance", "azimuth"):
-        res[name] = strategies[name]
-    res["outcome"] = out_o
-    res["t_end"] = out_f[:, O_T_END]
-    res["min_distance"] = out_f[:, O_MIN_D]
-    res["t_min_distance"] = out_f[:, O_T_MIN]
-    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
-    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
-    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
-    res["n_steps"] = out_n
+    res = result_rows(strategies, out_f, out_o, out_n)
     return res
 
 

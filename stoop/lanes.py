@@ -73,7 +73,6 @@ from stoop.kernel import (
     C_VP0,
     C_XI,
     C_XI_TIME,
-    N_OUT,
     O_MIN_D,
     O_T_END,
     O_T_MIN,
@@ -81,9 +80,8 @@ from stoop.kernel import (
     O_VF_MAX,
     O_VF_MIN,
     O_VP_MIN,
-    _strategy_matrix,
-    pack_model,
-    species_tuple,
+    prepare_batch,
+    result_rows,
 )  # fmt: skip
 from stoop.model import Model
 from stoop.physics import guidance, libm, prey, vec, vision
@@ -91,7 +89,6 @@ from stoop.physics.encounter import falcon_start, prey_start
 from stoop.physics.flight import bird_step, carry_frame, start_acceleration
 from stoop.physics.vec import cross, dot, norm, scale, unit
 from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
-from stoop.schema import RESULT_DTYPE
 from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
@@ -522,15 +519,8 @@ def run_batch(
     lanes; `parallel=False` is one share. A row does not depend on the number of shares.
     """
     check_model(model)
-    if not (0 <= int(seed) < 2**63):
-        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
-    fp, pp, cfg = pack_model(model)
-    fp, pp = species_tuple(fp), species_tuple(pp)
-    strat = _strategy_matrix(strategies)
+    fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
-    out_f = np.full((n, N_OUT), np.nan)
-    out_o = np.empty(n, np.int8)
-    out_n = np.empty(n, np.int64)
     old = numba.get_num_threads()
     old_chunk = numba.get_parallel_chunksize()
     if threads is not None:
@@ -544,18 +534,7 @@ def run_batch(
     finally:
         numba.set_parallel_chunksize(old_chunk)
         numba.set_num_threads(old)
-    res = np.empty(n, RESULT_DTYPE)
-    for name in ("index", "N", "altitude", "distance", "azimuth"):
-        res[name] = strategies[name]
-    res["outcome"] = out_o
-    res["t_end"] = out_f[:, O_T_END]
-    res["min_distance"] = out_f[:, O_MIN_D]
-    res["t_min_distance"] = out_f[:, O_T_MIN]
-    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
-    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
-    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
-    res["n_steps"] = out_n
-    return res
+    return result_rows(strategies, out_f, out_o, out_n)
 
 
 __all__ = ["W", "check_model", "run_batch"]
