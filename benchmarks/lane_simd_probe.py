@@ -9,7 +9,7 @@ of the repeats:
    controller (Eq 19-29), the maximum roll acceleration (Sec I), the roll error (Eq 30),
    over n independent inputs. ``scalar`` is the project's physics functions one input
    after the other; ``lanes_libm`` the same functions over SoA arrays, inlined into the
-   loop (this module is one of stoop._jit.LANE_MODULES), with the libm calls kept;
+   loop (stoop._jit.LANE_CALLERS), with the libm calls kept;
    ``lanes_poly`` with stoop.lanemath's atan2 and cbrt, which leaves nothing in the loop
    that LLVM cannot vectorise. Throughput: no input depends on an
    output.
@@ -52,8 +52,11 @@ from stoop import _jit, lanemath
 from stoop._jit import JIT, njit
 
 # the physics functions inline into this module's lane loops as into stoop.lanes' (before
-# anything below is compiled)
-_jit.LANE_MODULES.add(__name__)
+# they are compiled); its scalar baselines call them, as stoop.kernel does
+_jit.LANE_CALLERS.update(
+    f"{__name__}.{f}"
+    for f in ("_make_chunk_lanes.<locals>.chunk_lanes", "bird_lanes", "step_lanes")
+)
 
 from stoop import lanes  # noqa: E402
 from stoop.codes import MOTION_JINKING  # noqa: E402
@@ -110,8 +113,8 @@ def _make_chunk_lanes(poly: bool):
 
     @njit(**NOCACHE)
     def chunk_lanes(p, v, ls, ez, u, ex, out):
-        """The same physics functions over SoA arrays, inlined (this module is one of
-        stoop._jit.LANE_MODULES), with libm's or stoop.lanemath's cbrt and atan2."""
+        """The same physics functions over SoA arrays, inlined (stoop._jit.LANE_CALLERS),
+        with libm's or stoop.lanemath's cbrt and atan2."""
         p = _constant_friction(p)
         for i in range(v.shape[0]):
             lift, fwd, mode, lmax, span = aero.lift_controller_code(p, v[i], ls[i], cbrt)
@@ -199,9 +202,6 @@ def step_lanes(fp, pp, coef, S0, steps):
     return S
 
 
-LIBM = (libm.atan2, libm.cbrt, libm.sincos)
-
-
 @njit(**JIT)
 def step_scalar(fp, pp, coef, S0, hs, steps):
     """The same steps through the physics functions, one lane after the other."""
@@ -231,7 +231,8 @@ def step_scalar(fp, pp, coef, S0, hs, steps):
             exf = vec.scale(vfh, 1.0 / speed_f)
             ezf = flight.carry_frame(ezf, exf)
             vf, af, ezf, wf, _a, _l, _m, _c, st = flight.bird_step(
-                fp, acmd_f, vfh, speed_f, exf, ezf, wf, 0, 1.0, hs, 0.0, 0.0, st, *LIBM
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, 0, 1.0, hs, 0.0, 0.0, st,
+                libm.atan2, libm.cbrt, libm.sincos,
             )
             speed_p = vec.norm(vph)
             exp_ = vec.scale(vph, 1.0 / speed_p)
@@ -241,7 +242,8 @@ def step_scalar(fp, pp, coef, S0, hs, steps):
                 qj, 1.0, qj, prey.smooth_turn,
             )  # fmt: skip
             vp, ap, ezp, wp, _a, _l, _m, _c, st = flight.bird_step(
-                pp, acmd_p, vph, speed_p, exp_, ezp, wp, 0, 1.0, hs, 0.0, 0.0, st, *LIBM
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, 0, 1.0, hs, 0.0, 0.0, st,
+                libm.atan2, libm.cbrt, libm.sincos,
             )
         for k in range(3):
             S[F0 + B_X + k, j], S[F0 + B_V + k, j], S[F0 + R_EZ + k, j] = xf[k], vf[k], ezf[k]

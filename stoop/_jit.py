@@ -21,15 +21,17 @@ JIT = dict(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 INLINE = dict(inline="always")
 
 
-#: Modules whose functions the physics functions are inlined into (a probe may add its own).
-LANE_MODULES = {"stoop.lanes"}
+#: What the physics functions are inlined into: every function of a module named here, or
+#: one function named "module.qualname" (a probe adds its lane loops).
+LANE_CALLERS = {"stoop.lanes"}
 
 
 def _into_lanes(expr, caller, callee) -> bool:
     """numba's inline cost model: inline a physics function at IR level only into a
-    function of LANE_MODULES (the lanes kernel's loops over lanes must be call-free to
+    function of LANE_CALLERS (the lanes kernel's loops over lanes must be call-free to
     vectorise); everywhere else it stays a separately compiled call, as before."""
-    return caller.func_id.modname in LANE_MODULES
+    fid = caller.func_id
+    return fid.modname in LANE_CALLERS or f"{fid.modname}.{fid.func_qualname}" in LANE_CALLERS
 
 
 #: For the physics functions (stoop/physics/): one source, two drivers. The scalar kernel

@@ -27,7 +27,7 @@ EQUIVALENT: dict[str, str] = {
     # in the scalar kernel, stoop.lanemath in the lanes kernel), aero.max_lift_fraction
     # takes its root unconditionally, run_batch's rows assembled in one place (with
     # stoop.lanes); the same libm calls, the same arithmetic
-    "97e208d86a2b0499": "0bb3f8cd2d570ecd",
+    "97e208d86a2b0499": "e637f559369a5e3d",
 }
 
 
