@@ -6,8 +6,8 @@ and the parallel driver; ns/step = wall time / total steps. Compile time is meas
 in a subprocess with an empty numba cache, warm start (import + first call from the
 cache) in a second subprocess. Where a C compiler is present, the hand-written C
 baseline (benchmarks/baseline_c) runs the same strategies in the same job, and the
-ratio numba / C is reported. For the prey the lanes kernel supports (straight, jinking;
-issue #13, stoop.lanes) it runs too, alternating with the scalar kernel's serial runs in
+ratio numba / C is reported. For every prey motion the lanes kernel (issue #13,
+stoop.lanes) runs too, alternating with the scalar kernel's serial runs in
 the same process (`--no-lanes` to skip): lanes ns per engagement-step and scalar / lanes.
 
 Usage: python benchmarks/bench_kernel.py [--n 200] [--repeat 3]
@@ -121,7 +121,7 @@ def main() -> None:
     for motion in ("straight", "smooth", "jinking"):
         model = Model(prey_motion=PreyMotion(motion=motion))
         run_batch(model, strategies[:2], seed, parallel=False)  # warm
-        with_lanes = not args.no_lanes and motion in ("straight", "jinking")
+        with_lanes = not args.no_lanes
         if with_lanes:
             lanes.run_batch(model, strategies[:2], seed, parallel=False)
         serial, parallel, lane_serial = [], [], []

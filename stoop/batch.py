@@ -18,7 +18,7 @@ def check_lanes_model(model: Model) -> None:
     """Raise ConfigError for what the lanes kernel does not compute (stoop.lanes docstring).
 
     Here, not in stoop.lanes, so that a scenario can be checked without compiling it."""
-    g, f, pm = model.guidance, model.flight, model.prey_motion
+    g, f = model.guidance, model.flight
     refuse = (
         ("guidance.delay", g.delay, g.delay != "sample_hold", "sample_hold"),
         ("guidance.tau", g.tau, not g.tau > 0.0, "> 0"),
@@ -26,8 +26,6 @@ def check_lanes_model(model: Model) -> None:
         ("flight.mode_rule", f.mode_rule, f.mode_rule != "code", "code"),
         ("dynamics", model.dynamics, model.dynamics != "full", "full"),
         ("target", model.target, model.target != "prey", "prey"),
-        ("prey.motion", pm.motion, pm.motion not in ("straight", "jinking"),
-         "straight or jinking (smooth needs a vector sin and pow)"),
     )  # fmt: skip
     for key, value, bad, allowed in refuse:
         if bad:

@@ -19,7 +19,8 @@ splits (tests/test_lanes.py). Against the scalar kernel (stoop.kernel) rows agre
 rounding (lanemath's ≤ 2 ulp, fused multiply-adds in other places), not bit for bit.
 
 Scope (`check_model`): the baseline readings with sample-and-hold vision, code mode rule,
-χ = 0, full dynamics, prey target, straight or jinking prey, fixed or range-adaptive
+χ = 0, full dynamics, prey target, straight, smooth or jinking prey (the smooth turn's
+sin and pow by libm, per lane in a scalar pass), fixed or range-adaptive
 step, constant friction coefficients. Anything else raises ConfigError; `trace` stays scalar.
 """
 
@@ -41,6 +42,7 @@ from stoop.codes import (
     FRICTION_CONSTANT,
     MODE_RULE_CODE,
     MOTION_JINKING,
+    MOTION_SMOOTH,
     MOTION_STRAIGHT,
     NEAR_MISS,
     NEAR_MISS_CONE,
@@ -87,6 +89,7 @@ from stoop.model import Model
 from stoop.physics import guidance, libm, prey, vec, vision
 from stoop.physics.encounter import falcon_start, prey_start
 from stoop.physics.flight import bird_step, carry_frame, start_acceleration
+from stoop.physics.prey import K_C1, K_C2, K_C3
 from stoop.physics.vec import cross, dot, norm, scale, unit
 from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
 from stoop.species import S_FRICTION
@@ -109,13 +112,15 @@ _g = 2 * NB_ROWS
 # (distance, time, both speeds), max speed², steps, this step's distance and fraction,
 # caught, armed, outcome (-1 running), t_end, N; the step (range-adaptive, MODEL §2):
 # its length h, t_base and n_base (time is t_base + (n - n_base) h), far, when it went
-# fine, and the time t at the end of this step
+# fine, and the time t at the end of this step; smooth prey: its side s and this step's
+# turn factor (prey.smooth_turn, by libm in a scalar pass)
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
-    G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T,
-) = range(_g + 9, _g + 28)  # fmt: skip
-NS = _g + 28
+    G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
+    G_TURN,
+) = range(_g + 9, _g + 30)  # fmt: skip
+NS = _g + 30
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
 # next jinking switch; uint64 rows: vision and prey-forcing streams.
 L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
@@ -203,9 +208,11 @@ def _drift_stage(S, catch_r):
 def _prey_command(S, i, pp, coef, motion):
     """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7)."""
     ex, ez = _get3(S, P0 + R_EX, i), _get3(S, P0 + R_EZ, i)
+    # smooth: the turn factor computed before, in place of t (prey.given_turn)
     a = prey.prey_command(
-        pp, coef, motion, MODE_RULE_CODE, 0.0, S[P0 + B_X + 2, i], ex, cross(ez, ex),
-        S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), 0.0, _get3(S, G_Q, i), prey.given_turn,
+        pp, coef, motion, MODE_RULE_CODE, S[G_TURN, i], S[P0 + B_X + 2, i], ex, cross(ez, ex),
+        S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
+        prey.given_turn,
     )  # fmt: skip
     _put3(S, P0 + R_ACMD, i, a)
 
@@ -235,6 +242,9 @@ def _force_stage(fp, pp, S, fwd_on, coef, motion):
     if motion == MOTION_JINKING:
         for i in range(W):
             _prey_command(S, i, pp, coef, MOTION_JINKING)
+    elif motion == MOTION_SMOOTH:
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_SMOOTH)
     else:
         for i in range(W):
             _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
@@ -409,6 +419,8 @@ def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
     S[G_NBASE, i] = 0.0
     S[G_FAR, i] = 1.0 if adaptive else 0.0
     S[G_TSWITCH, i] = math.nan
+    S[G_SIDE, i] = side
+    S[G_TURN, i] = 0.0
     L[L_TPREV, i] = 0.0
     L[L_NEXT, i] = tau
     L[L_TSW, i] = t_switch
@@ -454,6 +466,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     pursuit = cfg[C_PURSUIT]
     motion = int(cfg[C_MOTION])
     jinking = motion == MOTION_JINKING
+    smooth = motion == MOTION_SMOOTH
     coef = _coefficients(cfg)
     rate, c8, c9 = cfg[C_SWITCH_RATE], cfg[C_C8], cfg[C_C9]
     catch_r, nm_r, nm_cos, orig_r = cfg[C_CATCH_R], cfg[C_NM_R], cfg[C_NM_COS], cfg[C_ORIG_R]
@@ -479,6 +492,8 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
                 _sample(S, L, U, i, t, xi, noise, law, pursuit, tau)
             if jinking and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, rate, c8, c9)
+            if smooth:  # sin and pow by libm: scalar, once per lane and step
+                S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])
         _force_stage(fp, pp, S, fwd_on, coef, motion)
         _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt)
         for i in range(W):  # finished lanes: write the row, refill at once

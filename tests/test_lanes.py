@@ -39,7 +39,7 @@ def _model(motion: str, t_max: float = 2.0) -> Model:
     return with_tmax(Model(prey_motion=PreyMotion(motion=motion)), t_max)
 
 
-@pytest.mark.parametrize("motion", ["straight", "jinking"])
+@pytest.mark.parametrize("motion", ["straight", "smooth", "jinking"])
 def test_row_independent_of_lane_neighbours_order_threads(motion: str) -> None:
     m = _model(motion)
     s = draw_strategies(equivalence.RANGES, 11, 0, 3 * lanes.W + 3)
@@ -95,8 +95,8 @@ def _pair(name: str, t_max: float) -> tuple[np.ndarray, np.ndarray, Model, np.nd
 
 def test_supported_cases_cover_both_prey_and_the_readings() -> None:
     names = set(_supported())
-    assert {"straight", "jinking", "jinking_c5_1", "noise_per_sample", "noise_direction_only",
-            "noise_own_velocity", "termination_original"} <= names  # fmt: skip
+    assert {"straight", "smooth", "jinking", "jinking_c5_1", "noise_per_sample",
+            "noise_direction_only", "noise_own_velocity", "termination_original"} <= names
 
 
 def _own_rounding(model: Model, s: np.ndarray, scalar: np.ndarray) -> np.ndarray:
@@ -179,7 +179,7 @@ def compare(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     }  # fmt: skip
 
 
-@pytest.mark.parametrize("motion", ["straight", "jinking"])
+@pytest.mark.parametrize("motion", ["straight", "smooth", "jinking"])
 def test_whole_engagements_statistically_equal(motion: str) -> None:
     m = _model(motion, 4.0)
     s = draw_strategies(Ranges(), 2018, 0, 300)
@@ -193,7 +193,6 @@ def test_whole_engagements_statistically_equal(motion: str) -> None:
 @pytest.mark.parametrize(
     "model, key",
     [
-        (Model(prey_motion=PreyMotion(motion="smooth")), "prey.motion"),
         (Model(guidance=Guidance(delay="continuous")), "guidance.delay"),
         (Model(guidance=Guidance(chi=0.01)), "guidance.chi"),
         (Model(flight=Flight(mode_rule="paper_text")), "flight.mode_rule"),
@@ -228,9 +227,9 @@ def test_config_key_only_changes_the_hash_when_set() -> None:
     with pytest.raises(ConfigError, match="run.kernel = 'simd'"):
         scenario_from_dict({**base, "run": {"kernel": "simd"}})
     # what the lanes kernel does not compute is refused with the scenario, before any run
-    with pytest.raises(ConfigError, match=r"prey\.motion = 'smooth'"):
-        scenario_from_dict({**base, "run": {"kernel": "lanes"}, "prey": {"motion": "smooth"}})
-    assert scenario_from_dict({**base, "prey": {"motion": "smooth"}}).kernel == "scalar"
+    with pytest.raises(ConfigError, match=r"guidance\.chi = 0\.01"):
+        scenario_from_dict({**base, "run": {"kernel": "lanes"}, "guidance": {"chi": 0.01}})
+    assert scenario_from_dict({**base, "guidance": {"chi": 0.01}}).kernel == "scalar"
 
 
 def test_kernel_hash_per_kernel() -> None:
