@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=10_000, help="strategies per prey")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--t-max", type=float, default=None, help="s; default the model's 40 s")
-    ap.add_argument("--prey", nargs="*", default=["straight", "jinking"])  # lanes: no smooth
+    ap.add_argument("--prey", nargs="*", default=["straight", "smooth", "jinking"])
     args = ap.parse_args()
     seed = 2018
     s = draw_strategies(Ranges(), seed, 0, args.n)
