@@ -21,6 +21,24 @@ JIT = dict(cache=True, fastmath=FASTMATH, error_model="numpy", nogil=True)
 INLINE = dict(inline="always")
 
 
+#: What the physics functions are inlined into: every function of a module named here, or
+#: one function named "module.qualname" (a probe adds its lane loops).
+LANE_CALLERS = {"stoop.lanes"}
+
+
+def _into_lanes(expr, caller, callee) -> bool:
+    """numba's inline cost model: inline a physics function at IR level only into a
+    function of LANE_CALLERS (the lanes kernel's loops over lanes must be call-free to
+    vectorise); everywhere else it stays a separately compiled call, as before."""
+    fid = caller.func_id
+    return fid.modname in LANE_CALLERS or f"{fid.modname}.{fid.func_qualname}" in LANE_CALLERS
+
+
+#: For the physics functions (stoop/physics/): one source, two drivers. The scalar kernel
+#: calls them as before (same bits); the lanes kernel inlines them into its lane loops.
+PHYS = dict(inline=_into_lanes)
+
+
 def njit(fn=None, **kw):
     """`numba.njit` with the project's options (overridable per function)."""
     opts = dict(JIT, **kw)

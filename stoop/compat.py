@@ -23,6 +23,11 @@ EQUIVALENT: dict[str, str] = {
     # issue #13: the species parameters reach the kernel as tuples, not arrays (no NRT
     # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
     "dc440dfd31aeee01": "97e208d86a2b0499",
+    # issue #13: the physics functions take their atan2 / cbrt / sincos as arguments (libm
+    # in the scalar kernel, stoop.lanemath in the lanes kernel), aero.max_lift_fraction
+    # takes its root unconditionally, run_batch's rows assembled in one place (with
+    # stoop.lanes); the same libm calls, the same arithmetic
+    "97e208d86a2b0499": "e637f559369a5e3d",
 }
 
 

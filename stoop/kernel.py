@@ -41,7 +41,7 @@ from stoop.codes import (
     TIMEOUT,
 )  # fmt: skip
 from stoop.model import Model
-from stoop.physics import guidance, prey, vec, vision
+from stoop.physics import guidance, libm, prey, vec, vision
 from stoop.physics.encounter import closest_approach, falcon_start, near_miss, prey_start
 from stoop.physics.flight import bird_step, carry_frame, start_acceleration
 from stoop.physics.vec import axpy, cross, dot, norm, reject, scale, unit
@@ -246,14 +246,18 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
         cl_prev = 0.0
     else:
         # Δc_l of step 1 starts from the c_l of this force
-        af, lf, mf, cl_prev = start_acceleration(fp, acmd_f, v_f0, exf, ezf, mode_rule, fwd)
+        af, lf, mf, cl_prev = start_acceleration(
+            fp, acmd_f, v_f0, exf, ezf, mode_rule, fwd, libm.cbrt
+        )
     acmd_p = (0.0, 0.0, 0.0)
     if target == TARGET_PREY:
         acmd_p = prey.prey_command(
             pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading,
-            side, q_jink,
+            side, q_jink, prey.smooth_turn,
         )  # fmt: skip
-        ap, lp, mp, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd)
+        ap, lp, mp, _ = start_acceleration(
+            pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd, libm.cbrt
+        )
     else:
         lp, mp = 0.0, 0
         ap = (0.0, 0.0, 0.0)
@@ -348,8 +352,9 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
             vf = scale(vf, v_f0 / norm(vf))
         else:
             vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = bird_step(
-                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, hs, chi, cl_prev, st_ctl
-            )
+                fp, acmd_f, vfh, speed_f, exf, ezf, wf, mode_rule, fwd, hs, chi, cl_prev, st_ctl,
+                libm.atan2, libm.cbrt, libm.sincos,
+            )  # fmt: skip
 
         # prey forcing, forces, roll, kick (MODEL §7)
         if target == TARGET_PREY:
@@ -362,11 +367,12 @@ def _engage(fp, pp, cfg, n_gain, h, dist, psi, seed, index, out, rec, rec_every,
                 )
             acmd_p = prey.prey_command(
                 pp, coef, motion, mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed_p, heading,
-                side, q_jink,
+                side, q_jink, prey.smooth_turn,
             )  # fmt: skip
             vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
-                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, hs, 0.0, 0.0, st_ctl
-            )
+                pp, acmd_p, vph, speed_p, exp_, ezp, wp, mode_rule, fwd, hs, 0.0, 0.0, st_ctl,
+                libm.atan2, libm.cbrt, libm.sincos,
+            )  # fmt: skip
         else:
             vp = tv
 
@@ -448,6 +454,35 @@ def _strategy_matrix(strategies: np.ndarray) -> np.ndarray:
     return m
 
 
+def prepare_batch(model: Model, strategies: np.ndarray, seed: int):
+    """The batch kernels' inputs and outputs (stoop.kernel, stoop.lanes): species tuples,
+    configuration and strategy matrix; float outputs (NaN), outcomes, step counts."""
+    if not (0 <= int(seed) < 2**63):
+        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
+    fp, pp, cfg = pack_model(model)
+    fp, pp = species_tuple(fp), species_tuple(pp)
+    strat = _strategy_matrix(strategies)
+    n = strat.shape[0]
+    out = (np.full((n, N_OUT), np.nan), np.empty(n, np.int8), np.empty(n, np.int64))
+    return fp, pp, cfg, strat, out
+
+
+def result_rows(strategies: np.ndarray, out_f, out_o, out_n) -> np.ndarray:
+    """One RESULT_DTYPE row per strategy from a batch kernel's outputs."""
+    res = np.empty(len(strategies), RESULT_DTYPE)
+    for name in ("index", "N", "altitude", "distance", "azimuth"):
+        res[name] = strategies[name]
+    res["outcome"] = out_o
+    res["t_end"] = out_f[:, O_T_END]
+    res["min_distance"] = out_f[:, O_MIN_D]
+    res["t_min_distance"] = out_f[:, O_T_MIN]
+    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
+    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
+    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
+    res["n_steps"] = out_n
+    return res
+
+
 def run_batch(
     model: Model,
     strategies: np.ndarray,
@@ -475,15 +510,8 @@ def run_batch(
     Row i depends only on (model, strategy i, seed): bit-identical for any thread
     count and any split of the batch (MODEL §9).
     """
-    if not (0 <= int(seed) < 2**63):
-        raise ValueError(f"seed = {seed}: must be in [0, 2**63)")
-    fp, pp, cfg = pack_model(model)
-    fp, pp = species_tuple(fp), species_tuple(pp)
-    strat = _strategy_matrix(strategies)
+    fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
-    out_f = np.full((n, N_OUT), np.nan)
-    out_o = np.empty(n, np.int8)
-    out_n = np.empty(n, np.int64)
     delay_rows = max(1, int(cfg[C_DELAY_STEPS]))
     if parallel and n > 1:
         old = numba.get_num_threads()
@@ -500,17 +528,7 @@ def run_batch(
             numba.set_num_threads(old)
     else:
         _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows)
-    res = np.empty(n, RESULT_DTYPE)
-    for name in ("index", "N", "altitude", "distance", "azimuth"):
-        res[name] = strategies[name]
-    res["outcome"] = out_o
-    res["t_end"] = out_f[:, O_T_END]
-    res["min_distance"] = out_f[:, O_MIN_D]
-    res["t_min_distance"] = out_f[:, O_T_MIN]
-    res["falcon_speed_at_min"] = out_f[:, O_VF_MIN]
-    res["prey_speed_at_min"] = out_f[:, O_VP_MIN]
-    res["falcon_max_speed"] = out_f[:, O_VF_MAX]
-    res["n_steps"] = out_n
+    res = result_rows(strategies, out_f, out_o, out_n)
     return res
 
 
