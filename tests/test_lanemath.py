@@ -60,11 +60,27 @@ def test_atan2_special_cases_as_libm() -> None:
     assert got.tobytes() == want.tobytes()  # signs of zero and ±π included
 
 
+def _true_cbrt(x: np.ndarray) -> np.ndarray:
+    """x^(1/3) to better than 0.01 ulp of a double: the reference is not np.cbrt, which is
+    glibc's cbrt (up to 3.3 ulp off, measured on an AMD EPYC) where numpy has no SVML
+    (AVX-512) kernel. Long double cbrt where it has more bits, else Decimal (slow, so few)."""
+    if np.finfo(np.longdouble).nmant >= 63:
+        return np.cbrt(x.astype(np.longdouble))
+    import decimal
+
+    ctx = decimal.Context(prec=40)
+    third = ctx.divide(decimal.Decimal(1), decimal.Decimal(3))
+    return np.array([float(ctx.power(decimal.Decimal(float(v)), third)) for v in x])
+
+
 def test_cbrt_within_1_ulp_over_the_double_range() -> None:
-    x = np.exp(RNG.uniform(math.log(1e-300), math.log(1e300), 200_000))
+    n = 200_000 if np.finfo(np.longdouble).nmant >= 63 else 5000
+    x = np.exp(RNG.uniform(math.log(1e-300), math.log(1e300), n))
     got = np.empty_like(x)
     _cbrt_all(x, got)
-    assert _ulp_error(got, np.cbrt(x)).max() <= 1.0
+    want = _true_cbrt(x)
+    err = np.abs(got - want) / np.spacing(np.abs(want.astype(np.float64)))
+    assert float(err.max()) <= 1.0
     k = np.arange(1.0, 2000.0)  # exact cubes
     got = np.empty_like(k)
     _cbrt_all(k**3, got)
