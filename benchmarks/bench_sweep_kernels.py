@@ -52,6 +52,12 @@ print(t1 - t0, t2 - t1, t2 - t0)
 """
 
 
+def _kernel_hash(kernel: str) -> str:
+    from stoop._cache import kernel_hash
+
+    return kernel_hash(kernel)
+
+
 def cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -121,6 +127,7 @@ def main() -> None:
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "python": platform.python_version(), "loadavg_start": os.getloadavg()},
         "command": f"stoop sweep --prey jinking --n {a.n} --kernel K --threads {a.threads}",
+        "kernel_hash": {k: _kernel_hash(k) for k in KERNELS},
         "start": {},
         "sweep": {k: [] for k in KERNELS},
     }  # fmt: skip
