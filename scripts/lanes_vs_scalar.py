@@ -10,6 +10,7 @@ the chaos of a pursuit amplifies over seconds), and the wall times. Writes
 benchmarks/results/lanes_vs_scalar.json.
 
 Usage: python scripts/lanes_vs_scalar.py [--n 10000] [--threads 2] [--t-max 40]
+       [--prey smooth ...] [--keep]
 """
 
 from __future__ import annotations
@@ -43,12 +44,21 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--t-max", type=float, default=None, help="s; default the model's 40 s")
     ap.add_argument("--prey", nargs="*", default=["straight", "smooth", "jinking"])
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the other prey's rows already in the results file")  # fmt: skip
     args = ap.parse_args()
     seed = 2018
     s = draw_strategies(Ranges(), seed, 0, args.n)
     doc = {"n_per_prey": args.n, "seed": seed, "threads": args.threads,
            "kernel_hash": {"scalar": kernel_hash(), "lanes": kernel_hash("lanes")},
            "test_level": 0.01, "per_prey": {}}  # fmt: skip
+    if args.keep and OUT.exists():
+        old = json.loads(OUT.read_text())
+        for motion, row in old.get("per_prey", {}).items():
+            if motion not in args.prey:  # each row names the kernels it was measured with
+                row.setdefault("kernel_hash", old["kernel_hash"])
+                row.setdefault("n", old["n_per_prey"])
+                doc["per_prey"][motion] = row
     for motion in args.prey:
         m = Model(prey_motion=PreyMotion(motion=motion))
         if args.t_max is not None:
@@ -76,6 +86,8 @@ def main() -> None:
         row["rows_bit_identical"] = float(np.mean(bits))
         row["wall_s"] = wall
         row["steps"] = {"scalar": int(b["n_steps"].sum()), "lanes": int(a["n_steps"].sum())}
+        row["kernel_hash"] = doc["kernel_hash"]
+        row["n"] = args.n
         row["passes_99"] = all(row[k] > 0.01 for k in ("catch_p", "outcomes_p",
                                                        "intercept_speed_p"))  # fmt: skip
         doc["per_prey"][motion] = row

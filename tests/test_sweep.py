@@ -155,12 +155,14 @@ t_max = 2.0
         (["--threads", "0"], r"--threads = 0: an integer >= 1"),
         (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'"),
         (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'"),
-        (["--kernel", "lanes", "--prey", "smooth"],
-         r"prey.motion = 'smooth': the lanes kernel supports only straight or jinking"),
+        # what the lanes kernel does not compute (stoop.batch.check_lanes_model)
+        (["--kernel", "lanes", "--prey", "jinking"],
+         r"guidance.chi = 0.02: the lanes kernel supports only 0"),
     ],
 )
 def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
-    (tmp_path / "tiny.toml").write_text(TINY_TOML)
+    extra = "[guidance]\nchi = 0.02\n" if "lanes" in args else ""
+    (tmp_path / "tiny.toml").write_text(TINY_TOML + extra)
     r = cli("sweep", "tiny.toml", *args, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert __import__("re").search(message, " ".join((r.stderr + r.stdout).split())), r.stderr
