@@ -36,20 +36,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from bench_kernel import cpu_model  # noqa: E402  (this directory is sys.path[0])
+
 from stoop.config import baseline_path, load_scenario  # noqa: E402
 from stoop.kernel import kernel_hash, run_batch  # noqa: E402
 from stoop.sampling import draw_strategies  # noqa: E402
 from stoop.sweep import Sweep  # noqa: E402
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def rss_now() -> int:

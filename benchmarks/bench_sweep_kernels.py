@@ -35,6 +35,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_kernel import cpu_model  # this directory is sys.path[0]
+
+from stoop._cache import kernel_hash
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 KERNELS = ("scalar", "lanes")
@@ -50,22 +54,6 @@ run_batch(Model(integration=Integration(t_max=0.05)), s, 1, kernel={kernel!r})
 t2 = time.perf_counter()
 print(t1 - t0, t2 - t1, t2 - t0)
 """
-
-
-def _kernel_hash(kernel: str) -> str:
-    from stoop._cache import kernel_hash
-
-    return kernel_hash(kernel)
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def start_times(kernel: str, cache: str) -> dict:
@@ -127,7 +115,7 @@ def main() -> None:
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "python": platform.python_version(), "loadavg_start": os.getloadavg()},
         "command": f"stoop sweep --prey jinking --n {a.n} --kernel K --threads {a.threads}",
-        "kernel_hash": {k: _kernel_hash(k) for k in KERNELS},
+        "kernel_hash": {k: kernel_hash(k) for k in KERNELS},
         "start": {},
         "sweep": {k: [] for k in KERNELS},
     }  # fmt: skip

@@ -146,23 +146,22 @@ t_max = 2.0
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("args", "message", "toml"),
     [
-        (["--n", "0"], r"n = 0: an integer in \[1, "),
-        (["--chunk", "0"], r"chunk = 0: an integer in \[1, "),
-        (["--seed", "-3"], r"seed = -3: an integer in \[0, "),
-        (["--shard", "2/2"], r"--shard = '2/2': I/M with 0 <= I < M"),
-        (["--threads", "0"], r"--threads = 0: an integer >= 1"),
-        (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'"),
-        (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'"),
+        (["--n", "0"], r"n = 0: an integer in \[1, ", ""),
+        (["--chunk", "0"], r"chunk = 0: an integer in \[1, ", ""),
+        (["--seed", "-3"], r"seed = -3: an integer in \[0, ", ""),
+        (["--shard", "2/2"], r"--shard = '2/2': I/M with 0 <= I < M", ""),
+        (["--threads", "0"], r"--threads = 0: an integer >= 1", ""),
+        (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'", ""),
+        (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'", ""),
         # what the lanes kernel does not compute (stoop.batch.check_lanes_model)
         (["--kernel", "lanes", "--prey", "jinking"],
-         r"guidance.chi = 0.02: the lanes kernel supports only 0"),
+         r"guidance.chi = 0.02: the lanes kernel supports only 0", "[guidance]\nchi = 0.02\n"),
     ],
 )
-def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, args, message):
-    extra = "[guidance]\nchi = 0.02\n" if "lanes" in args else ""
-    (tmp_path / "tiny.toml").write_text(TINY_TOML + extra)
+def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, args, message, toml):
+    (tmp_path / "tiny.toml").write_text(TINY_TOML + toml)
     r = cli("sweep", "tiny.toml", *args, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert __import__("re").search(message, " ".join((r.stderr + r.stdout).split())), r.stderr
