@@ -2,7 +2,7 @@
 
 numba's cache=True misses edits to callees in other files (numba#1833), so the
 cache directory is named after a hash of every file that holds @njit code; an
-edit anywhere gives a fresh directory. The same hash goes into every output file.
+edit anywhere gives a fresh directory.
 """
 
 from __future__ import annotations
@@ -13,39 +13,34 @@ from functools import cache
 from pathlib import Path
 
 _ROOT = Path(__file__).parent
-#: Top-level files that numba compiles or freezes constants from (besides physics/).
-_JIT_FILES = ("_jit.py", "codes.py", "kernel.py", "rng.py", "species.py", "sampling.py")
-#: The batch kernels (`[run] kernel`) and the files only each adds to the scalar kernel's.
-KERNELS = ("scalar", "lanes")
-_KERNEL_FILES = {"scalar": (), "lanes": ("lanes.py", "lanemath.py")}
+#: Top-level files that numba compiles or freezes constants from (besides physics/, kernels/).
+_JIT_FILES = ("_jit.py", "codes.py", "rng.py", "species.py", "sampling.py")
 
 
 @cache
-def kernel_hash(kernel: str = "scalar") -> str:
-    """SHA-256 (first 16 hex digits) of the sources that numba compiles for `kernel`.
+def source_hash() -> str:
+    """SHA-256 (first 16 hex digits) of every source numba compiles: the cache key.
 
-    The scalar kernel's hash covers the files it always had, so it stays what it was;
-    the lanes kernel's covers those, its own file and its name.
+    It changes with any edit, a comment included, so it keys the compiled code only;
+    what a dataset records is the kernel's behaviour (stoop.identity).
     """
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel = {kernel!r}: must be one of {', '.join(KERNELS)}")
-    files = sorted((_ROOT / "physics").glob("*.py")) + [_ROOT / f for f in _JIT_FILES]
+    files = sorted((_ROOT / "physics").glob("*.py")) + sorted((_ROOT / "kernels").glob("*.py"))
+    files += [_ROOT / f for f in _JIT_FILES]
     h = hashlib.sha256()
     for f in files:
-        h.update(f.name.encode())
+        h.update(f.relative_to(_ROOT).as_posix().encode())
         h.update(f.read_bytes())
-    if kernel != "scalar":
-        h.update(f"kernel={kernel}".encode())
-        for name in _KERNEL_FILES[kernel]:
-            h.update(name.encode())
-            h.update((_ROOT / name).read_bytes())
     return h.hexdigest()[:16]
 
 
+def kernel_hash(kernel: str = "scalar") -> str:
+    """Transitional: the source hash (every kernel shares it)."""
+    return source_hash()
+
+
 def _cache_key() -> str:
-    """The numba cache directory's key: every jitted source (the lanes kernel's hash covers
-    the scalar kernel's files too), so that an edit to any of them gives a fresh cache."""
-    return kernel_hash("lanes")
+    """The numba cache directory's key: every jitted source."""
+    return source_hash()
 
 
 def configure_numba_cache() -> str:

@@ -23,7 +23,7 @@ INLINE = dict(inline="always")
 
 #: What the physics functions are inlined into: every function of a module named here, or
 #: one function named "module.qualname" (a probe adds its lane loops).
-LANE_CALLERS = {"stoop.lanes"}
+LANE_CALLERS = {"stoop.kernels.lanes"}
 
 
 def _into_lanes(expr, caller, callee) -> bool:

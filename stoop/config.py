@@ -42,6 +42,7 @@ from typing import Any
 
 from stoop.design import Design
 from stoop.errors import ConfigError
+from stoop.kernels.scope import KERNELS, check_lanes_model
 from stoop.model import (
     PREY_MOTIONS,
     Flight,
@@ -64,8 +65,6 @@ else:  # pragma: no cover - Python 3.10 needs the tomli backport
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 RUN_KEYS = ("name", "n", "seed", "chunk", "out", "kernel")
-#: `[run] kernel`: the batch kernel (stoop.kernel, stoop.lanes); "scalar" is the default.
-KERNELS = ("scalar", "lanes")
 SECTIONS = (
     "run", "sampling", "prey", "guidance", "flight", "integration", "termination", "start",
     "model", "atmosphere", "species",
@@ -124,8 +123,6 @@ class Scenario:
         if self.kernel not in KERNELS:
             raise ConfigError("run.kernel", self.kernel, f"one of {', '.join(KERNELS)}")
         if self.kernel == "lanes":  # refuse what it does not compute before any run starts
-            from stoop.batch import check_lanes_model
-
             check_lanes_model(self.model)
         self.design.check(self.ranges)
         _check_int("n", self.n, 1, MAX_N)

@@ -62,7 +62,7 @@ def strategies(k: int) -> np.ndarray:
 
 def compute() -> dict[str, np.ndarray]:
     """Results of every case (serial driver) and one trace per prey motion."""
-    from stoop.kernel import run_batch, trace
+    from stoop.kernel import run_batch, trace  # noqa: F401
 
     out: dict[str, np.ndarray] = {}
     for k, (name, model) in enumerate(cases().items()):

@@ -14,16 +14,16 @@ from typing import Annotated, Any
 
 import typer
 
-from stoop._cache import KERNELS
 from stoop.cli._app import console_err
 from stoop.codes import MOTION_CODES
+from stoop.kernels.scope import KERNELS
 
 #: Prey motion, one of stoop.codes.MOTION_CODES.
 Prey = Enum("Prey", {m: m for m in MOTION_CODES}, type=str)  # type: ignore[misc]
 #: A prey motion or all of them.
 PreyOrAll = Enum("PreyOrAll", {**{m: m for m in MOTION_CODES}, "all": "all"}, type=str)  # type: ignore[misc]
 
-#: The batch kernel, one of stoop._cache.KERNELS (`[run] kernel`).
+#: The batch kernel, one of stoop.kernels.scope.KERNELS (`[run] kernel`).
 Kernel = Enum("Kernel", {k: k for k in KERNELS}, type=str)  # type: ignore[misc]
 
 PreyOpt = Annotated[Prey, typer.Option(help="Prey motion.")]

@@ -107,7 +107,7 @@ def glide_span(p, v, q, lift, cbrt):
     if c_fric > 0.0:
         b = cbrt(8.0 * db * lift * lift / (math.pi * c_fric * p[S_SW] * rv2 * rv2))
     else:
-        b = b_max
+        b = b_max  # guard: c_fric > 0 (Table 4 constants are > 0, Blasius > 0 here)
     b = min(max(b, b_min), b_max, b_min + db * p[S_L0] / lift)
     area = p[S_SW] * (b - b_min) / db
     if area <= 0.0 or lift > q * area * p[S_CLMAX]:

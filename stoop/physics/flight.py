@@ -42,7 +42,7 @@ def carry_frame(ez, ex):
     w = reject(ez, ex)
     n = norm(w)
     if n < 1e-12:
-        return vec.any_perpendicular(ex)
+        return vec.any_perpendicular(ex)  # guard: e_z' along e_x' (a 90° turn in a step)
     return scale(w, 1.0 / n)
 
 

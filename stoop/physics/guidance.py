@@ -18,7 +18,7 @@ def tpn_command(n_gain, lam, r_d, v_d):
     """True PN: a* = N V_c λ × l̂, normal to the line of sight, l̂ = -r_d/|r_d|."""
     r = norm(r_d)
     if r == 0.0:
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0)  # guard: the falcon on the prey is a catch before this
     los = scale(r_d, -1.0 / r)
     v_c = -dot(r_d, v_d) / r  # closing speed
     return scale(cross(lam, los), n_gain * v_c)
@@ -30,7 +30,7 @@ def pursuit_command(gain, r_d, v):
     r = norm(r_d)
     s = norm(v)
     if r == 0.0 or s == 0.0:
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0)  # guard: on the prey (a catch first), or at rest (v > 0)
     los = scale(r_d, -1.0 / r)
     return scale(reject(los, scale(v, 1.0 / s)), gain * s)
 

@@ -42,7 +42,7 @@ def straight_command(heading, ex, a_max):
     w = axpy(-dot(heading, ex), ex, heading)
     if dot(heading, ex) < 0.0:
         nw = norm(w)
-        if nw > 1e-12:
+        if nw > 1e-12:  # guard: else the heading is exactly behind (w = 0)
             w = scale(w, 1.0 / nw)
     return scale(w, a_max)
 
@@ -53,7 +53,7 @@ def horizontal_normal(ex, ey):
     h = cross(ex, (0.0, 0.0, 1.0))
     nh = norm(h)
     if nh < 1e-12:
-        return ey
+        return ey  # guard: the prey flying exactly vertically
     return scale(h, 1.0 / nh)
 
 
@@ -114,7 +114,7 @@ def mix_direction(q, big_q, c8):
     m = axpy(c8, q, scale(big_q, 1.0 - c8))
     if norm(m) > 1e-12:
         return unit(m)
-    return q
+    return q  # guard: c8 q and (1 - c8) Q exactly opposite
 
 
 @njit

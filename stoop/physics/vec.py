@@ -62,12 +62,6 @@ def reject(a, n):
 
 
 @njit(**PHYS)
-def isfinite3(a):
-    """All three components finite."""
-    return math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2])
-
-
-@njit(**PHYS)
 def any_perpendicular(n):
     """A unit vector normal to the unit vector n."""
     if abs(n[0]) < 0.9:

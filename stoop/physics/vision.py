@@ -44,7 +44,7 @@ def line_of_sight_rate(r_d, v_d):
     """λ = r_d × v_d / |r_d|² (Eq 9)."""
     r2 = dot(r_d, r_d)
     if r2 == 0.0:
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0)  # guard: the falcon on the prey is a catch before this
     return scale(cross(r_d, v_d), 1.0 / r2)
 
 

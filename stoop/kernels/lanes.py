@@ -32,10 +32,9 @@ import numba
 import numpy as np
 from numba import prange
 from numba.cpython.unsafe.tuple import tuple_setitem
+from numba.extending import overload
 
-from stoop import lanemath
 from stoop._jit import JIT, njit
-from stoop.batch import check_lanes_model as check_model
 from stoop.codes import (
     CATCH,
     ERROR,
@@ -45,53 +44,18 @@ from stoop.codes import (
     MOTION_SMOOTH,
     MOTION_STRAIGHT,
     NEAR_MISS,
-    NEAR_MISS_CONE,
     TIMEOUT,
-)  # fmt: skip
-from stoop.kernel import (
-    C_C1,
-    C_C8,
-    C_C9,
-    C_CATCH_R,
-    C_DT,
-    C_DT_FAR,
-    C_FORWARD,
-    C_HE,
-    C_LAW,
-    C_MODE_RULE,
-    C_MOTION,
-    C_NM_COS,
-    C_NM_R,
-    C_NOISE,
-    C_NSTEPS,
-    C_ORIG_R,
-    C_PURSUIT,
-    C_RULE,
-    C_SWITCH_D,
-    C_SWITCH_RATE,
-    C_T_MAX,
-    C_TAU,
-    C_VF0,
-    C_VP0,
-    C_XI,
-    C_XI_TIME,
-    O_MIN_D,
-    O_T_END,
-    O_T_MIN,
-    O_T_SWITCH,
-    O_VF_MAX,
-    O_VF_MIN,
-    O_VP_MIN,
-    prepare_batch,
-    result_rows,
-)  # fmt: skip
+)
+from stoop.kernels import lanemath
+from stoop.kernels.contract import prepare_batch, result_rows, settings, write_outputs
+from stoop.kernels.scope import check_lanes_model as check_model
 from stoop.model import Model
-from stoop.physics import guidance, libm, prey, vec, vision
-from stoop.physics.encounter import falcon_start, prey_start
-from stoop.physics.flight import bird_step, carry_frame, start_acceleration
-from stoop.physics.prey import K_C1, K_C2, K_C3
-from stoop.physics.vec import cross, dot, norm, scale, unit
-from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
+from stoop.physics import engagement as stage
+from stoop.physics import prey, vision
+from stoop.physics.encounter import closest_approach
+from stoop.physics.flight import bird_step, carry_frame
+from stoop.physics.prey import K_C1, K_C2, K_C3, K_C8, K_C9
+from stoop.physics.vec import cross, dot, norm, scale, sub
 from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
@@ -156,46 +120,31 @@ def _carry_frame(S, b, i):
 
 @njit(**LANE)
 def _kick_drift(S, b, i):
-    """v½ = v + ½ a h, x += v½ h (Eq 2-3), h the lane's step."""
+    """v½ and x after the drift of bird b (Eq 2-3), h the lane's step."""
     hs = S[G_HS, i]
-    for k in range(3):
-        vh = 0.5 * hs * S[b + B_A + k, i] + S[b + B_V + k, i]
-        S[b + R_VH + k, i] = vh
-        S[b + B_X + k, i] = hs * vh + S[b + B_X + k, i]
+    vh = stage.half_kick(_get3(S, b + B_V, i), _get3(S, b + B_A, i), hs)
+    _put3(S, b + R_VH, i, vh)
+    _put3(S, b + B_X, i, stage.drift(_get3(S, b + B_X, i), vh, hs))
 
 
 @njit(**LANE)
 def _drift_stage(S, catch_r):
-    """Kick, drift, closest approach within the step (encounter.closest_approach), the
-    closest approach so far and its outputs, catch, both birds' frames."""
+    """Kick, drift, closest approach within the step and so far, catch, both frames."""
     for i in range(W):
-        r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
-        r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
-        r0z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
+        r0 = sub(_get3(S, F0 + B_X, i), _get3(S, P0 + B_X, i))
         _kick_drift(S, F0, i)
         _kick_drift(S, P0, i)
-        r1x = S[F0 + B_X, i] - S[P0 + B_X, i]
-        r1y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
-        r1z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
-        S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i] = r1x, r1y, r1z
-        dx, dy, dz = r1x - r0x, r1y - r0y, r1z - r0z
-        dd = dx * dx + dy * dy + dz * dz
-        sc = min(1.0, max(0.0, -(r0x * dx + r0y * dy + r0z * dz) / (1.0 if dd <= 0.0 else dd)))
-        sc = sc if dd > 0.0 else 0.0
-        cx, cy, cz = sc * dx + r0x, sc * dy + r0y, sc * dz + r0z
-        d_step = math.sqrt(cx * cx + cy * cy + cz * cz)
-        hs, t_base, k_n = S[G_HS, i], S[G_TBASE, i], S[G_N, i] - S[G_NBASE, i]
-        S[G_T, i] = t_base + (k_n + 1.0) * hs
-        t_at = t_base + (k_n + sc) * hs
-        closer = d_step < S[G_MIND, i]
-        fx, fy, fz = S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i]
-        px, py, pz = S[P0 + R_VH, i], S[P0 + R_VH + 1, i], S[P0 + R_VH + 2, i]
-        vfn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        vpn = math.sqrt(px * px + py * py + pz * pz)
-        S[G_MIND, i] = d_step if closer else S[G_MIND, i]
-        S[G_TMIN, i] = t_at if closer else S[G_TMIN, i]
-        S[G_VFMIN, i] = vfn if closer else S[G_VFMIN, i]
-        S[G_VPMIN, i] = vpn if closer else S[G_VPMIN, i]
+        r1 = sub(_get3(S, F0 + B_X, i), _get3(S, P0 + B_X, i))
+        _put3(S, G_R1, i, r1)
+        d_step, frac = closest_approach(r0, r1)
+        t_base, n, n_base, hs = S[G_TBASE, i], S[G_N, i], S[G_NBASE, i], S[G_HS, i]
+        S[G_T, i] = stage.step_time(t_base, n, n_base, hs, 1.0)
+        t_at = stage.step_time(t_base, n, n_base, hs, frac)
+        best = (S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i])
+        best = stage.closest_so_far(
+            best, d_step, t_at, _get3(S, F0 + R_VH, i), _get3(S, P0 + R_VH, i)
+        )
+        S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i] = best
         caught = d_step <= catch_r
         S[G_CAUGHT, i] = 1.0 if caught else 0.0
         S[G_TEND, i] = t_at if caught else S[G_TEND, i]
@@ -260,68 +209,64 @@ def _force_stage(fp, pp, S, fwd_on, coef, motion):
 
 
 @njit(**LANE)
-def _state_sum(S, b, i):
-    """x + v + e_z' components of bird b: one finiteness test for all (as stoop.kernel)."""
-    return (S[b + B_X, i] + S[b + B_X + 1, i] + S[b + B_X + 2, i] + S[b + B_V, i]
-            + S[b + B_V + 1, i] + S[b + B_V + 2, i] + S[b + R_EZ, i] + S[b + R_EZ + 1, i]
-            + S[b + R_EZ + 2, i])  # fmt: skip
-
-
-@njit(**LANE)
-def _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt):
-    """Finiteness, max speed, near miss (encounter.near_miss), timeout, the switch to the
-    fine step (as stoop.kernel._engage, in its order); the outcome."""
+def _end_stage(S, s):
+    """Finiteness, max speed, near miss, timeout, the switch to the fine step (the
+    engagement stages, in the scalar kernel's order); the outcome as selects."""
     for i in range(W):
-        total = _state_sum(S, F0, i) + _state_sum(S, P0, i)
-        err = not math.isfinite(total + S[F0 + R_OMEGA, i] + S[P0 + R_OMEGA, i])
+        vf = _get3(S, F0 + B_V, i)
+        finite = stage.state_finite(
+            _get3(S, F0 + B_X, i), vf, _get3(S, F0 + R_EZ, i), _get3(S, P0 + B_X, i),
+            _get3(S, P0 + B_V, i), _get3(S, P0 + R_EZ, i), S[F0 + R_OMEGA, i],
+            S[P0 + R_OMEGA, i],
+        )
+        err = not finite
         caught = S[G_CAUGHT, i] != 0.0
-        vx, vy, vz = S[F0 + B_V, i], S[F0 + B_V + 1, i], S[F0 + B_V + 2, i]
-        v2 = vx * vx + vy * vy + vz * vz
+        v2 = dot(vf, vf)
         S[G_VMAX2, i] = v2 if (v2 > S[G_VMAX2, i] and not caught and not err) else S[G_VMAX2, i]
-        armed = S[G_ARMED, i] != 0.0 or S[G_DSTEP, i] < nm_r
+        r1 = _get3(S, G_R1, i)
+        armed, miss = stage.near_miss_test(
+            s, S[G_ARMED, i] != 0.0, S[G_DSTEP, i], r1, _get3(S, F0 + R_EX, i)
+        )
         S[G_ARMED, i] = 1.0 if armed else 0.0
-        rx, ry, rz = S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i]
-        d = math.sqrt(rx * rx + ry * ry + rz * rz)
-        behind = rx * S[F0 + R_EX, i] + ry * S[F0 + R_EX + 1, i] + rz * S[F0 + R_EX + 2, i]
-        miss_cone = d > nm_r and behind >= nm_cos * d
-        miss_orig = d > orig_r or behind > 0.0
-        miss = armed and (miss_cone if cone else miss_orig)
         n1 = S[G_N, i] + 1.0
         t = S[G_T, i]
         hs = S[G_HS, i]
-        at_t_max = adaptive and t >= t_max - 1e-9 * hs  # the fixed step ends by the count
-        exhausted = n1 >= n_steps
+        at_t_max = s.adaptive and stage.at_time_limit(t, s.t_max, hs)
+        exhausted = n1 >= s.n_steps  # the fixed step ends by the count
         out_ = float(TIMEOUT) if (at_t_max or exhausted) else -1.0
         out_ = float(NEAR_MISS) if miss else out_
         out_ = float(ERROR) if err else out_
         out_ = float(CATCH) if caught else out_
         S[G_OUTCOME, i] = out_
-        # t_end: as _engage, n_steps dt when the loop count ends a (fixed-step) run
-        t_end = n_steps * dt if (exhausted and not at_t_max and not miss and not err) else t
+        # t_end: n_steps dt when the step count ends a (fixed-step) run, as the scalar kernel
+        t_end = s.n_steps * s.dt if (exhausted and not at_t_max and not miss and not err) else t
         S[G_TEND, i] = S[G_TEND, i] if caught else t_end
-        # from the next step on, the baseline dt (MODEL §2)
-        go_fine = S[G_FAR, i] != 0.0 and d < switch_d and out_ < 0.0
+        go_fine = stage.goes_fine(S[G_FAR, i] != 0.0, r1, s.switch_d) and out_ < 0.0
         S[G_FAR, i] = 0.0 if go_fine else S[G_FAR, i]
         S[G_TBASE, i] = t if go_fine else S[G_TBASE, i]
         S[G_NBASE, i] = n1 if go_fine else S[G_NBASE, i]
-        S[G_HS, i] = dt if go_fine else hs
+        S[G_HS, i] = s.dt if go_fine else hs
         S[G_TSWITCH, i] = t if go_fine else S[G_TSWITCH, i]
         S[G_N, i] = n1
 
 
-@njit(**LANE)
 def _constant_friction(p):
     """Species parameters p with the friction rule a compile-time constant: check_model
     allows constant friction only, and so the Blasius branch of aero.friction_coefficient
-    folds away instead of being computed in every lane of every step."""
-    return tuple_setitem(p, S_FRICTION, FRICTION_CONSTANT)
+    folds away instead of being computed in every lane of every step. (This is the plain
+    Python form, for NUMBA_DISABLE_JIT; compiled, `_constant_friction_jit`.)"""
+    return p[:S_FRICTION] + (float(FRICTION_CONSTANT),) + p[S_FRICTION + 1 :]
+
+
+@overload(_constant_friction, inline="always")
+def _constant_friction_jit(p):
+    return lambda p: tuple_setitem(p, S_FRICTION, FRICTION_CONSTANT)
 
 
 @njit(**LANE)
-def _coefficients(cfg):
+def _coefficients(c):
     """The prey's c1..c9 as a tuple: constants in the lane loops, where loads from an
     array that might alias S stopped the vectoriser."""
-    c = cfg[C_C1 : C_C9 + 1]
     return (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
 
 
@@ -329,25 +274,18 @@ def _coefficients(cfg):
 
 
 @njit(**JIT)
-def _sample(S, L, U, i, t, xi, noise, law, pursuit, tau):
-    """A vision sample and the guidance command held until the next (Eq 9-12, MODEL §6)."""
-    r1 = (S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i])
-    xf = (S[F0 + B_X, i], S[F0 + B_X + 1, i], S[F0 + B_X + 2, i])
-    vfh = (S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i])
-    rt_prev = (L[L_RT, i], L[L_RT + 1, i], L[L_RT + 2, i])
-    r_prev = (L[L_R, i], L[L_R + 1, i], L[L_R + 2, i])
-    xf_prev = (L[L_XF, i], L[L_XF + 1, i], L[L_XF + 2, i])
-    rt, U[U_VIS, i] = vision.noisy_line_of_sight(r1, xi, U[U_VIS, i])
-    vd = vision.sampled_relative_velocity(
-        noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - L[L_TPREV, i]
+def _sample(S, L, U, i, t, s, xi):
+    """A vision sample and the guidance command held until the next (stage.held_command)."""
+    sample = (_get3(L, L_RT, i), _get3(L, L_R, i), _get3(L, L_XF, i), L[L_TPREV, i])
+    acmd, sample, L[L_NEXT, i], U[U_VIS, i] = stage.held_command(
+        s, xi, S[G_NGAIN, i], _get3(S, G_R1, i), _get3(S, F0 + B_X, i),
+        _get3(S, F0 + R_VH, i), sample, t, U[U_VIS, i],
     )
-    lam = vision.line_of_sight_rate(rt, vd)
-    acmd = guidance.guidance_command(law, S[G_NGAIN, i], pursuit, lam, rt, vd, vfh)
-    for k in range(3):
-        S[F0 + R_ACMD + k, i] = acmd[k]
-        L[L_RT + k, i], L[L_R + k, i], L[L_XF + k, i] = rt[k], r1[k], xf[k]
-    L[L_TPREV, i] = t
-    L[L_NEXT, i] = (math.floor(t / tau + 1e-9) + 1.0) * tau
+    _put3(S, F0 + R_ACMD, i, acmd)
+    _put3(L, L_RT, i, sample[0])
+    _put3(L, L_R, i, sample[1])
+    _put3(L, L_XF, i, sample[2])
+    L[L_TPREV, i] = sample[3]
 
 
 @njit(**JIT)
@@ -368,40 +306,21 @@ def _put_bird(S, b, i, x, v, a, ez):
 
 
 @njit(**JIT)
-def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
-    """Lane i starts engagement `index`: stoop.kernel._engage's initial state (MODEL §8)."""
-    tau = cfg[C_TAU]
-    noise = int(cfg[C_NOISE])
-    xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
-    mode_rule = int(cfg[C_MODE_RULE])
-    motion = int(cfg[C_MOTION])
-    coef = cfg[C_C1 : C_C9 + 1]
-    fwd = cfg[C_FORWARD]
-    st_vis = stream_key(seed, index, STREAM_VISION)
-    st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
-    st_init = stream_key(seed, index, STREAM_PREY_INIT)
-    v_f0 = cfg[C_VF0]
-    xf, vf, ezf = falcon_start(h, dist, psi, v_f0, cfg[C_HE])
-    vp, ezp, st_init = prey_start(st_init, cfg[C_VP0])
-    heading, side, q_jink, st_init = prey.forcing_start(st_init, cfg[C_C9])
-    t_switch, st_prey = prey.switch_start(st_prey, cfg[C_SWITCH_RATE])
-    xp = (0.0, 0.0, 0.0)
-    r_prev = vec.sub(xf, xp)
-    rt_prev, st_vis = vision.noisy_line_of_sight(r_prev, xi, st_vis)
-    zero = (0.0, 0.0, 0.0)
-    exf = unit(vf)
-    exp_ = unit(vp) if norm(vp) > 0.0 else (1.0, 0.0, 0.0)
-    af, _, _, _ = start_acceleration(fp, zero, v_f0, exf, ezf, mode_rule, fwd, libm.cbrt)
-    acmd_p = prey.prey_command(
-        pp, coef, motion, mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp), heading, side,
-        q_jink, prey.smooth_turn,
-    )  # fmt: skip
-    ap, _, _, _ = start_acceleration(pp, acmd_p, norm(vp), exp_, ezp, mode_rule, fwd, libm.cbrt)
+def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
+    """Lane i starts engagement k of `strat`: the engagement's start state (MODEL §8)."""
+    falcon, prey_, forcing, (sample, st_vis) = stage.start_state(
+        fp, pp, s, xi, strat[k, 1], strat[k, 2], strat[k, 3], seed, np.int64(strat[k, 4])
+    )
+    xf, vf, ezf, af, _, _, _ = falcon
+    xp, vp, ezp, ap, _, _, _ = prey_
+    heading, side, q_jink, t_switch, st_prey = forcing
     _put_bird(S, F0, i, xf, vf, af, ezf)
     _put_bird(S, P0, i, xp, vp, ap, ezp)
-    for k in range(3):
-        S[G_Q + k, i], S[G_HEAD + k, i] = q_jink[k], heading[k]
-        L[L_RT + k, i], L[L_R + k, i], L[L_XF + k, i] = rt_prev[k], r_prev[k], xf[k]
+    _put3(S, G_Q, i, q_jink)
+    _put3(S, G_HEAD, i, heading)
+    _put3(L, L_RT, i, sample[0])
+    _put3(L, L_R, i, sample[1])
+    _put3(L, L_XF, i, sample[2])
     S[G_MIND, i] = math.inf
     S[G_TMIN, i] = math.nan
     S[G_VFMIN, i] = math.nan
@@ -412,17 +331,16 @@ def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
     S[G_ARMED, i] = 0.0
     S[G_OUTCOME, i] = -1.0
     S[G_TEND, i] = math.nan
-    S[G_NGAIN, i] = n_gain
-    adaptive = cfg[C_DT_FAR] != cfg[C_DT]
-    S[G_HS, i] = cfg[C_DT_FAR]
+    S[G_NGAIN, i] = strat[k, 0]
+    S[G_HS, i] = s.dt_far
     S[G_TBASE, i] = 0.0
     S[G_NBASE, i] = 0.0
-    S[G_FAR, i] = 1.0 if adaptive else 0.0
+    S[G_FAR, i] = 1.0 if s.adaptive else 0.0
     S[G_TSWITCH, i] = math.nan
     S[G_SIDE, i] = side
     S[G_TURN, i] = 0.0
-    L[L_TPREV, i] = 0.0
-    L[L_NEXT, i] = tau
+    L[L_TPREV, i] = sample[3]
+    L[L_NEXT, i] = s.tau
     L[L_TSW, i] = t_switch
     U[U_VIS, i] = st_vis
     U[U_PREY, i] = st_prey
@@ -430,20 +348,12 @@ def _start(fp, pp, cfg, S, L, U, i, n_gain, h, dist, psi, seed, index):
 
 @njit(**JIT)
 def _finish(S, i, row, out_f, out_o, out_n):
-    """Write lane i's engagement to its row (as stoop.kernel._engage_row)."""
-    out_o[row] = int(S[G_OUTCOME, i])
+    """Write lane i's engagement to its row (contract.write_outputs, as the scalar kernel)."""
+    best = (S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i])
+    out_o[row] = write_outputs(
+        out_f[row], int(S[G_OUTCOME, i]), best, S[G_TEND, i], S[G_VMAX2, i], S[G_TSWITCH, i]
+    )
     out_n[row] = int(S[G_N, i])
-    if math.isfinite(S[G_MIND, i]):  # never closer than inf: the scalar kernel leaves NaN
-        out_f[row, O_MIN_D] = S[G_MIND, i]
-        out_f[row, O_T_MIN] = S[G_TMIN, i]
-        out_f[row, O_VF_MIN] = S[G_VFMIN, i]
-        out_f[row, O_VP_MIN] = S[G_VPMIN, i]
-    else:
-        out_o[row] = ERROR
-    out_f[row, O_T_END] = S[G_TEND, i]
-    out_f[row, O_VF_MAX] = math.sqrt(S[G_VMAX2, i])
-    out_f[row, O_T_SWITCH] = S[G_TSWITCH, i]
-
 
 
 @njit(**JIT)
@@ -455,54 +365,41 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     L = np.zeros((NL, W))
     U = np.zeros((2, W), np.uint64)
     row = np.full(W, -1, np.int64)
-    dt = cfg[C_DT]
-    n_steps = cfg[C_NSTEPS]
-    adaptive = cfg[C_DT_FAR] != dt
-    t_max, switch_d = cfg[C_T_MAX], cfg[C_SWITCH_D]
-    tau = cfg[C_TAU]
-    noise = int(cfg[C_NOISE])
-    xi = vision.error_bound(cfg[C_XI], tau, cfg[C_XI_TIME], noise)
-    law = int(cfg[C_LAW])
-    pursuit = cfg[C_PURSUIT]
-    motion = int(cfg[C_MOTION])
-    jinking = motion == MOTION_JINKING
-    smooth = motion == MOTION_SMOOTH
-    coef = _coefficients(cfg)
-    rate, c8, c9 = cfg[C_SWITCH_RATE], cfg[C_C8], cfg[C_C9]
-    catch_r, nm_r, nm_cos, orig_r = cfg[C_CATCH_R], cfg[C_NM_R], cfg[C_NM_COS], cfg[C_ORIG_R]
-    cone = int(cfg[C_RULE]) == NEAR_MISS_CONE
-    fwd_on = cfg[C_FORWARD]
+    s = settings(cfg)
+    xi = vision.error_bound(s.xi, s.tau, s.xi_time, s.noise)
+    jinking, smooth = s.motion == MOTION_JINKING, s.motion == MOTION_SMOOTH
+    coef = _coefficients(s.coef)
     nxt = np.int64(first)  # a prange index is unsigned: uint64 + int64 would be a float
     n = strat.shape[0]
     live = 0
     for i in range(W):
         if nxt < n:
-            _start(fp, pp, cfg, S, L, U, i, strat[nxt, 0], strat[nxt, 1], strat[nxt, 2],
-                   strat[nxt, 3], seed, np.int64(strat[nxt, 4]))  # fmt: skip
+            _start(fp, pp, s, xi, S, L, U, i, strat, nxt, seed)
             row[i] = nxt
             nxt += stride
             live += 1
+        else:  # an idle lane flies a copy of the first (first < n: run_batch), unrecorded
+            _start(fp, pp, s, xi, S, L, U, i, strat, first, seed)
     while live > 0:
-        _drift_stage(S, catch_r)
+        _drift_stage(S, s.catch_r)
         for i in range(W):  # the rare, scalar parts of a step, lane by lane
             if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
                 continue
             t = S[G_T, i]
-            if t >= L[L_NEXT, i] - 1e-9 * S[G_HS, i]:
-                _sample(S, L, U, i, t, xi, noise, law, pursuit, tau)
+            if stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]):
+                _sample(S, L, U, i, t, s, xi)
             if jinking and L[L_TSW, i] <= t:
-                _jink(S, L, U, i, t, rate, c8, c9)
+                _jink(S, L, U, i, t, s.switch_rate, coef[K_C8], coef[K_C9])
             if smooth:  # sin and pow by libm: scalar, once per lane and step
                 S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])
-        _force_stage(fp, pp, S, fwd_on, coef, motion)
-        _end_stage(S, n_steps, nm_r, nm_cos, cone, orig_r, adaptive, t_max, switch_d, dt)
+        _force_stage(fp, pp, S, s.fwd, coef, s.motion)
+        _end_stage(S, s)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
                 continue
             _finish(S, i, row[i], out_f, out_o, out_n)
             if nxt < n:
-                _start(fp, pp, cfg, S, L, U, i, strat[nxt, 0], strat[nxt, 1], strat[nxt, 2],
-                       strat[nxt, 3], seed, np.int64(strat[nxt, 4]))  # fmt: skip
+                _start(fp, pp, s, xi, S, L, U, i, strat, nxt, seed)
                 row[i] = nxt
                 nxt += stride
             else:

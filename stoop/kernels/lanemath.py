@@ -9,7 +9,7 @@ AVX-512; benchmarks/lane_simd_probe.py, tests/test_lanemath.py).
 Accuracy against libm, checked by tests/test_lanemath.py: atan2 ≤ 2 ulp over |y|, |x| in
 [1e-9, 1e9], every quadrant, signed zeros as libm; cbrt ≤ 1 ulp over [1e-300, 1e300];
 sincos ≤ 1 ulp for |x| ≤ 0.2 (a step's roll increment ω dt), ≤ 2 ulp for |x| ≤ 1e3.
-Not used by the scalar kernel (stoop.kernel), so not part of its kernel hash.
+Not used by the scalar kernel.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 from numba import types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 from stoop._jit import JIT, njit
 
@@ -26,9 +26,20 @@ from stoop._jit import JIT, njit
 LANE = dict(JIT, inline="always")
 
 
+def f64_bits(x):
+    """The IEEE-754 bits of a float64 as int64 (compiled: a register move; vectorises)."""
+    return np.float64(x).view(np.int64)
+
+
+def bits_f64(i):
+    """The float64 with IEEE-754 bits `i` (inverse of `f64_bits`)."""
+    return np.int64(i).view(np.float64)
+
+
+# Compiled, both are a bitcast (an intrinsic); as plain Python (NUMBA_DISABLE_JIT, the
+# coverage run of stoop.fingerprint) the numpy views above.
 @intrinsic
-def f64_bits(typingctx, x):
-    """The IEEE-754 bits of a float64 as int64 (a register move; vectorises)."""
+def _bitcast_i64(typingctx, x):
     if x != types.float64:
         return None
 
@@ -39,8 +50,7 @@ def f64_bits(typingctx, x):
 
 
 @intrinsic
-def bits_f64(typingctx, i):
-    """The float64 with IEEE-754 bits `i` (inverse of `f64_bits`)."""
+def _bitcast_f64(typingctx, i):
     if i != types.int64:
         return None
 
@@ -48,6 +58,16 @@ def bits_f64(typingctx, i):
         return builder.bitcast(args[0], context.get_value_type(types.float64))
 
     return types.float64(i), codegen
+
+
+@overload(f64_bits, inline="always")
+def _f64_bits_jit(x):
+    return lambda x: _bitcast_i64(x)
+
+
+@overload(bits_f64, inline="always")
+def _bits_f64_jit(i):
+    return lambda i: _bitcast_f64(i)
 
 
 @njit(**LANE)

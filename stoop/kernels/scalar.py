@@ -1,0 +1,269 @@
+"""The scalar kernel: one engagement as one @njit loop (MODEL §2, §8), and its batch drivers.
+
+The engagement's stages live in stoop.physics.engagement (shared with the lanes kernel),
+the physics they string together in stoop/physics/, the packing in
+stoop.kernels.contract. Three layers, as in stumpy/stump.py: `_engage` runs one
+engagement serially; `_batch_parallel` (prange) and its `_batch_serial` twin write row
+i of preallocated outputs; `run_batch` / `trace` pack and unpack. This is the reference
+kernel: every reading and variant of stoop.model runs here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import prange
+
+from stoop._jit import JIT, njit
+from stoop.codes import CATCH, ERROR, NEAR_MISS, TARGET_PREY, TIMEOUT
+from stoop.kernels.contract import (
+    C_NSTEPS,
+    N_OUT,
+    N_REC,
+    NB,
+    delay_rows,
+    pack_model,
+    prepare_batch,
+    result_rows,
+    settings,
+    species_tuple,
+    write_outputs,
+)
+from stoop.model import Model
+from stoop.physics import engagement as stage
+from stoop.physics import vision
+from stoop.physics.encounter import closest_approach
+from stoop.physics.vec import dot, norm, scale, sub
+from stoop.rng import STREAM_CONTROL, stream_key
+from stoop.sampling import STRATEGY_DTYPE
+
+
+@njit
+def _record(rec, row, t, falcon, prey_):
+    """Row `row` of a trajectory: t, then each bird's (x, v, e_z', ω, L, mode, a*, ω̇, a)."""
+    if row >= rec.shape[0]:
+        return  # guard: `trace` sizes rec for every row (n_steps // every + 3)
+    rec[row, 0] = t
+    for b in range(2):
+        o = 1 + b * NB
+        x, v, ez, w, lift, mode, a, acc, aa = falcon if b == 0 else prey_
+        for k in range(3):
+            rec[row, o + k] = x[k]
+            rec[row, o + 3 + k] = v[k]
+            rec[row, o + 6 + k] = ez[k]
+            rec[row, o + 12 + k] = a[k]
+            rec[row, o + 16 + k] = aa[k]
+        rec[row, o + 9] = w
+        rec[row, o + 10] = lift
+        rec[row, o + 11] = mode
+        rec[row, o + 15] = acc
+
+
+@njit(**JIT)
+def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
+    """Simulate one engagement; fill `out` (N_OUT floats); return (outcome, steps, rows).
+
+    Kick-drift-kick with one force evaluation per step (MODEL §2): v½ = v + ½ a h,
+    x += v½ h, a = F(x, v½)/m, v = v½ + ½ a h. Guidance senses at the end of the drift
+    and uses v½ as the falcon's velocity; the catch test uses the closest approach of the
+    linear relative motion within the step. `strategy` is (N, altitude, distance, azimuth,
+    index); `fp`, `pp` the packed species as tuples (contract.species_tuple).
+    """
+    s = settings(cfg)
+    n_gain, index = strategy[0], np.int64(strategy[4])
+    xi = vision.error_bound(s.xi, s.tau, s.xi_time, s.noise)
+    falcon, prey_, forcing, sample = stage.start_state(
+        fp, pp, s, xi, strategy[1], strategy[2], strategy[3], seed, index
+    )
+    xf, vf, ezf, af, lf, mf, cl_prev = falcon
+    xp, vp, ezp, ap, lp, mp, acmd_p = prey_
+    sample, st_vis = sample
+    st_ctl = stream_key(seed, index, STREAM_CONTROL)
+    wf = wp = accf = accp = 0.0
+    acmd_f = (0.0, 0.0, 0.0)
+    next_sample, head = s.tau, 0
+    # the step h: dt_far until the birds first come closer than switch_d, then dt
+    far, h, t_base, n_base = s.adaptive, s.dt_far, 0.0, 0
+    best = (math.inf, math.nan, math.nan, math.nan)
+    t_fine = math.nan  # when the step went fine (NaN: never)
+    armed = False
+    vmax2 = dot(vf, vf)
+    outcome, t_end, steps, rows, rec_count = TIMEOUT, s.n_steps * s.dt, s.n_steps, 0, 0
+    for n in range(s.n_steps):
+        if rec_every > 0:
+            if rec_count == 0:
+                _record(rec, rows, stage.step_time(t_base, n, n_base, h, 0.0),
+                        (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
+                        (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))
+                rows += 1
+                rec_count = rec_every
+            rec_count -= 1
+        t = stage.step_time(t_base, n, n_base, h, 1.0)
+        r0 = sub(xf, xp)
+        vfh = stage.half_kick(vf, af, h)
+        if s.ideal:
+            vfh = scale(vfh, s.v_f0 / norm(vfh))
+        xf = stage.drift(xf, vfh, h)
+        if s.target == TARGET_PREY:
+            vph = stage.half_kick(vp, ap, h)
+            xp = stage.drift(xp, vph, h)
+        else:
+            vph = s.target_v
+            xp = scale(s.target_v, t)
+        r1 = sub(xf, xp)
+        d_step, frac = closest_approach(r0, r1)
+        t_at = stage.step_time(t_base, n, n_base, h, frac)
+        best = stage.closest_so_far(best, d_step, t_at, vfh, vph)
+        if d_step <= s.catch_r:
+            outcome, t_end, steps = CATCH, t_at, n + 1
+            vf, vp = vfh, vph  # the end row shows the velocities of the drift
+            break
+        speed_f = norm(vfh)
+        exf = scale(vfh, 1.0 / speed_f)
+        if s.continuous:
+            acmd_f, head, st_vis = stage.delayed_command(
+                s, xi, n_gain, n, r1, vfh, vph, acmd_f, delay_buf, head, st_vis
+            )
+        elif stage.sample_due(t, next_sample, h):
+            acmd_f, sample, next_sample, st_vis = stage.held_command(
+                s, xi, n_gain, r1, xf, vfh, sample, t, st_vis
+            )
+        vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = stage.falcon_step(
+            fp, s, acmd_f, vfh, speed_f, exf, ezf, wf, accf, lf, mf, cl_prev, h, st_ctl
+        )
+        if s.target == TARGET_PREY:
+            vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
+                pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl
+            )
+        else:
+            vp = s.target_v
+        if not stage.state_finite(xf, vf, ezf, xp, vp, ezp, wf, wp):
+            outcome, t_end, steps = ERROR, t, n + 1
+            break
+        vmax2 = max(vmax2, dot(vf, vf))
+        armed, missed = stage.near_miss_test(s, armed, d_step, r1, exf)
+        if missed:
+            outcome, t_end, steps = NEAR_MISS, t, n + 1
+            break
+        if s.adaptive and stage.at_time_limit(t, s.t_max, h):
+            t_end, steps = t, n + 1
+            break
+        if stage.goes_fine(far, r1, s.switch_d):  # from the next step on, the baseline dt
+            far, t_base, n_base, h = False, t, n + 1, s.dt
+            t_fine = t
+    outcome = write_outputs(out, outcome, best, t_end, vmax2, t_fine)
+    if rec_every > 0:
+        _record(rec, rows, t_end, (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
+                (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))
+        rows += 1
+    return outcome, steps, rows
+
+
+
+@njit(**JIT)
+def _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows):
+    rec = np.empty((0, N_REC))
+    buf = np.empty((delay_rows, 9))
+    strategy = (strat[i, 0], strat[i, 1], strat[i, 2], strat[i, 3], strat[i, 4])
+    oc, steps, _ = _engage(fp, pp, cfg, strategy, seed, out_f[i], rec, 0, buf)
+    out_o[i] = oc
+    out_n[i] = steps
+
+
+@njit(**dict(JIT, parallel=True))
+def _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows):
+    for i in prange(strat.shape[0]):
+        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows)
+
+
+@njit(**JIT)
+def _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows):
+    for i in range(strat.shape[0]):
+        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows)
+
+
+def run_batch(
+    model: Model,
+    strategies: np.ndarray,
+    seed: int,
+    threads: int | None = None,
+    parallel: bool = True,
+) -> np.ndarray:
+    """Run a batch of engagements; one RESULT_DTYPE row per strategy.
+
+    Parameters
+    ----------
+    model : Model
+        The scenario's physics and guidance.
+    strategies : ndarray of STRATEGY_DTYPE
+        Index, N, altitude, distance, azimuth of each engagement (stoop.sampling).
+    seed : int
+        Scenario seed; engagement i draws from streams keyed (seed, index_i, stream).
+    threads : int, optional
+        Numba threads for this call (restored afterwards); default all.
+    parallel : bool
+        False runs the serial twin (tests, profiling).
+
+    Notes
+    -----
+    Row i depends only on (model, strategy i, seed): bit-identical for any thread
+    count and any split of the batch (MODEL §9).
+    """
+    fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
+    n = strat.shape[0]
+    rows = delay_rows(cfg)
+    if parallel and n > 1:
+        old = numba.get_num_threads()
+        old_chunk = numba.get_parallel_chunksize()
+        if threads is not None:
+            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        # engagements last from one step to 4e5: hand them out one at a time, not in
+        # equal static blocks, or one thread ends up with all the timeouts
+        numba.set_parallel_chunksize(1)
+        try:
+            _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
+        finally:
+            numba.set_parallel_chunksize(old_chunk)
+            numba.set_num_threads(old)
+    else:
+        _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
+    res = result_rows(strategies, out_f, out_o, out_n)
+    return res
+
+
+def trace(
+    model: Model,
+    N: float,
+    altitude: float,
+    distance: float,
+    azimuth: float = 0.0,
+    seed: int = 0,
+    index: int = 0,
+    every: int = 100,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One engagement with its trajectory recorded every `every` steps.
+
+    Returns
+    -------
+    result : ndarray of RESULT_DTYPE, shape (1,)
+    rows : ndarray, shape (n_rows, N_REC); columns REC_COLUMNS
+    """
+    if every < 1:
+        raise ValueError(f"every = {every}: must be >= 1")
+    fp, pp, cfg = pack_model(model)
+    rec = np.full((int(cfg[C_NSTEPS]) // every + 3, N_REC), np.nan)
+    out = np.full((1, N_OUT), np.nan)
+    strategy = (float(N), float(altitude), float(distance), float(azimuth), float(index))
+    oc, steps, rows = _engage(
+        species_tuple(fp), species_tuple(pp), cfg, strategy, int(seed), out[0], rec,
+        int(every), np.empty((delay_rows(cfg), 9)),
+    )
+    one = np.zeros(1, STRATEGY_DTYPE)
+    one["index"], one["N"], one["altitude"] = index, N, altitude
+    one["distance"], one["azimuth"] = distance, azimuth
+    return result_rows(one, out, np.array([oc], np.int8), np.array([steps], np.int64)), rec[:rows]
+
+
+__all__ = ["run_batch", "trace"]

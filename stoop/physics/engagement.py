@@ -1,0 +1,215 @@
+"""The stages of one engagement step, written once for both batch kernels (MODEL §2, §8).
+
+The scalar kernel (stoop.kernels.scalar) calls them once per step; the lanes kernel
+(stoop.kernels.lanes) once per lane inside its lane loops. All are inlined at numba IR
+level (`INLINE`), so either kernel compiles to the expression sequence it had when
+these stages were written out in its own loop: the same arithmetic, the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+from stoop._jit import INLINE, njit
+from stoop.codes import MOTION_JINKING, NOISE_OWN_VELOCITY, TARGET_PREY
+from stoop.physics import guidance, libm, prey, vision
+from stoop.physics.encounter import falcon_start, near_miss, prey_start
+from stoop.physics.flight import bird_step, carry_frame, start_acceleration
+from stoop.physics.vec import axpy, cross, norm, reject, scale, sub, unit
+from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
+
+_ZERO = (0.0, 0.0, 0.0)
+
+
+@njit(**INLINE)
+def start_state(fp, pp, s, xi, h, dist, psi, seed, index):
+    """The state at t = 0 (MODEL §8): both birds, the prey's forcing, the first sample.
+
+    Returns (falcon, prey, forcing, sample): falcon = (x, v, e_z', a, L, mode, c_l),
+    prey = (x, v, e_z', a, L, mode, a*), forcing = (heading, side, q, next switch,
+    forcing stream), sample = ((r̃, r, x_f, t), vision stream). The first command comes
+    at t = τ; a_0 = F(x_0, v_0)/m with no roll yet, and c_l starts the control error's Δc_l.
+    """
+    st_vis = stream_key(seed, index, STREAM_VISION)
+    st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
+    st_init = stream_key(seed, index, STREAM_PREY_INIT)
+    xf, vf, ezf = falcon_start(h, dist, psi, s.v_f0, s.heading_error)
+    vp, ezp, st_init = prey_start(st_init, s.v_p0)
+    heading, side, q_jink, st_init = prey.forcing_start(st_init, s.coef[8])
+    t_switch, st_prey = prey.switch_start(st_prey, s.switch_rate)
+    xp = _ZERO
+    if s.target != TARGET_PREY:
+        vp = s.target_v
+    r_prev = sub(xf, xp)
+    rt_prev, st_vis = vision.noisy_line_of_sight(r_prev, xi, st_vis)
+    exf = unit(vf)
+    exp_ = unit(vp) if norm(vp) > 0.0 else (1.0, 0.0, 0.0)
+    if s.ideal:
+        af, lf, mf, cl_prev = _ZERO, 0.0, 0, 0.0
+    else:
+        af, lf, mf, cl_prev = start_acceleration(
+            fp, _ZERO, s.v_f0, exf, ezf, s.mode_rule, s.fwd, libm.cbrt
+        )
+    acmd_p = _ZERO
+    if s.target == TARGET_PREY:
+        acmd_p = prey.prey_command(
+            pp, s.coef, s.motion, s.mode_rule, 0.0, 0.0, exp_, cross(ezp, exp_), norm(vp),
+            heading, side, q_jink, prey.smooth_turn,
+        )
+        ap, lp, mp, _ = start_acceleration(
+            pp, acmd_p, norm(vp), exp_, ezp, s.mode_rule, s.fwd, libm.cbrt
+        )
+    else:
+        ap, lp, mp = _ZERO, 0.0, 0
+    return (
+        (xf, vf, ezf, af, lf, mf, cl_prev),
+        (xp, vp, ezp, ap, lp, mp, acmd_p),
+        (heading, side, q_jink, t_switch, st_prey),
+        ((rt_prev, r_prev, xf, 0.0), st_vis),
+    )
+
+
+@njit(**INLINE)
+def half_kick(v, a, h):
+    """v½ = v + ½ a h (Eq 2)."""
+    return axpy(0.5 * h, a, v)
+
+
+@njit(**INLINE)
+def drift(x, vh, h):
+    """x + v½ h (Eq 3)."""
+    return axpy(h, vh, x)
+
+
+@njit(**INLINE)
+def step_time(t_base, n, n_base, h, s):
+    """Time at fraction s of step n: t_base + (n - n_base + s) h (MODEL §2: no drift of
+    n additions; with no switch, t_base = 0 and n_base = 0 give exactly (n + s) dt)."""
+    return t_base + (n - n_base + s) * h
+
+
+@njit(**INLINE)
+def closest_so_far(best, d_step, t_at, vfh, vph):
+    """(distance, time, falcon speed, prey speed) of the closest approach so far (MODEL §8)."""
+    if d_step < best[0]:
+        return (d_step, t_at, norm(vfh), norm(vph))
+    return best
+
+
+@njit(**INLINE)
+def sample_due(t, next_sample, h):
+    """Whether a vision sample falls in the step ending at t (every τ, MODEL §6)."""
+    return t >= next_sample - 1e-9 * h
+
+
+@njit(**INLINE)
+def held_command(s, xi, n_gain, r1, xf, vfh, sample, t, st_vis):
+    """Sample-and-hold guidance (Eq 9-12, MODEL §6): a sample at t, the command held to
+    the next. `sample` is the last one (r̃, r, x_f, t).
+
+    Returns (a*, this sample, the next sample's time, vision stream).
+    """
+    rt_prev, r_prev, xf_prev, t_prev = sample
+    rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
+    vd = vision.sampled_relative_velocity(
+        s.noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - t_prev
+    )
+    lam = vision.line_of_sight_rate(rt, vd)
+    acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh)
+    next_sample = (math.floor(t / s.tau + 1e-9) + 1.0) * s.tau
+    return acmd, (rt, r1, xf, t), next_sample, st_vis
+
+
+@njit(**INLINE)
+def state_finite(xf, vf, ezf, xp, vp, ezp, wf, wp):
+    """Whether both birds' x, v, e_z' and roll rates are finite: one test for all."""
+    total = xf[0] + xf[1] + xf[2] + vf[0] + vf[1] + vf[2] + ezf[0] + ezf[1] + ezf[2]
+    total += xp[0] + xp[1] + xp[2] + vp[0] + vp[1] + vp[2] + ezp[0] + ezp[1] + ezp[2]
+    return math.isfinite(total + wf + wp)
+
+
+@njit(**INLINE)
+def near_miss_test(s, armed, d_step, r1, exf):
+    """(armed, missed): armed once the distance has been below the near-miss radius, then
+    missed by the rule of `termination.rule` (MODEL §8)."""
+    armed = armed or d_step < s.nm_r
+    return armed, armed and near_miss(s.nm_rule, r1, exf, s.nm_r, s.nm_cos, s.orig_r)
+
+
+@njit(**INLINE)
+def at_time_limit(t, t_max, h):
+    """The variable step ends at t_max by time (the fixed step by its step count)."""
+    return t >= t_max - 1e-9 * h
+
+
+@njit(**INLINE)
+def goes_fine(far, r1, switch_d):
+    """The range-adaptive step switches to dt from the next step on (MODEL §2)."""
+    return far and norm(r1) < switch_d
+
+
+@njit(**INLINE)
+def delayed_command(s, xi, n_gain, n, r1, vfh, vph, acmd, buf, head, st_vis):
+    """Continuous vision with a delay line of n_delay steps (MODEL §6): the command from
+    the sample taken τ ago, once the line has filled; with n_delay = 0, no delay.
+
+    Returns (a*, next head, vision stream).
+    """
+    rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
+    vd = vfh if s.noise == NOISE_OWN_VELOCITY else sub(vfh, vph)
+    lam = vision.line_of_sight_rate(rt, vd)
+    if s.n_delay == 0:
+        return guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh), head, st_vis
+    slot = head % s.n_delay
+    if n + 1 > s.n_delay:
+        lam_d = (buf[slot, 0], buf[slot, 1], buf[slot, 2])
+        rt_d = (buf[slot, 3], buf[slot, 4], buf[slot, 5])
+        vd_d = (buf[slot, 6], buf[slot, 7], buf[slot, 8])
+        acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam_d, rt_d, vd_d, vfh)
+    for k in range(3):
+        buf[slot, k] = lam[k]
+        buf[slot, 3 + k] = rt[k]
+        buf[slot, 6 + k] = vd[k]
+    return acmd, head + 1, st_vis
+
+
+@njit(**INLINE)
+def falcon_step(fp, s, acmd, vfh, speed, exf, ezf, wf, accf, lf, mf, cl_prev, h, st_ctl):
+    """The falcon's forces, roll and second half kick (Eq 4-8, 17-36) from v½, its norm
+    and direction; a point mass at constant speed under `dynamics = "ideal"`. Returns
+    bird_step's tuple (v, a, e_z', ω, ω̇, L, mode, c_l, control stream)."""
+    ezf = carry_frame(ezf, exf)
+    if s.ideal:
+        af = reject(acmd, exf)
+        vf = axpy(0.5 * h, af, vfh)
+        vf = scale(vf, s.v_f0 / norm(vf))
+        return vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl
+    return bird_step(
+        fp, acmd, vfh, speed, exf, ezf, wf, s.mode_rule, s.fwd, h, s.chi, cl_prev, st_ctl,
+        libm.atan2, libm.cbrt, libm.sincos,
+    )
+
+
+@njit(**INLINE)
+def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl):
+    """The prey's forcing at t, its forces, roll and second half kick (MODEL §7, Eq 4-8).
+
+    `forcing` is (heading, side, q, next switch, forcing stream); returns (v, a, e_z', ω,
+    ω̇, L, mode, a*, forcing)."""
+    heading, side, q_jink, t_switch, st_prey = forcing
+    speed = norm(vph)
+    exp_ = scale(vph, 1.0 / speed)
+    ezp = carry_frame(ezp, exp_)
+    if s.motion == MOTION_JINKING:
+        q_jink, st_prey, t_switch = prey.jink_step(
+            q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
+        )
+    acmd = prey.prey_command(
+        pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed, heading,
+        side, q_jink, prey.smooth_turn,
+    )
+    vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
+        pp, acmd, vph, speed, exp_, ezp, wp, s.mode_rule, s.fwd, h, 0.0, 0.0, st_ctl,
+        libm.atan2, libm.cbrt, libm.sincos,
+    )
+    return vp, ap, ezp, wp, accp, lp, mp, acmd, (heading, side, q_jink, t_switch, st_prey)
