@@ -63,7 +63,7 @@ def child(mode: str, k: int, frac: float, argv: list[str]) -> None:
     """Run `stoop ARGV` with a SIGKILL placed at the k-th chunk write / the manifest."""
     import pyarrow as pa
 
-    import stoop.store as st
+    import stoop.store.writer as st  # where the writes are made
 
     if mode == "chunk-write":  # die with `frac` of the k-th chunk's bytes on disk
         real_write, calls = st.pq.write_table, [0]

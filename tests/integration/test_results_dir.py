@@ -197,19 +197,20 @@ def test_shrink_and_other_chunk_size_are_refused(finished, tmp_path, monkeypatch
 def test_extension_interrupted_between_steps_is_honest(direct320, tmp_path, monkeypatch):
     """A crash after the manifest and the short chunk are gone, before the new plan lands."""
     import stoop.store as store
+    from stoop.store import writer
 
     assert run_sweep(tmp_path, n=220).complete
-    real = store.write_json_atomic
+    real = writer.write_json_atomic
 
     def crash(path, obj):
         if path.name == "_scenario.json":
             raise KeyboardInterrupt("killed")
         real(path, obj)
 
-    monkeypatch.setattr(store, "write_json_atomic", crash)
+    monkeypatch.setattr(writer, "write_json_atomic", crash)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(tmp_path, n=320)
-    monkeypatch.setattr(store, "write_json_atomic", real)
+    monkeypatch.setattr(writer, "write_json_atomic", real)
     (sd,) = store.open_results(tmp_path / "res").scenarios
     assert sd.identity["n"] == 220 and not sd.complete and sd.manifest is None
     assert run_sweep(tmp_path, n=320).complete

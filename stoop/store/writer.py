@@ -15,11 +15,7 @@ A chunk is written under a temporary name, fsynced and atomically renamed, so a 
 file exists only complete. Files starting with "." or "_" are skipped by
 `pyarrow.dataset`. Which chunks are finished is read from the file names and checked
 against each footer (config hash, index range, rows), never from modification times.
-
-`open_results` is the one reader of a results tree (`stoop analyze`, `stoop info`,
-`stoop reproduce`, a notebook): the file layout comes from stoop.schema, and it refuses
-unknown format versions. A directory written by a kernel that stoop.compat records as
-proven equivalent to this one is resumed and read with a one-line note naming both.
+What may resume or extend a directory is decided in `stoop.store.identity`.
 """
 
 from __future__ import annotations
@@ -31,8 +27,7 @@ import secrets
 import socket
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -40,20 +35,10 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from stoop import _cache, compat
-from stoop.config import rows_hash
 from stoop.errors import DataError
-from stoop.model import ADDED_KEYS, READINGS
-from stoop.plan import chunk_of, n_chunks, ranges_text
-from stoop.schema import (
-    COLUMNS,
-    FORMAT_VERSION,
-    arrow_schema,
-    check_format,
-    decode_metadata,
-    file_metadata,
-    results_to_table,
-)  # fmt: skip
+from stoop.plan import chunk_of, ranges_text
+from stoop.schema import FORMAT_VERSION, arrow_schema, decode_metadata, file_metadata
+from stoop.store.identity import check_identity, extended_identity, kernel_status, plan_hashes
 
 SCENARIO_FILE = "_scenario.json"
 MANIFEST_FILE = "_manifest.json"
@@ -71,54 +56,6 @@ STALE_JSON_TMP_S = 3600.0
 def schema() -> pa.Schema:
     """Arrow schema of a results file (`stoop.schema.arrow_schema`)."""
     return arrow_schema()
-
-
-#: Keys added after results directories existed, with the value a config without the key
-#: ran (docs/model.md, "Readings"), so a refusal can name the reading that changed.
-IMPLICIT_BEFORE = {
-    **{k: v for k, v in READINGS.items() if v is not None},
-    **ADDED_KEYS,
-}
-
-
-def describe_difference(old: Mapping[str, Any], new: Mapping[str, Any], limit: int = 6) -> str:
-    """The first few dotted keys where two resolved configs differ, as text.
-
-    A key that the older config lacks is shown with the value it implicitly ran
-    (`IMPLICIT_BEFORE`), e.g. ``flight.mode_rule: 'paper_text' (before the key existed)
-    -> 'code'``.
-    """
-
-    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
-        if isinstance(d, Mapping):
-            out: dict[str, Any] = {}
-            for k, v in d.items():
-                out.update(flat(v, f"{prefix}{k}."))
-            return out
-        return {prefix[:-1]: d}
-
-    a, b = flat(old), flat(new)
-    if a:  # an empty old config says nothing about which readings it ran
-        for k, v in IMPLICIT_BEFORE.items():
-            if k not in a and k in b:
-                a[k] = _Implicit(v)
-    diffs = [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in sorted(set(a) | set(b))
-             if a.get(k) != b.get(k) and k != "run.out"]  # fmt: skip
-    more = f" (+{len(diffs) - limit} more)" if len(diffs) > limit else ""
-    return "; ".join(diffs[:limit]) + more if diffs else "only in hashes"
-
-
-class _Implicit:
-    """A value a config ran without naming it (shown as such in differences)."""
-
-    def __init__(self, value: Any) -> None:
-        self.value = value
-
-    def __eq__(self, other: object) -> bool:
-        return self.value == (other.value if isinstance(other, _Implicit) else other)
-
-    def __repr__(self) -> str:
-        return f"{self.value!r} (before the key existed)"
 
 
 class Store(ABC):
@@ -178,59 +115,8 @@ class Store(ABC):
         return [c for c in range(self.identity["n_chunks"]) if c not in done]
 
     def _check_identity(self, old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
-        """Refuse `new` where `old` is stored; return True when `new` extends `old`.
-
-        Extending means the same rows (`stoop.config.rows_hash`: everything but run.out,
-        run.n and run.chunk), the same chunk size and a larger n: row i depends on
-        (config, seed, i) alone and chunk c is [cK, (c+1)K) whatever n, so every full chunk
-        already written is a chunk of the larger plan too.
-        """
-        if old.get("format") != FORMAT_VERSION:
-            raise DataError(
-                f"{where} holds results format {old.get('format')!r}; this stoop writes format "
-                f"{FORMAT_VERSION}. Use another --out, or --fresh to discard them."
-            )
-        extend = False
-        for key, what in (("kernel_hash", "kernel (physics code)"), ("config_hash", "config")):
-            if old.get(key) == new.get(key):
-                continue
-            if key == "kernel_hash":
-                line = compat.note(str(old.get(key)), str(new.get(key)))
-                if line is not None:  # proven bit-identical: resumable (stoop.compat)
-                    if line not in self.notes:
-                        self.notes.append(line)
-                    continue
-            elif self._extends(old, new, where):
-                extend = True
-                continue
-            diff = describe_difference(old.get("config", {}), new.get("config", {}))
-            raise DataError(
-                f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
-                f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
-                "another --out, or --fresh to discard the old results and start afresh."
-            )
-        return extend
-
-    @staticmethod
-    def _extends(old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
-        """True if `new` is `old` with a larger n; refuse a smaller n or another chunk size."""
-        if rows_hash(old.get("config", {})) != rows_hash(new.get("config", {})):
-            return False
-        if old.get("chunk") != new.get("chunk"):
-            raise DataError(
-                f"{where} holds the same config with chunk = {old.get('chunk')}; here chunk = "
-                f"{new.get('chunk')}. A dataset grows only with the chunk size it was started "
-                f"with (its chunk files are cut at it): use --chunk {old.get('chunk')}, or "
-                "another --out."
-            )
-        if new["n"] < old["n"]:
-            raise DataError(
-                f"{where} holds {old['n']:,} planned engagements of this config; --n/n = "
-                f"{new['n']:,} would shrink it, which stoop never does (finished rows are not "
-                f"discarded): use --n {old['n']} or larger to resume or extend it, or another "
-                "--out. To analyse fewer rows, use stoop.store.prefix_rows."
-            )
-        return new["n"] > old["n"]
+        """Refuse `new` where `old` is stored; True when `new` extends `old` (`check_identity`)."""
+        return check_identity(old, new, where, self.notes)
 
 
 class DamagedChunk(DataError):
@@ -239,28 +125,6 @@ class DamagedChunk(DataError):
     def __init__(self, message: str, reason: str) -> None:
         super().__init__(message)
         self.reason = f"unreadable Parquet footer: {reason}"
-
-
-def extended_identity(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
-    """The identity of `old` grown to `new`'s n: `new`'s plan, `old`'s creation, the history.
-
-    ``extended`` lists every earlier plan ({n, config_hash, at, stoop_version}); chunk
-    footers written under an earlier plan carry its config_hash and stay valid.
-    """
-    ident = dict(new)
-    for key in ("created", "stoop_version", "git_commit"):
-        if key in old:
-            ident[key] = old[key]
-    step = {"n": old["n"], "config_hash": old["config_hash"], "at": new.get("created"),
-            "stoop_version": new.get("stoop_version")}  # fmt: skip
-    ident["extended"] = [*old.get("extended", []), step]
-    return ident
-
-
-def plan_hashes(ident: Mapping[str, Any]) -> set[str]:
-    """Config hashes a chunk footer of this directory may carry (current and earlier plans)."""
-    return {ident["config_hash"], *(e["config_hash"] for e in ident.get("extended", []))}
-
 
 class MemoryStore(Store):
     """In-memory store with the same semantics (tests, notebooks)."""
@@ -675,333 +539,3 @@ def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool
     except PermissionError:  # alive, another user's
         return False
     return False
-
-
-def kernel_status(found: str, kernel: str = "scalar") -> dict[str, Any]:
-    """How a directory's kernel hash relates to this checkout's kernel (for `info`, `analyze`).
-
-    `kernel` is the batch kernel the directory's config names (`[run] kernel`).
-
-    Returns ``{"hash", "current", "same", "equivalent", "note"}``; `note` is the one line
-    of `stoop.compat.note` when the two differ but are proven equivalent, else None.
-    """
-    current = _cache.kernel_hash(kernel)
-    return {
-        "hash": found, "current": current, "same": found == current,
-        "equivalent": compat.equivalent(found, current), "note": compat.note(found, current),
-    }  # fmt: skip
-
-
-def find_scenarios(root: str | Path) -> list[ParquetStore]:
-    """Every scenario directory (holding a `_scenario.json`) under `root`, sorted."""
-    root = Path(root)
-    if not root.is_dir():
-        raise DataError(f"{root}: no such directory")
-    found = []
-    for dirpath, dirnames, filenames in os.walk(root):
-        dirnames.sort()
-        if SCENARIO_FILE in filenames:
-            found.append(ParquetStore(dirpath))
-    return found
-
-
-# ----------------------------------------------------------------------------- the reader
-
-
-@dataclass(frozen=True)
-class DataFile:
-    """One finished Parquet chunk and the labels its directory path carries."""
-
-    path: Path
-    labels: tuple[tuple[str, str], ...]
-
-
-@dataclass
-class ScenarioDir:
-    """A scenario directory (one with a `_scenario.json`) as the reader found it."""
-
-    directory: Path
-    labels: dict[str, str]
-    identity: dict[str, Any]
-    finished: list[int]
-    missing: list[int]
-    manifest: dict[str, Any] | None
-    kernel: dict[str, Any]
-    #: `ParquetStore.describe()` of the directory (what `stoop info` shows).
-    description: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def complete(self) -> bool:
-        """Every chunk of the plan is there."""
-        return not self.missing
-
-    @property
-    def rows(self) -> int:
-        """Engagements in the finished chunks."""
-        ident = self.identity
-        return sum(chunk_of(c, ident["n"], ident["chunk"]).size for c in self.finished)
-
-    def provenance(self) -> list[dict[str, Any]]:
-        """The footer provenance of every finished chunk, in chunk order (no row data)."""
-        st = ParquetStore(self.directory)
-        st.identity = self.identity
-        return [st.read_provenance(c) for c in self.finished]
-
-
-@dataclass
-class Results:
-    """What `open_results` found under a results directory.
-
-    Attributes
-    ----------
-    root : Path
-    files : list of DataFile
-        Every finished ``*.parquet`` file, in path order, with its ``key=value`` labels.
-    label_keys : list of str
-        The partition keys (the same for every file).
-    temporary : list of Path
-        Files and directories being written (``.*``, ``*.tmp``, ``_temporary``); never
-        ``_scenario.json``, ``_manifest.json`` or ``_quarantine/``.
-    scenarios : list of ScenarioDir
-        The stoop scenario directories among them (files without a `_scenario.json`
-        above them are foreign Parquet: read, format-checked if they carry stoop metadata).
-    warnings, notes : list of str
-        Problems worth a warning; facts worth a line (an equivalent kernel).
-    """
-
-    root: Path
-    files: list[DataFile]
-    label_keys: list[str]
-    temporary: list[Path]
-    scenarios: list[ScenarioDir] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-
-    def read(self, columns: Sequence[str] | None = None,
-             files: Sequence[DataFile] | None = None) -> pa.Table:  # fmt: skip
-        """The rows of `files` (default all) as one table, refusing unknown formats."""
-        tables = [read_file(f.path, columns) for f in (self.files if files is None else files)]
-        if not tables:
-            return arrow_schema().empty_table().select(list(columns or COLUMNS))
-        return pa.concat_tables(tables)
-
-
-def file_columns(path: Path) -> tuple[set[str], dict[bytes, bytes] | None]:
-    """Column names and key-value metadata of a results file (its footer only)."""
-    try:
-        sch = pq.read_schema(path)
-    except Exception as exc:  # pyarrow raises several types for a damaged file
-        raise DataError(f"{path}: cannot read as Parquet ({exc})") from None
-    check_format(sch.metadata, str(path))
-    return set(sch.names), sch.metadata
-
-
-def read_file(path: Path, columns: Sequence[str] | None = None) -> pa.Table:
-    """One results file's columns, without metadata; DataError if unreadable or unknown."""
-    try:
-        pf = pq.ParquetFile(path)
-    except Exception as exc:  # pyarrow raises several types for a damaged file
-        raise DataError(f"{path}: cannot read as Parquet ({exc})") from None
-    check_format(pf.schema_arrow.metadata, str(path))
-    names = set(pf.schema_arrow.names)
-    missing = [c for c in columns or () if c not in names]
-    if missing:
-        raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
-    try:
-        table = pf.read(columns=list(columns) if columns is not None else None)
-    except Exception as exc:
-        raise DataError(f"{path}: cannot read columns ({exc})") from None
-    return table.replace_schema_metadata(None)
-
-
-#: Names a writer is still working on: hidden files (a chunk or JSON file before its
-#: atomic rename), ``*.tmp``, and Hadoop/Spark's ``_temporary`` directory.
-def _is_temporary(name: str) -> bool:
-    return name.endswith(".tmp") or name.startswith(".") or name == "_temporary"
-
-
-#: Names that are not data but no sign of a running writer either: stoop's own
-#: ``_scenario.json``, ``_manifest.json``, ``_quarantine/``, and other tools' ``_SUCCESS``,
-#: ``_common_metadata`` (pyarrow skips every ``_*`` name too).
-def _is_metadata(name: str) -> bool:
-    return name.startswith("_") and not _is_temporary(name)
-
-
-def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
-    labels = []
-    for part in rel_dir.parts:
-        if "=" not in part:
-            raise DataError(
-                f"{where}: directory level {part!r} is not a Hive partition "
-                "'key=value'; expected DIR/scenario=<name>/prey=<...>/.../chunk-*.parquet"
-            )
-        key, value = part.split("=", 1)
-        labels.append((key, value))
-    return tuple(labels)
-
-
-def open_results(root: str | os.PathLike, require_files: bool = True) -> Results:
-    """Open a results directory: the one reader behind `analyze`, `info` and `reproduce`.
-
-    Walks ``root`` for finished Parquet files (``key=value`` directory levels are labels;
-    ``.*`` and ``*.tmp`` are a writer's scratch space, warned about; ``_*`` names are
-    metadata such as ``_manifest.json``, skipped silently), checks every stoop
-    scenario directory (identity, chunk footers, format version) and records how its
-    kernel relates to this one.
-
-    Parameters
-    ----------
-    root : path
-        A results directory written by ``stoop sweep`` (any level), or any Hive-partitioned
-        Parquet dataset with the analysis columns.
-
-    require_files : bool
-        Refuse a tree without finished Parquet files (the analysis); False for `info`,
-        which also describes scenario directories whose first chunk is still running.
-
-    Returns
-    -------
-    Results
-
-    Raises
-    ------
-    DataError
-        If ``root`` is missing, not a directory, empty, holds no finished Parquet file,
-        its files disagree on the partition keys, or a file has an unknown format.
-    """
-    root = Path(root)
-    if not root.exists():
-        raise DataError(f"results directory {str(root)!r} does not exist")
-    if not root.is_dir():
-        raise DataError(f"results directory {str(root)!r} is not a directory")
-    files: list[DataFile] = []
-    temporary: list[Path] = []
-    scenarios: list[ScenarioDir] = []
-    notes: list[str] = []
-    for dirpath, dirnames, filenames in os.walk(root):
-        # hidden directories are a writer's scratch space; _* ones (_quarantine) are not data
-        temporary.extend(Path(dirpath, d) for d in dirnames if _is_temporary(d))
-        dirnames[:] = sorted(d for d in dirnames if not (_is_temporary(d) or _is_metadata(d)))
-        rel = Path(dirpath).relative_to(root)
-        if SCENARIO_FILE in filenames:
-            sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))))
-            scenarios.append(sd)
-            if sd.kernel["note"] and sd.kernel["note"] not in notes:
-                notes.append(sd.kernel["note"])
-        for name in sorted(filenames):
-            path = Path(dirpath, name)
-            if _is_temporary(name):
-                temporary.append(path)
-            elif _is_metadata(name):
-                continue
-            elif name.endswith(".parquet"):
-                files.append(DataFile(path, _parse_labels(rel, path)))
-    damaged_warnings = []
-    for sd in scenarios:
-        for d in sd.description.get("damaged", []):
-            files = [f for f in files if str(f.path) != d["path"]]
-            damaged_warnings.append(
-                f"skipped damaged chunk {d['path']} ({d['reason']}); `stoop info` lists it "
-                "and rerunning the sweep moves it to _quarantine/ and recomputes it"
-            )
-    if not files and not require_files:
-        return Results(root, files, [], temporary, scenarios, damaged_warnings, notes)
-    if not files and not temporary and not any(root.iterdir()):
-        raise DataError(f"results directory {str(root)!r} is empty")
-    if not files:
-        if temporary:
-            raise DataError(
-                f"results directory {str(root)!r} has no finished Parquet file, only "
-                f"{len(temporary)} temporary file(s) such as {temporary[0].name!r}: "
-                "is a sweep still writing it?"
-            )
-        raise DataError(
-            f"results directory {str(root)!r} holds no Parquet files (*.parquet); "
-            "expected DIR/scenario=<name>/.../chunk-*.parquet"
-        )
-    keysets = {tuple(k for k, _ in f.labels) for f in files}
-    if len(keysets) > 1:
-        shown = ", ".join("/".join(ks) or "(none)" for ks in sorted(keysets))
-        raise DataError(
-            f"results directory {str(root)!r}: files disagree on partition keys ({shown}); "
-            "every chunk must sit at the same depth of key=value directories"
-        )
-    res = Results(root, files, list(next(iter(keysets))), temporary, scenarios,
-                  damaged_warnings, notes)  # fmt: skip
-    if temporary:
-        res.warnings.append(
-            f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "
-            f"{temporary[0].name!r}): a sweep may still be running; analysing the "
-            f"{len(files)} finished file(s) only"
-        )
-    return res
-
-
-def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
-    st = ParquetStore(directory)
-    ident = st.read_identity()
-    assert ident is not None
-    if ident.get("format") != FORMAT_VERSION:
-        raise DataError(
-            f"{directory / SCENARIO_FILE}: results format {ident.get('format')!r}, this stoop "
-            f"reads format {FORMAT_VERSION}"
-        )
-    desc = st.describe()  # checks every footer against the plan
-    done = desc["finished"]
-    manifest = None
-    if (directory / MANIFEST_FILE).is_file():
-        try:
-            manifest = json.loads((directory / MANIFEST_FILE).read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise DataError(f"{directory / MANIFEST_FILE}: unreadable ({exc})") from None
-    return ScenarioDir(directory, labels, ident, done, desc["missing"], manifest, desc["kernel"],
-                       desc)  # fmt: skip
-
-
-__all__ = [
-    "COLUMNS", "FORMAT_VERSION", "MANIFEST_FILE", "SCENARIO_FILE", "DataFile", "MemoryStore",
-    "ParquetStore", "Results", "ScenarioDir", "Store", "decode_metadata", "file_metadata",
-    "file_columns", "find_scenarios", "kernel_status", "n_chunks", "open_results", "read_file",
-    "results_to_table", "schema",
-]  # fmt: skip
-
-
-def prefix_rows(root: str | os.PathLike, n: int) -> tuple[Any, dict[str, Any], float]:
-    """Engagements 0..n-1 of the one scenario directory under `root`, in index order.
-
-    Returns (RESULT_DTYPE rows with outcome codes, the scenario's identity, the compute
-    seconds behind those rows: chunk footers' wall_s, pro rata within a chunk). For pairing
-    a finished sweep with another run of the same strategies and seeds.
-
-    Raises
-    ------
-    DataError
-        If `root` holds not exactly one scenario, or not every index below n.
-    """
-    import numpy as np
-
-    from stoop.codes import OUTCOME_CODES
-    from stoop.schema import RESULT_DTYPE
-
-    res = open_results(root)
-    if len(res.scenarios) != 1:
-        raise DataError(f"{root}: {len(res.scenarios)} scenario directories; expected one")
-    sd = res.scenarios[0]
-    t = res.read()
-    idx = t["index"].to_numpy()
-    keep = np.flatnonzero(idx < n)
-    keep = keep[np.argsort(idx[keep])]
-    if not np.array_equal(idx[keep], np.arange(n)):
-        raise DataError(f"{root}: only {len(keep)} of engagements 0..{n - 1} are there")
-    out = np.empty(n, RESULT_DTYPE)
-    for name in RESULT_DTYPE.names:
-        if name == "outcome":
-            col = np.array([OUTCOME_CODES[x] for x in t[name].to_pylist()], np.int8)
-        else:
-            col = np.asarray(t[name].to_numpy(zero_copy_only=False))
-        out[name] = col[keep]
-    wall = 0.0
-    for p in sd.provenance():
-        a, b = int(p["index_start"]), int(p["index_stop"])
-        wall += float(p.get("wall_s", 0.0)) * min(1.0, max(0.0, (n - a) / (b - a)))
-    return out, sd.identity, wall
