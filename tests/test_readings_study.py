@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stoop import readings as rd
+from stoop.reproduce import readings as rd
 
 
 def _profile(rates: list[float], n: int = 200, block: str = "base-high") -> rd.Profile:

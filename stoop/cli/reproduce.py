@@ -145,8 +145,8 @@ def reproduce(
 
 def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
               report_only: bool, ov: dict[str, Any], t0: float) -> None:  # fmt: skip
-    from stoop import readings as rd
     from stoop.reproduce import machine
+    from stoop.reproduce import readings as rd
 
     if not (scale > 0 and scale == scale):
         raise ConfigError("--readings-scale", scale, "a number > 0")

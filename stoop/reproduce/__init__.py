@@ -13,7 +13,8 @@ configs), `run` (round robin over scenarios, chunk by chunk, through `Sweep`: an
 interrupted run leaves every scenario of a phase an index prefix of about the same
 fraction of its n), `data` (status, fits and raw counts through
 `stoop.store.open_results`), `markdown` (the report's helpers), one module per study, and
-`report` (REPORT.md from whatever chunks exist).
+`report` (REPORT.md from whatever chunks exist). `readings` is the readings study
+(`stoop reproduce --readings`, readings.md), imported on its own.
 """
 
 from __future__ import annotations

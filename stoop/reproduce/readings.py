@@ -36,6 +36,7 @@ from stoop.compat import equivalent
 from stoop.config import Scenario, load_scenario
 from stoop.kernel import kernel_hash, run_batch
 from stoop.preystats import prey_statistics
+from stoop.reproduce.plan import configs_dir
 from stoop.sampling import strategies_from_arrays
 from stoop.stats import wilson
 from stoop.store import write_json_atomic
@@ -221,8 +222,7 @@ class StudyPlan:
 
     out: Path
     scale: float = 1.0
-    configs: Path = field(default_factory=lambda: Path(__file__).resolve().parent.parent
-                          / "configs")  # fmt: skip
+    configs: Path = field(default_factory=configs_dir)
     rows: tuple[Row, ...] = ROWS
     probes: tuple[Row, ...] = PROBES
     threads: int | None = None
