@@ -20,11 +20,12 @@ from pathlib import Path
 from stoop.config import load_scenario
 from stoop.converge import CATCH_DTS, catch_row
 from stoop.kernel import kernel_hash
+from stoop.paper import table5_text
 from stoop.reproduce import machine
 from stoop.store import prefix_rows
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = "1e-1 63.2, 1e-2 1.2, 1e-3 0.22, 1e-4 0.13, 1e-5 0.14 (|rate(dt) − rate(dt/10)|, %)"
+PAPER = f"{table5_text('catch success (%)')} (|rate(dt) − rate(dt/10)|, %)"
 
 
 def main() -> None:

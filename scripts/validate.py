@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from stoop import envelope, sanity
-from stoop.converge import PAPER_TABLE5, convergence_table
+from stoop.converge import convergence_table
 from stoop.model import Model, PreyMotion
+from stoop.paper import ENVELOPE, TABLE5
 from stoop.physics import libm
 from stoop.physics.flight import roll_step
 from stoop.species import BUILTIN, FALCON, pack_species
@@ -44,11 +45,11 @@ def bank_reversal_error() -> float:
 
 def main() -> None:
     t0 = time.time()
-    doc: dict = {"envelope": {}, "envelope_paper": envelope.PAPER}
+    doc: dict = {"envelope": {}, "envelope_paper": ENVELOPE}
     for name, sp in BUILTIN.items():
         doc["envelope"][name] = envelope.summary(sp)
     dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
-    doc["table5_paper"] = PAPER_TABLE5
+    doc["table5_paper"] = TABLE5
     doc["table5_jinking_full"] = convergence_table(Model(), dts, catch_n=0)
     doc["table5_jinking_1s"] = convergence_table(Model(), dts, horizon=1.0)
     doc["table5_smooth_full"] = convergence_table(Model(prey_motion=PreyMotion("smooth")), dts)

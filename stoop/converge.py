@@ -26,15 +26,7 @@ MEASURES = {
     "speed prey (m/s)": "prey_speed",
     "acceleration prey (m/s²)": "prey_accel",
 }
-# paper Table 5, e_dt for dt = 1e-1 ... 1e-5
-PAPER_TABLE5 = {
-    "distance predator to prey (m)": (246.4, 11.2, 1.1, 0.12, 4.3),
-    "speed predator (m/s)": (23.1, 1.1, 0.1, 0.03, 0.9),
-    "acceleration predator (m/s²)": (53.2, 8.1, 0.3, 0.02, 20.2),
-    "speed prey (m/s)": (12.7, 2.6, 0.4, 0.02, 1.0),
-    "acceleration prey (m/s²)": (22.8, 1.9, 0.2, 0.03, 1.0),
-    "catch success (%)": (63.2, 1.2, 0.22, 0.13, 0.14),
-}
+# The paper's values of these measures: stoop.paper.TABLE5.
 GRID = 1e-3  # s, comparison grid for small dt
 
 

@@ -16,31 +16,7 @@ from stoop.codes import MODE_RULE_CODES
 from stoop.physics import aero, libm, roll
 from stoop.species import S_G, S_M, Atmosphere, Species, pack_species
 
-# MODEL §10 / paper Fig 3 and Section K: (low, high) or a single value; None = not given.
-PAPER = {
-    "falcon": {
-        "level_top_speed": (28.4, 29.0),
-        "level_min_speed": (7.3, 7.3),
-        "dive_terminal_speed": (122.0, 123.0),
-        "max_level_accel": None,
-        "load_factor_21": (3.5, 3.5),  # paper: 2.5 "excluding gravity", i.e. L/W - 1
-        "roll_acc_3": (400.0, 400.0),
-        "roll_acc_6": (400.0, 400.0),
-        "roll_acc_100": None,
-        "stall_speed": None,
-    },
-    "starling": {
-        "level_top_speed": (23.0, 24.0),
-        "level_min_speed": (4.5, 4.5),
-        "dive_terminal_speed": (52.0, 52.0),
-        "max_level_accel": (4.8, 4.8),
-        "load_factor_21": None,
-        "roll_acc_3": (1200.0, 1200.0),
-        "roll_acc_6": (1200.0, 1200.0),
-        "roll_acc_100": None,
-        "stall_speed": None,
-    },
-}
+#: Units of the `summary` keys (the paper's values of them: stoop.paper.ENVELOPE).
 UNITS = {
     "level_top_speed": "m/s", "level_min_speed": "m/s", "dive_terminal_speed": "m/s",
     "max_level_accel": "m/s²", "load_factor_21": "L/W", "roll_acc_3": "rad/s²",

@@ -18,14 +18,9 @@ import numpy as np
 from stoop.envelope import stall_speed
 from stoop.kernel import REC_COLUMNS, trace
 from stoop.model import Integration, Model, PreyMotion
+from stoop.paper import PREY_TARGETS
 from stoop.species import Atmosphere
 
-#: The paper's targets for the forcing functions (Sec C.2-C.3); None: not given.
-PAPER = {
-    "load_factor": {"straight": None, "smooth": 3.4, "jinking": 3.4},
-    "roll_acc_window": {"straight": None, "smooth": 27.0, "jinking": 2012.0},
-    "within_20m": {"straight": None, "smooth": 1.0, "jinking": 1.0},
-}
 #: Window over which the roll rate is differenced for the paper's roll-acceleration figure.
 ROLL_WINDOW = 0.025  # s
 FLIGHT = 40.0  # s, the engagement time limit
@@ -126,6 +121,6 @@ def default_model() -> Model:
 
 
 def paper_value(field: str, motion: str) -> float | None:
-    """The paper's target for a statistic and motion, or None."""
-    v = PAPER.get(field, {}).get(motion)
+    """The paper's target for a statistic and motion (`stoop.paper.PREY_TARGETS`), or None."""
+    v = PREY_TARGETS.get(field, {}).get(motion)
     return None if v is None or (isinstance(v, float) and math.isnan(v)) else v

@@ -27,13 +27,8 @@ from stoop.analysis.gam import (
 )
 from stoop.analysis.support import MIN_ROWS, Support, covered_box, neighbourhood
 from stoop.errors import DataError
+from stoop.paper import TABLE1
 
-#: Paper Table 1 (Mills et al. 2018), by prey motion.
-PAPER_TABLE1 = {
-    "straight": {"N": "1–6", "altitude": "150–200", "distance": "70–90", "speed": "35–45"},
-    "smooth": {"N": "5.6", "altitude": "350", "distance": "0–200", "speed": "50–55"},
-    "jinking": {"N": "2.8", "altitude": "1500", "distance": "641", "speed": ">105"},
-}
 BASELINE = {"tau": 0.05, "xi": 0.007, "chi": 0.0}
 #: Fewer catches than this and the optimum is mostly noise: warn.
 FEW_CATCHES = 50
@@ -110,9 +105,9 @@ class ScenarioResult:
 def baseline_prey(labels: dict[str, str]) -> str | None:
     """The prey motion if these labels are a paper baseline scenario, else None."""
     name = labels.get("scenario", "")
-    if name.startswith("baseline-") and name[len("baseline-") :] in PAPER_TABLE1:
+    if name.startswith("baseline-") and name[len("baseline-") :] in TABLE1:
         return name[len("baseline-") :]
-    if "scenario" in labels or labels.get("prey") not in PAPER_TABLE1:
+    if "scenario" in labels or labels.get("prey") not in TABLE1:
         return None
     try:
         if all(abs(float(labels[k]) - v) < 1e-12 for k, v in BASELINE.items()):
@@ -501,7 +496,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         fig4=fig4,
         fig5=fig5,
         fig6=fig6,
-        table1=None if prey is None else {"prey": prey, **PAPER_TABLE1[prey]},
+        table1=None if prey is None else {"prey": prey, **TABLE1[prey]},
         warnings=warnings,
         resolution=resolution,
     )

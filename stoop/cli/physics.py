@@ -45,7 +45,8 @@ def envelope(
     plot: Annotated[Path | None, typer.Option(help="Write the Fig 3 panels to this PNG.")] = None,
 ) -> None:
     """Flight-performance envelope (paper Fig 3) with the paper's numbers beside ours."""
-    from stoop.envelope import PAPER, UNITS, summary
+    from stoop.envelope import UNITS, summary
+    from stoop.paper import ENVELOPE
     from stoop.species import BUILTIN
 
     names = list(BUILTIN) if species is SpeciesChoice.all else [species.value]
@@ -63,7 +64,7 @@ def envelope(
         for c in ("quantity", "unit", "stoop", "paper", "difference"):
             t.add_column(c, justify="right" if c != "quantity" else "left")
         for k, v in result[n].items():
-            ref = PAPER[n].get(k)
+            ref = ENVELOPE[n].get(k)
             if ref is None:
                 paper_s, diff_s = "—", "—"
             else:
@@ -166,8 +167,9 @@ def converge(
     """Convergence in dt (paper Table 5): e_dt of dt against dt/10, and the catch row."""
     from dataclasses import replace
 
-    from stoop.converge import CATCH_DTS, PAPER_TABLE5, catch_row, convergence_table
+    from stoop.converge import CATCH_DTS, catch_row, convergence_table
     from stoop.model import Model, PreyMotion
+    from stoop.paper import TABLE5, table5_text
 
     if catch_n < 0:
         raise ConfigError("--catch-n", catch_n, "an integer >= 0")
@@ -199,7 +201,7 @@ def converge(
     for d in dts:
         t.add_column(f"1e{round(math.log10(d))}", justify="right", no_wrap=True)
     for k, row in tab.items():
-        ref = PAPER_TABLE5.get(k, (None,) * 5)
+        ref = TABLE5.get(k, (None,) * 5)
         t.add_row(SHORT_MEASURE.get(k, k), "stoop", *(_fmt(row[d]) for d in dts))
         t.add_row("", "paper", *(_fmt(r) for r in ref), end_section=True)
     console.print(t)
@@ -217,8 +219,8 @@ def converge(
                 f"{100 * r.same_outcome:.1f} %", f"{r.steps_mean:,.0f}", f"{r.wall_s:.1f}",
             )  # fmt: skip
         console.print(ct)
-        console.print("Paper Table 5, catch success e_dt (%): 1e-1 63.2, 1e-2 1.2, 1e-3 0.22, "
-                      "1e-4 0.13, 1e-5 0.14 (dt against dt/10).")  # fmt: skip
+        console.print(f"Paper Table 5, catch success e_dt (%): "
+                      f"{table5_text('catch success (%)')} (dt against dt/10).")  # fmt: skip
 
 
 @app.command("prey")

@@ -19,10 +19,10 @@ fraction of its n), `data` (status, fits and raw counts through
 
 from __future__ import annotations
 
+from stoop.paper import MECHANISM_P as PAPER_MECH
 from stoop.paper import paper_range
 from stoop.reproduce.data import ScenarioStatus, analyze_one, raw_near, scenario_status
 from stoop.reproduce.markdown import Context, machine, range_difference
-from stoop.reproduce.mechanisms import PAPER_MECH
 from stoop.reproduce.plan import (
     BASELINES,
     FIG6,

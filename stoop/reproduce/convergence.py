@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import time
 
-from stoop.converge import PAPER_TABLE5, convergence_table
+from stoop.converge import convergence_table
 from stoop.model import Model, PreyMotion
+from stoop.paper import TABLE5, TABLE5_DTS
 from stoop.reproduce.markdown import Context, num
 
 
@@ -25,8 +26,8 @@ def section(ctx: Context, lines: list[str]) -> None:
     cost = time.perf_counter() - t0
     head = " | ".join(f"e({d:g})" for d in dts)
     lines += [f"| measure | source | {head} |", "|---|---|" + "---|" * len(dts)]
-    for m, paper in PAPER_TABLE5.items():
-        pv = dict(zip((1e-1, 1e-2, 1e-3, 1e-4, 1e-5), paper, strict=True))
+    for m, paper in TABLE5.items():
+        pv = dict(zip(TABLE5_DTS, paper, strict=True))
         lines.append(f"| {m} | paper | " + " | ".join(num(pv.get(d), ".3g") for d in dts) + " |")
         for name, tab in (("ours, whole stoop", whole), ("ours, first 1 s", first)):
             if m in tab:

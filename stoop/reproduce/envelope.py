@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stoop.envelope import PAPER, UNITS, plot_envelope, summary
-from stoop.paper import difference_text
+from stoop.envelope import UNITS, plot_envelope, summary
+from stoop.paper import ENVELOPE, difference_text
 from stoop.reproduce.markdown import Context
 from stoop.species import BUILTIN
 
@@ -15,7 +15,7 @@ def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
     lines += ["## Flight envelope (Fig 3, Section K)", ""]
     lines += [
         "`stoop.envelope.summary` of the docs/model.md birds against the paper's numbers "
-        "(`stoop.envelope.PAPER`); difference = ours minus the nearest end of the paper's "
+        "(`stoop.paper.ENVELOPE`); difference = ours minus the nearest end of the paper's "
         "range, relative.", "",
         "| bird | quantity | unit | paper | ours | difference |",
         "|---|---|---|---|---|---|",
@@ -23,7 +23,7 @@ def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
     for bird in ("falcon", "starling"):
         s = summary(BUILTIN[bird])
         for k, v in s.items():
-            p = PAPER[bird].get(k)
+            p = ENVELOPE[bird].get(k)
             if p is None:
                 continue
             lo, hi = p

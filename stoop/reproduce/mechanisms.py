@@ -9,18 +9,9 @@ from typing import Any
 import numpy as np
 
 from stoop.config import Scenario
+from stoop.paper import MECHANISM_P
 from stoop.reproduce.markdown import curve_at, missing_row, opt_row, pct, warning_lines
 from stoop.reproduce.plan import MECHANISMS
-
-#: The paper's mechanism numbers (Results, "What mechanisms underlie ...").
-PAPER_MECH = {
-    "horizontal": 0.61,
-    "steep_same_speed": 0.64,
-    "cap_roll": 0.51,
-    "cap_load": 0.42,
-    "cap_both_fast": 0.31,
-    "level_flight": 0.26,
-}
 
 
 def section(res: Mapping[str, Any], why: Mapping[str, str],
@@ -44,7 +35,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
         d = f"{100 * (p - paper):+.1f} pts{inside}"
         rows.append((what, pct(paper), pct(p, lo, hi), d, note))
 
-    add("horizontal attack from 112 m/s: max P", PAPER_MECH["horizontal"], p_of(hor),
+    add("horizontal attack from 112 m/s: max P", MECHANISM_P["horizontal"], p_of(hor),
         "mech-horizontal-112 global optimum over (N, distance)" if hor is not None
         else why.get("mech-horizontal-112", "not run"))  # fmt: skip
     same = None
@@ -64,26 +55,26 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
                     f"{f5['speed'][j]:.1f} m/s, the band of the horizontal optimum's fitted "
                     f"intercept speed {v:.1f} m/s (Fig 5 map; no interval)"
                 )
-    add("steep dive intercepting at the same speed: max P", PAPER_MECH["steep_same_speed"],
+    add("steep dive intercepting at the same speed: max P", MECHANISM_P["steep_same_speed"],
         same, note)  # fmt: skip
-    add("roll acceleration capped (30 m/s value): max P", PAPER_MECH["cap_roll"],
+    add("roll acceleration capped (30 m/s value): max P", MECHANISM_P["cap_roll"],
         p_of(res.get("mech-cap-roll")), "mech-cap-roll global optimum"
         if "mech-cap-roll" in res else why.get("mech-cap-roll", "not run"))  # fmt: skip
-    add("load factor capped (30 m/s value): max P", PAPER_MECH["cap_load"],
+    add("load factor capped (30 m/s value): max P", MECHANISM_P["cap_load"],
         p_of(res.get("mech-cap-load")), "mech-cap-load global optimum"
         if "mech-cap-load" in res else why.get("mech-cap-load", "not run"))  # fmt: skip
-    add("both capped, high speed (stoop): max P", PAPER_MECH["cap_both_fast"],
+    add("both capped, high speed (stoop): max P", MECHANISM_P["cap_both_fast"],
         p_of(res.get("mech-cap-both")), "mech-cap-both global optimum"
         if "mech-cap-both" in res else why.get("mech-cap-both", "not run"))  # fmt: skip
     add("both capped, high speed, levelled off (112 m/s horizontal): max P",
-        PAPER_MECH["cap_both_fast"], p_of(res.get("mech-horizontal-112-cap-both")),
+        MECHANISM_P["cap_both_fast"], p_of(res.get("mech-horizontal-112-cap-both")),
         "mech-horizontal-112-cap-both global optimum over (N, distance)"
         if "mech-horizontal-112-cap-both" in res
         else why.get("mech-horizontal-112-cap-both", "not run"))  # fmt: skip
     level = None
     if base is not None:
         level = curve_at(base, "altitude", 0.0)
-    add("sustained level flight: max P", PAPER_MECH["level_flight"], level,
+    add("sustained level flight: max P", MECHANISM_P["level_flight"], level,
         "baseline-jinking (uncapped), max over N and distance of the fitted P at altitude "
         "0 (starting level with the prey at 16 m/s; Fig 6 altitude curve)")  # fmt: skip
     if base is not None:

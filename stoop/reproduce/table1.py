@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from stoop.analysis import plots
-from stoop.analysis.optima import PAPER_TABLE1
 from stoop.config import Scenario
+from stoop.paper import TABLE1
 from stoop.reproduce.markdown import Context, on_edge, pct, range_difference, raw_text
 from stoop.reproduce.plan import BASELINES
 
@@ -30,7 +30,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
     notes = []
     for stem in BASELINES:
         prey = stem.split("-", 1)[1]
-        paper = PAPER_TABLE1[prey]
+        paper = TABLE1[prey]
         r = res.get(stem)
         if r is None:
             lines.append(f"| {prey} | — | not analysed: {why.get(stem, 'not run')} | | | |")
