@@ -35,6 +35,7 @@ import numpy as np
 from stoop.compat import equivalent
 from stoop.config import Scenario, load_scenario
 from stoop.kernel import kernel_hash, run_batch
+from stoop.paper import PREY_TARGETS, READINGS_CLAIMS, TABLE1
 from stoop.preystats import prey_statistics
 from stoop.reproduce.plan import configs_dir
 from stoop.sampling import strategies_from_arrays
@@ -92,7 +93,9 @@ PROBES: tuple[Row, ...] = (
 PROBE_AZIMUTHS = 100
 
 PROFILE_N = (1.0, 1.2, 1.5, 2.0, 2.8, 4.0, 5.6, 8.0)
-GEOMETRIES = {"high": (1500.0, 641.0), "low": (150.0, 100.0)}
+#: The paper's jinking optimum (Table 1) and a low stoop.
+GEOMETRIES = {"high": (float(TABLE1["jinking"]["altitude"]), float(TABLE1["jinking"]["distance"])),
+              "low": (150.0, 100.0)}  # fmt: skip
 CONDITIONS: dict[str, dict[str, Any]] = {
     "base": {},
     "tau_0.1ms": {"guidance.tau": 1e-4},
@@ -109,9 +112,7 @@ AZIMUTHS = {"base-high": (200, 200), "other": (200, 30)}
 SEED = 20180401
 BASE_CONFIG = "baseline-jinking"
 
-# The paper's claims the table scores (docs/model.md §10; Table 1, Fig 6, Sec C).
-PAPER_N = (2.3, 3.3)
-PAPER_P = 0.64
+# The paper's claims the table scores (their numbers: stoop.paper.READINGS_CLAIMS).
 CLAIMS = (
     ("N* in [2.3, 3.3]", "n_star"),
     ("max P within ±10 pt of 64 %", "max_p"),
@@ -388,15 +389,17 @@ class RowResult:
 
     def scores(self, baseline: RowResult | None, continuous: RowResult | None) -> dict[str, str]:
         s: dict[str, str] = {}
+        c = READINGS_CLAIMS
         o = self.fit.optimum if self.fit is not None else None
-        s["n_star"] = UNSURE if o is None else (YES if PAPER_N[0] <= o.N <= PAPER_N[1] else NO)
-        s["max_p"] = UNSURE if o is None else (YES if abs(o.p - PAPER_P) <= 0.10 else NO)
-        s["altitude"] = UNSURE if o is None else (YES if o.altitude >= 1000 else NO)
+        n_lo, n_hi = c.n_star
+        s["n_star"] = UNSURE if o is None else (YES if n_lo <= o.N <= n_hi else NO)
+        s["max_p"] = UNSURE if o is None else (YES if abs(o.p - c.max_p) <= 0.10 else NO)
+        s["altitude"] = UNSURE if o is None else (YES if o.altitude >= c.altitude_min else NO)
         if o is None or o.intercept_speed is None:
             s["speed"] = UNSURE
-        elif o.intercept_speed_lo > 105:
+        elif o.intercept_speed_lo > c.speed_min:
             s["speed"] = YES
-        elif o.intercept_speed_hi < 105:
+        elif o.intercept_speed_hi < c.speed_min:
             s["speed"] = NO
         else:
             s["speed"] = UNSURE
@@ -406,7 +409,8 @@ class RowResult:
         else:
             i = int(np.argmax(low.rate))
             _, lo, hi = wilson(low.catches[i], low.n[i])
-            s["tau_small"] = YES if low.rate[i] >= 0.9 else (NO if hi < 0.9 else UNSURE)
+            want = c.tau_small_p
+            s["tau_small"] = YES if low.rate[i] >= want else (NO if hi < want else UNSURE)
         for key, cond in (("tau_large", "tau_0.15s"), ("xi_large", "xi_x3")):
             s[key] = combine(*(lowers(self.profiles.get(f"base-{g}"),
                                       self.profiles.get(f"{cond}-{g}"))
@@ -415,9 +419,10 @@ class RowResult:
             s["prey_lf"] = s["prey_20m"] = UNSURE
         else:
             lf = [self.prey[m]["load_factor"] for m in ("smooth", "jinking")]
-            s["prey_lf"] = YES if all(2.4 <= x <= 4.4 for x in lf) else NO
+            lf_lo, lf_hi = c.prey_load_factor
+            s["prey_lf"] = YES if all(lf_lo <= x <= lf_hi for x in lf) else NO
             w = [self.prey[m]["within_20m"] for m in ("smooth", "jinking")]
-            s["prey_20m"] = YES if all(x >= 0.99 for x in w) else NO
+            s["prey_20m"] = YES if all(x >= c.prey_within_20m for x in w) else NO
         s["delay_forms"] = "—"
         if self.row.name in ("code/rate_bounded", "baseline+continuous"):
             a, b = baseline, continuous
@@ -495,9 +500,22 @@ def _profile_cells(p: Profile | None) -> str:
 def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, command: str,
                    wall_s: float, machine: str) -> Path:  # fmt: skip
     """Write readings.md: the scored table first, then the measurements behind it."""
-    by = {r.row.name: r for r in results}
-    base, cont = by.get("code/rate_bounded"), by.get("baseline+continuous")
-    lines = [
+    lines = _head_lines(plan, results, command, wall_s, machine)
+    lines += _score_lines(results)
+    lines += _fit_lines(plan, results)
+    lines += _profile_lines(plan, results)
+    lines += _prey_lines(results)
+    lines += ["## Readings", ""] + [f"- `{r.row.name}`: {r.row.label}; keys "
+                                    f"{dict(r.row.overrides) or '(none)'}" for r in results]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _head_lines(plan: StudyPlan, results: list[RowResult], command: str, wall_s: float,
+                machine: str) -> list[str]:  # fmt: skip
+    """The title, what ran where, and how to read the table."""
+    return [
         "# The readings study: each reading of the paper against its claims",
         "",
         f"Command: `{command}`  ",
@@ -512,13 +530,19 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
         "baseline. Scores: **yes** / **no** / **cannot tell** (the data do not separate "
         "the two answers). No reading is chosen by this table and no constant is tuned.",
         "",
-        "| reading | " + " | ".join(c for c, _ in CLAIMS) + " |",
-        "|---|" + "---|" * len(CLAIMS),
     ]
+
+
+def _score_lines(results: list[RowResult]) -> list[str]:
+    """The scored table: a row per reading, a column per claim, and how each is scored."""
+    by = {r.row.name: r for r in results}
+    base, cont = by.get("code/rate_bounded"), by.get("baseline+continuous")
+    lines = ["| reading | " + " | ".join(c for c, _ in CLAIMS) + " |",
+             "|---|" + "---|" * len(CLAIMS)]  # fmt: skip
     for r in results:
         s = r.scores(base, cont)
         lines.append(f"| {r.row.name} | " + " | ".join(s[k] for _, k in CLAIMS) + " |")
-    lines += [
+    return lines + [
         "",
         "How each column is scored: N*, max P, altitude* are the GAM optimum of the "
         "reading's uniform jinking sweep (as `stoop analyze`); intercept speed: yes when the "
@@ -530,6 +554,12 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
         "factor of smooth and jinking prey in [2.4, 4.4]; ≥ 99 % of the time within ±20 m. "
         "Delay forms: |N*(sample-and-hold) − N*(continuous)| ≤ 1, baseline rows only.",
         "",
+    ]
+
+
+def _fit_lines(plan: StudyPlan, results: list[RowResult]) -> list[str]:
+    """Table 1 row of each reading; the baseline also on the other readings' n."""
+    lines = [
         "## Table 1 row of each reading (jinking, GAM fit)",
         "",
         "| reading | rows | N* | altitude* (m) | distance* (m) | max P [95 %] | "
@@ -545,20 +575,27 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
                 sub = RowResult(r.row, None, first, None, None, {}, first.n_rows)
                 lines.append(f"| {r.row.name}, engagements 0..{n_other - 1} only | "
                              + " | ".join(_fit_cells(sub)[:5]) + " | (as the other rows) |")
+    t1 = TABLE1["jinking"]
     lines += [
-        "", "Paper (Table 1, jinking): N* 2.8, altitude 1500 m, distance 641 m, "
-        "P ≈ 64 %, intercept speed > 105 m/s.", "",
+        "", f"Paper (Table 1, jinking): N* {t1['N']}, altitude {t1['altitude']} m, distance "
+        f"{t1['distance']} m, P ≈ {100 * READINGS_CLAIMS.max_p:.0f} %, intercept speed "
+        f"{t1['speed'].replace('>', '> ')} m/s.", "",
         "At the baseline τ = τ₀ = 0.05 s `rate_bounded` and `per_sample` are one rule, bit for "
         "bit (tests/test_readings.py): the `per_sample` sweeps hold the same engagements as "
         "the `rate_bounded` ones (for `code`, the first 5 000 of the baseline's 20 000). Where "
         "their fits differ, the difference is the sample size alone: a measure of how stable "
         "the GAM optimum is at that n. The two noise rules part only at other τ (the profiles "
         "below).", "",
-    ]
+    ]  # fmt: skip
     warn = [f"- {r.row.name}: {w}" for r in results if r.fit is not None for w in r.fit.warnings]
     if warn:
         lines += ["Fit warnings:", "", *warn, ""]
-    lines += [
+    return lines
+
+
+def _profile_lines(plan: StudyPlan, results: list[RowResult]) -> list[str]:
+    """Catch rate against N per profile block, then the probes of the original code."""
+    lines = [
         "## Catch rate (%) against N, direct runs",
         "",
         "N = " + ", ".join(f"{x:g}" for x in PROFILE_N) + "; one engagement per azimuth "
@@ -585,7 +622,12 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
         ]
         lines += [f"| {pr.name} | {_profile_cells(p)} | {pr.label} |" for pr, p in probes]
         lines.append("")
-    lines += [
+    return lines
+
+
+def _prey_lines(results: list[RowResult]) -> list[str]:
+    """The prey statistics of each reading beside the paper's targets."""
+    lines = [
         "## Prey statistics (8 × 40 s flights, `stoop prey`)",
         "",
         "| reading | smooth: load factor, within ±20 m, speed, below stall | "
@@ -603,13 +645,10 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
             f"{jk['load_factor']:.2f}, {_pct(jk['within_20m'])}, {jk['mean_speed']:.1f} m/s, "
             f"{_pct(jk['below_stall'])}, {jk['roll_acc_window']:.0f} rad/s² |"
         )
-    lines += ["", "Paper (Sec C.2-C.3): load factor 3.4, roll acceleration 27 (smooth) and "
-              "2012 rad/s² (jinking), always within ±20 m.", ""]
-    lines += ["## Readings", ""] + [f"- `{r.row.name}`: {r.row.label}; keys "
-                                    f"{dict(r.row.overrides) or '(none)'}" for r in results]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    lf, roll = PREY_TARGETS["load_factor"], PREY_TARGETS["roll_acc_window"]
+    return lines + ["", f"Paper (Sec C.2-C.3): load factor {lf['jinking']:g}, roll acceleration "
+                    f"{roll['smooth']:g} (smooth) and {roll['jinking']:g} rad/s² (jinking), "
+                    "always within ±20 m.", ""]  # fmt: skip
 
 
 def _kernels(results: list[RowResult]) -> list[str]:
