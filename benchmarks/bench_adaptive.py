@@ -252,12 +252,12 @@ def analyze_optimum(fs, n_grid: int = 61) -> dict:
     """The global optimum exactly as `stoop analyze` computes it from the fit `fs`
     (optima.analyze_scenario: 61-point grid argmax, continuous refinement, 95 % interval)."""
     from stoop.analysis.gam import predict_interval
-    from stoop.analysis.optima import _refine
+    from stoop.analysis.optima import refine
 
     axes = [np.linspace(lo, hi, n_grid) for lo, hi in fs.box]
     eta = fs.basis.grid_eta(fs.fit.beta, axes)
     i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
-    x = _refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
+    x = refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
     p, lo, hi = (float(v[0]) for v in predict_interval(fs.basis.matrix(x[None, :]), fs.fit,
                                                         logit=True))  # fmt: skip
     return {"x_model": x, "optimum": fs.scales.inverse(x).tolist(), "p": p, "ci": [lo, hi],

@@ -38,7 +38,7 @@ from scipy.special import expit
 
 from stoop.analysis.dataset import ROUND_KEY, ScenarioData, load_scenario
 from stoop.analysis.gam import predict_interval, single_threaded_blas
-from stoop.analysis.optima import Settings, SurfaceFit, _refine, fit_surface
+from stoop.analysis.optima import Settings, SurfaceFit, fit_surface, refine
 from stoop.analysis.support import supported_points
 from stoop.config import Scenario
 from stoop.design import Design, Focus, draw
@@ -130,7 +130,7 @@ def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
     near = np.all(np.abs(pts[1:] - pts[0]) <= s.agree * span + 1e-12, axis=1)
     p = expit(eta[np.arange(len(eta)), idx])
     # the fitted optimum itself, refined off the grid as `stoop analyze` refines it
-    pts[0] = _refine(fs.basis, fs.fit.beta, pts[0], fs.box)
+    pts[0] = refine(fs.basis, fs.fit.beta, pts[0], fs.box)
     real = fs.scales.inverse(pts)
     Xhat = fs.basis.matrix(pts[:1])
     phat, lo, hi = predict_interval(Xhat, fs.fit, logit=True)

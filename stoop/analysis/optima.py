@@ -139,7 +139,9 @@ def _fit_speed(cells: Cells, basis: TensorBasis) -> PenalizedFit | None:
     return best
 
 
-def _refine(basis: TensorBasis, beta: np.ndarray, x0: np.ndarray, ranges) -> np.ndarray:
+def refine(basis: TensorBasis, beta: np.ndarray, x0: np.ndarray, ranges) -> np.ndarray:
+    """The maximum of the linear predictor near `x0` (a grid argmax), continuous within
+    `ranges` (model coordinates, L-BFGS-B in unit coordinates); `x0` if it is no better."""
     lo = np.array([r[0] for r in ranges])
     span = np.array([r[1] - r[0] for r in ranges])
 
@@ -331,7 +333,47 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
     """
     settings = Settings() if settings is None else settings
     name = ", ".join(f"{k}={v}" for k, v in data.labels.items()) or "(all rows)"
-    warnings = list(data.warnings)
+    warnings = list(data.warnings)  # every step below appends to it, in report order
+    resolution = _check_rows(data, name, warnings)
+    fs = fit_surface(data, settings)
+    if not fs.fit.converged:
+        warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
+    box_real = fs.scales.inverse(np.array(fs.box).T).T
+    warnings.extend(_coverage_warnings(name, box_real, data.ranges))
+    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in fs.box]
+    axes_real = [fs.scales.inverse_N(axes[0]), axes[1], axes[2]]
+    eta = fs.basis.grid_eta(fs.fit.beta, axes)
+    P = expit(eta)
+    opt, x, Xopt = _global_optimum(fs, data, settings, axes, eta, name, warnings)
+    speed_fit, fig5 = None, None
+    if data.speed is not None:
+        speed_fit, fig5 = _speed_optima(fs, data, settings, axes, P, opt, x, Xopt, name,
+                                        warnings)  # fmt: skip
+    fig4 = _fig4(fs, data, settings, axes, box_real, name, warnings)
+    fig6 = _fig6(fs, settings, axes, P, name, warnings)
+    warnings.extend(_unsupported_warning(
+        name, "Fig 4 local optima", [f["support"].supported for f in fig4], settings.level))
+    prey = baseline_prey(data.labels)
+    return ScenarioResult(
+        labels=data.labels,
+        n_rows=data.n_rows,
+        n_catch=data.n_catch,
+        optimum=opt,
+        fit=_fit_info(fs, data, settings),
+        speed_fit=speed_fit,
+        grid=dict(zip(AXES, axes_real, strict=True)),
+        fig4=fig4,
+        fig5=fig5,
+        fig6=fig6,
+        table1=None if prey is None else {"prey": prey, **TABLE1[prey]},
+        warnings=warnings,
+        resolution=resolution,
+    )
+
+
+def _check_rows(data: ScenarioData, name: str, warnings: list[str]) -> dict:
+    """Refuse a scenario without both outcomes; warn when the rows are too few to resolve
+    the optimum. Returns the ``resolution`` record."""
     if data.n_catch == 0:
         raise DataError(
             f"scenario {name}: no catches in {data.n_rows} rows; "
@@ -355,31 +397,31 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"scenario {name}: only {min(data.n_catch, data.n_rows - data.n_catch)}"
             f" rows of the rarer outcome (< {FEW_CATCHES}); the optimum is unreliable"
         )
-    fs = fit_surface(data, settings)
-    scales, mdata, cells, basis, fit, trace, box = (
-        fs.scales, fs.mdata, fs.cells, fs.basis, fs.fit, fs.trace, fs.box)  # fmt: skip
-    if not fit.converged:
-        warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
-    box_real = scales.inverse(np.array(box).T).T
-    warnings.extend(_coverage_warnings(name, box_real, data.ranges))
-    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in box]
+    return resolution
 
-    def support(u: np.ndarray, p_fit: float) -> Support:
-        return neighbourhood(cells, mdata.ranges, settings.bins, u, p_fit)
 
-    axes_real = [scales.inverse_N(axes[0]), axes[1], axes[2]]
-    eta = basis.grid_eta(fit.beta, axes)
-    P = expit(eta)
+def _support(fs: SurfaceFit, settings: Settings, u: np.ndarray, p_fit: float) -> Support:
+    """The raw catch rate around model point `u` against the fitted `p_fit`."""
+    return neighbourhood(fs.cells, fs.mdata.ranges, settings.bins, u, p_fit)
+
+
+def _global_optimum(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, eta,
+                    name: str, warnings: list[str],
+                    ) -> tuple[Optimum, np.ndarray, np.ndarray]:  # fmt: skip
+    """Table 1's optimum: the grid argmax refined off the grid, its interval and support.
+
+    Returns (the optimum in N, its model coordinates, its basis row).
+    """
     i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
     x0 = np.array([axes[0][i], axes[1][j], axes[2][k]])
-    x = _refine(basis, fit.beta, x0, box)
-    Xopt = basis.matrix(x[None, :])
+    x = refine(fs.basis, fs.fit.beta, x0, fs.box)
+    Xopt = fs.basis.matrix(x[None, :])
     p, plo, phi = (
-        float(v[0]) for v in predict_interval(Xopt, fit, logit=True, level=settings.level)
+        float(v[0]) for v in predict_interval(Xopt, fs.fit, logit=True, level=settings.level)
     )
-    x_real = scales.inverse(x)
+    x_real = fs.scales.inverse(x)
     opt = Optimum(float(x_real[0]), float(x_real[1]), float(x_real[2]), p, plo, phi)
-    opt.support = support(x, p)
+    opt.support = _support(fs, settings, x, p)
     warnings.extend(edge_warnings(name, x_real, data.ranges))
     if not opt.support.supported:
         warnings.append(
@@ -394,54 +436,63 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
             f"raw catch rate ({opt.support.text()}; {MIN_ROWS} needed): the optimum rests "
             "on the smooth alone; sample more"
         )
+    return opt, x, Xopt
 
-    speed_fit = None
-    fig5 = None
-    if data.speed is not None:
-        sfit = _fit_speed(cells, basis)
-        span = np.array([hi - lo for lo, hi in mdata.ranges])
-        near = np.all(np.abs(mdata.X - x) <= settings.near * span, axis=1) & data.catch
-        near &= np.isfinite(data.speed)
-        opt.near_speed_n = int(near.sum())
-        if opt.near_speed_n:
-            opt.near_speed_mean = float(np.mean(data.speed[near]))
-        if sfit is None:
-            warnings.append(f"scenario {name}: too few catches for the intercept-speed model")
-        else:
-            v, vlo, vhi = (float(a[0]) for a in predict_interval(Xopt, sfit, logit=False))
-            opt.intercept_speed, opt.intercept_speed_lo, opt.intercept_speed_hi = v, vlo, vhi
-            V = basis.grid_eta(sfit.beta, axes)
-            seen = data.speed[data.catch & np.isfinite(data.speed)]
-            observed = (float(seen.min()), float(seen.max()))
-            if not observed[0] <= v <= observed[1]:
-                warnings.append(
-                    f"scenario {name}: the fitted intercept speed at the optimum, {v:.1f} m/s, "
-                    f"is outside the observed catch speeds [{observed[0]:.1f}, "
-                    f"{observed[1]:.1f}] m/s (the speed model extrapolates there)"
-                )
-            fig5 = _fig5(P, V, axes, settings.speed_band, observed)
-            fig5["support"] = [
-                None if np.isnan(at[0]) else support(at, pm)
-                for at, pm in zip(fig5["best_at"], np.nanmax(
-                    np.where(np.isnan(fig5["p_max"]), -1, fig5["p_max"]), axis=0), strict=True)
-            ]  # fmt: skip
-            fig5.update(
-                N=axes_real[0], best_N_by_speed=scales.inverse_N(fig5["best_N_by_speed"]),
-                optimum=(float(scales.inverse_N(fig5["optimum"][0])), fig5["optimum"][1]),
-                best_at=scales.inverse(fig5["best_at"]),
-            )  # fmt: skip
-            flags = [s.supported for s in fig5["support"] if s is not None]
-            warnings.extend(
-                _unsupported_warning(name, "Fig 5 speed bands' best P", flags, settings.level)
-            )
-            speed_fit = {
-                "lam": sfit.lam.tolist(),
-                "edf": sfit.edf,
-                "criterion": "GCV (rows)",
-                "score": sfit.criterion,
-                "n_catch_used": int(cells.k_speed.sum()),
-            }
 
+def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, P, opt: Optimum,
+                  x: np.ndarray, Xopt: np.ndarray, name: str, warnings: list[str],
+                  ) -> tuple[dict | None, dict | None]:  # fmt: skip
+    """The intercept speed at the optimum (set on `opt`) and Fig 5; (speed_fit, fig5)."""
+    sfit = _fit_speed(fs.cells, fs.basis)
+    span = np.array([hi - lo for lo, hi in fs.mdata.ranges])
+    near = np.all(np.abs(fs.mdata.X - x) <= settings.near * span, axis=1) & data.catch
+    near &= np.isfinite(data.speed)
+    opt.near_speed_n = int(near.sum())
+    if opt.near_speed_n:
+        opt.near_speed_mean = float(np.mean(data.speed[near]))
+    if sfit is None:
+        warnings.append(f"scenario {name}: too few catches for the intercept-speed model")
+        return None, None
+    v, vlo, vhi = (float(a[0]) for a in predict_interval(Xopt, sfit, logit=False))
+    opt.intercept_speed, opt.intercept_speed_lo, opt.intercept_speed_hi = v, vlo, vhi
+    V = fs.basis.grid_eta(sfit.beta, axes)
+    seen = data.speed[data.catch & np.isfinite(data.speed)]
+    observed = (float(seen.min()), float(seen.max()))
+    if not observed[0] <= v <= observed[1]:
+        warnings.append(
+            f"scenario {name}: the fitted intercept speed at the optimum, {v:.1f} m/s, "
+            f"is outside the observed catch speeds [{observed[0]:.1f}, "
+            f"{observed[1]:.1f}] m/s (the speed model extrapolates there)"
+        )
+    fig5 = _fig5(P, V, axes, settings.speed_band, observed)
+    fig5["support"] = [
+        None if np.isnan(at[0]) else _support(fs, settings, at, pm)
+        for at, pm in zip(fig5["best_at"], np.nanmax(
+            np.where(np.isnan(fig5["p_max"]), -1, fig5["p_max"]), axis=0), strict=True)
+    ]  # fmt: skip
+    scales = fs.scales
+    fig5.update(
+        N=scales.inverse_N(axes[0]), best_N_by_speed=scales.inverse_N(fig5["best_N_by_speed"]),
+        optimum=(float(scales.inverse_N(fig5["optimum"][0])), fig5["optimum"][1]),
+        best_at=scales.inverse(fig5["best_at"]),
+    )  # fmt: skip
+    flags = [s.supported for s in fig5["support"] if s is not None]
+    warnings.extend(
+        _unsupported_warning(name, "Fig 5 speed bands' best P", flags, settings.level)
+    )
+    speed_fit = {
+        "lam": sfit.lam.tolist(),
+        "edf": sfit.edf,
+        "criterion": "GCV (rows)",
+        "score": sfit.criterion,
+        "n_catch_used": int(fs.cells.k_speed.sum()),
+    }
+    return speed_fit, fig5
+
+
+def _fig4(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, box_real: np.ndarray,
+          name: str, warnings: list[str]) -> list[dict]:  # fmt: skip
+    """The Fig 4 maps: P over (altitude, distance) at each of `settings.fig4_N`."""
     fig4 = []
     for Nv in settings.fig4_N:
         nlo, nhi = box_real[0]
@@ -452,51 +503,43 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
                 f"N range [{nlo:g}, {nhi:g}]; skipped"
             )
             continue
-        uN = float(np.clip(scales.forward_N(Nv), *box[0]))  # within the slack of the box
-        e = basis.grid_eta(fit.beta, [np.array([uN]), axes[1], axes[2]])[0]
+        uN = float(np.clip(fs.scales.forward_N(Nv), *fs.box[0]))  # within the slack of the box
+        e = fs.basis.grid_eta(fs.fit.beta, [np.array([uN]), axes[1], axes[2]])[0]
         a, b = np.unravel_index(np.argmax(e), e.shape)
         local = (float(axes[1][a]), float(axes[2][b]), float(expit(e[a, b])))
-        sup = support(np.array([uN, local[0], local[1]]), local[2])
+        sup = _support(fs, settings, np.array([uN, local[0], local[1]]), local[2])
         fig4.append({"N": Nv, "p": expit(e), "local_optimum": local, "support": sup})
+    return fig4
+
+
+def _fig6(fs: SurfaceFit, settings: Settings, axes, P, name: str, warnings: list[str]) -> dict:
+    """The Fig 6 curves: max P over the other axes against N and against altitude."""
     fig6 = {}
     for key, axis in (("N", 0), ("altitude", 1)):
-        c = _curve(basis, fit, P, axes, axis)
-        c["supported"] = np.array([support(u, pv).supported
+        c = _curve(fs.basis, fs.fit, P, axes, axis)
+        c["supported"] = np.array([_support(fs, settings, u, pv).supported
                                    for u, pv in zip(c["at"], c["p"], strict=True)])  # fmt: skip
-        fig6[key] = _in_N(c, scales, on_x=axis == 0)
+        fig6[key] = _in_N(c, fs.scales, on_x=axis == 0)
         warnings.extend(_unsupported_warning(
             name, f"points of the Fig 6 curve over {key}", list(c["supported"]), settings.level))
-    warnings.extend(_unsupported_warning(
-        name, "Fig 4 local optima", [f["support"].supported for f in fig4], settings.level))
-    prey = baseline_prey(data.labels)
-    fit_info = {
+    return fig6
+
+
+def _fit_info(fs: SurfaceFit, data: ScenarioData, settings: Settings) -> dict:
+    """What the JSON says about the catch GAM."""
+    return {
         "family": "binomial",
         "link": "logit",
         "smooth": f"te({', '.join(AXES)})",
         "n_splines": settings.n_splines,
         "bins": settings.bins,
-        "n_cells": int((cells.m > 0).sum()),
-        "lam": fit.lam.tolist(),
-        "edf": fit.edf,
+        "n_cells": int((fs.cells.m > 0).sum()),
+        "lam": fs.fit.lam.tolist(),
+        "edf": fs.fit.edf,
         "criterion": "UBRE (row-level deviance, n = rows)",
-        "score": fit.criterion,
-        "n_lambda_evaluations": len(trace),
+        "score": fs.fit.criterion,
+        "n_lambda_evaluations": len(fs.trace),
         "ranges": [list(r) for r in data.ranges],
         "ranges_source": data.ranges_source,
-        "N_scale": scales.N,
+        "N_scale": fs.scales.N,
     }
-    return ScenarioResult(
-        labels=data.labels,
-        n_rows=data.n_rows,
-        n_catch=data.n_catch,
-        optimum=opt,
-        fit=fit_info,
-        speed_fit=speed_fit,
-        grid=dict(zip(AXES, axes_real, strict=True)),
-        fig4=fig4,
-        fig5=fig5,
-        fig6=fig6,
-        table1=None if prey is None else {"prey": prey, **TABLE1[prey]},
-        warnings=warnings,
-        resolution=resolution,
-    )
