@@ -318,12 +318,12 @@ def _species(
                 raise ConfigError(key, speed, "a speed in m/s, a finite number > 0")
             if target in kw:
                 raise ConfigError(key, speed, f"give either {k} or {target}, not both")
-            from stoop import envelope  # only the mechanism experiments need it
+            from stoop import limits  # only the mechanism experiments need it
 
             fn = (
-                envelope.max_load_factor
+                limits.max_load_factor
                 if target == "load_factor_cap"
-                else (envelope.max_roll_acceleration)
+                else (limits.max_roll_acceleration)
             )
             # The envelope of the uncapped bird: the cap is its level-flight value.
             uncapped = sp.with_overrides(load_factor_cap=math.inf, roll_acc_cap=math.inf)

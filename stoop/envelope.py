@@ -1,7 +1,8 @@
 """Flight-performance curves of the paper's Fig 3 and their summary (MODEL §10).
 
 Each curve evaluates the kernel's own @njit physics functions, so the envelope is
-the model the sweeps fly, not a re-derivation.
+the model the sweeps fly, not a re-derivation. The load factor and roll acceleration
+at one speed (Fig 3c-d) are `stoop.limits`'s, imported here.
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from stoop.codes import MODE_RULE_CODES
-from stoop.physics import aero, libm, roll
-from stoop.species import S_G, S_M, Atmosphere, Species, pack_species
+from stoop.limits import max_load_factor, max_roll_acceleration, mode_rule_code, packed
+from stoop.physics import aero, libm
+from stoop.species import S_G, S_M, Atmosphere, Species
 
 #: Units of the `summary` keys (the paper's values of them: stoop.paper.ENVELOPE).
 UNITS = {
@@ -24,23 +25,13 @@ UNITS = {
 }  # fmt: skip
 
 
-def _packed(species: Species, air: Atmosphere | None) -> np.ndarray:
-    return pack_species(species, air)
-
-
-def _rule(mode_rule: str) -> int:
-    if mode_rule not in MODE_RULE_CODES:
-        raise ValueError(f"mode_rule = {mode_rule!r}: one of {', '.join(MODE_RULE_CODES)}")
-    return MODE_RULE_CODES[mode_rule]
-
-
 def level_acceleration(
     species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
 ) -> float:
     """Forward acceleration in level flight with lift = weight (Fig 3a); NaN if unattainable."""
-    p = _packed(species, air)
+    p = packed(species, air)
     w = p[S_M] * p[S_G]
-    lift, forward, _, _, _ = aero.lift_controller(p, v, w, _rule(mode_rule), libm.cbrt)
+    lift, forward, _, _, _ = aero.lift_controller(p, v, w, mode_rule_code(mode_rule), libm.cbrt)
     return forward / p[S_M] if lift >= w * (1 - 1e-12) else math.nan
 
 
@@ -48,30 +39,17 @@ def dive_acceleration(
     species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
 ) -> float:
     """Acceleration in a vertical dive, gravity included, zero lift (Fig 3b)."""
-    p = _packed(species, air)
-    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0, _rule(mode_rule), libm.cbrt)
+    p = packed(species, air)
+    _, forward, _, _, _ = aero.lift_controller(p, v, 0.0, mode_rule_code(mode_rule), libm.cbrt)
     return p[S_G] + forward / p[S_M]
-
-
-def max_load_factor(
-    species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
-) -> float:
-    """Largest attainable lift / weight at airspeed v (Fig 3c), gravity not subtracted."""
-    p = _packed(species, air)
-    return aero.max_lift(p, v, _rule(mode_rule)) / (p[S_M] * p[S_G])
-
-
-def max_roll_acceleration(species: Species, v: float, air: Atmosphere | None = None) -> float:
-    """Maximum roll acceleration (rad/s²) at airspeed v (Fig 3d, Section I)."""
-    return roll.max_roll_acceleration(_packed(species, air), v)
 
 
 def turning_radius(
     species: Species, v: float, air: Atmosphere | None = None, mode_rule: str = "code"
 ) -> float:
     """v² / a_n,max with a_n,max = sqrt((L_max/m)² - g²), a level turn (Fig 3e)."""
-    p = _packed(species, air)
-    a = aero.max_lift(p, v, _rule(mode_rule)) / p[S_M]
+    p = packed(species, air)
+    a = aero.max_lift(p, v, mode_rule_code(mode_rule)) / p[S_M]
     an2 = a * a - p[S_G] ** 2
     return v * v / math.sqrt(an2) if an2 > 0 else math.nan
 
