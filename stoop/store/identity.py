@@ -3,7 +3,9 @@ relates to this checkout's.
 
 Every check of the kernel identity a directory records (its ``kernel_hash``, compared on
 resume through `stoop.compat`, and reported by `kernel_status` for `stoop info` and
-`stoop analyze`) is in this module, so it can be replaced in one place.
+`stoop analyze`) is in this module, so it can be replaced in one place. The writer only
+copies ``kernel_hash`` into the manifest (`ParquetStore.finalize`) and hands it to
+`kernel_status` (`ParquetStore.describe`); `stoop.sweep.identity` sets it.
 """
 
 from __future__ import annotations
