@@ -126,6 +126,7 @@ class DamagedChunk(DataError):
         super().__init__(message)
         self.reason = f"unreadable Parquet footer: {reason}"
 
+
 class MemoryStore(Store):
     """In-memory store with the same semantics (tests, notebooks)."""
 
