@@ -86,7 +86,6 @@ MECHANISM_P: dict[str, float] = {
 }
 
 
-
 @dataclass(frozen=True)
 class ReadingsClaims:
     """The paper's claims as the readings study scores them (docs/model.md §10; Table 1,
@@ -103,7 +102,6 @@ class ReadingsClaims:
 
 
 READINGS_CLAIMS = ReadingsClaims()
-
 
 
 def table5_text(measure: str) -> str:

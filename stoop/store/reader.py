@@ -37,7 +37,6 @@ def find_scenarios(root: str | Path) -> list[ParquetStore]:
     return found
 
 
-
 @dataclass(frozen=True)
 class DataFile:
     """One finished Parquet chunk and the labels its directory path carries."""
