@@ -13,15 +13,16 @@ configs), `run` (round robin over scenarios, chunk by chunk, through `Sweep`: an
 interrupted run leaves every scenario of a phase an index prefix of about the same
 fraction of its n), `data` (status, fits and raw counts through
 `stoop.store.open_results`), `markdown` (the report's helpers), one module per study, and
-`report` (REPORT.md from whatever chunks exist).
+`report` (REPORT.md from whatever chunks exist). `readings` is the readings study
+(`stoop reproduce --readings`, readings.md), imported on its own.
 """
 
 from __future__ import annotations
 
+from stoop.paper import MECHANISM_P as PAPER_MECH
 from stoop.paper import paper_range
 from stoop.reproduce.data import ScenarioStatus, analyze_one, raw_near, scenario_status
 from stoop.reproduce.markdown import Context, machine, range_difference
-from stoop.reproduce.mechanisms import PAPER_MECH
 from stoop.reproduce.plan import (
     BASELINES,
     FIG6,
