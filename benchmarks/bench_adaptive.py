@@ -15,7 +15,7 @@ as R adaptive rounds of N/R and as one uniform sweep of N, both through `stoop s
 there is no truth, so only the interval width of max P and the optimum are compared.
 
 Jinking criteria (the real kernel, optional `--jinking-reference M`): the same preset on
-the lanes kernel through `stoop.batch.run_batch`, rows cached on disk by their inputs
+the lanes kernel through `stoop.kernel.run_batch`, rows cached on disk by their inputs
 (`--cache`). A reference uniform sweep of M engagements (its own seed) stands in for the
 truth: regret is P_ref(x*_ref) − P_ref(x̂) with its delta-method standard error, and the
 reference's split-half regret says how far it resolves one. Per seed: the adaptive rounds
@@ -188,14 +188,14 @@ class Engine:
     rerun (or a second process filling the same cache) gets the same rows."""
 
     def __init__(self, cache: Path, threads: int) -> None:
-        from stoop._cache import kernel_hash
         from stoop.config import load_scenario
+        from stoop.fingerprint import kernel_id
 
         self.cfg = HERE.parent / "configs" / "baseline-jinking-fast.toml"
         self.base = load_scenario(self.cfg, {"kernel": "lanes"})
         self.cache = cache
         self.threads = threads
-        self.key = f"{kernel_hash('lanes')}:{self.base.config_hash()}"
+        self.key = f"{kernel_id('lanes')}:{self.base.config_hash()}"
         cache.mkdir(parents=True, exist_ok=True)
         self.kernel_s = 0.0
         self.engagements = 0
@@ -204,8 +204,8 @@ class Engine:
         """(catch, falcon speed at closest approach) of strategies `st` under `seed`."""
         import hashlib
 
-        from stoop.batch import run_batch
         from stoop.codes import OUTCOME_CODES
+        from stoop.kernel import run_batch
 
         h = hashlib.sha256(f"{self.key}:{seed}".encode() + st.tobytes()).hexdigest()[:32]
         path = self.cache / f"{h}.npz"

@@ -7,7 +7,7 @@ in a subprocess with an empty numba cache, warm start (import + first call from 
 cache) in a second subprocess. Where a C compiler is present, the hand-written C
 baseline (benchmarks/baseline_c) runs the same strategies in the same job, and the
 ratio numba / C is reported. For every prey motion the lanes kernel (issue #13,
-stoop.lanes) runs too, alternating with the scalar kernel's serial runs in
+stoop.kernels.lanes) runs too, alternating with the scalar kernel's serial runs in
 the same process (`--no-lanes` to skip): lanes ns per engagement-step and scalar / lanes.
 
 Usage: python benchmarks/bench_kernel.py [--n 200] [--repeat 3]
@@ -114,8 +114,8 @@ def main() -> None:
     import numba
 
     import stoop
-    from stoop import lanes
     from stoop.kernel import run_batch
+    from stoop.kernels import lanes
     from stoop.model import Model, PreyMotion
     from stoop.sampling import Ranges, draw_strategies
 

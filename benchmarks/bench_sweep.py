@@ -39,7 +39,8 @@ sys.path.insert(0, str(ROOT))
 from bench_kernel import cpu_model  # noqa: E402  (this directory is sys.path[0])
 
 from stoop.config import baseline_path, load_scenario  # noqa: E402
-from stoop.kernel import kernel_hash, run_batch  # noqa: E402
+from stoop.fingerprint import kernel_id  # noqa: E402
+from stoop.kernel import run_batch  # noqa: E402
 from stoop.sampling import draw_strategies  # noqa: E402
 from stoop.sweep import Sweep  # noqa: E402
 
@@ -77,7 +78,7 @@ def timed_sweep(prey: str, n: int, chunk: int, t_max: float | None, threads: int
         "wall_s": wall, "kernel_s": sw.kernel_s, "overhead_s": wall - sw.kernel_s,
         "overhead_fraction": (wall - sw.kernel_s) / wall, "steps": steps,
         "mean_steps": steps / n, "engagements_per_s": n / wall, "steps_per_s": steps / wall,
-        "warmup_s": warmup_s, "kernel_hash": kernel_hash(), "rss_after_warmup_bytes": rss0,
+        "warmup_s": warmup_s, "kernel_id": kernel_id(), "rss_after_warmup_bytes": rss0,
         "rss_peak_sampled_bytes": rss_peak,
     }  # fmt: skip
 

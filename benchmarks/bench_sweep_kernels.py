@@ -37,7 +37,7 @@ from pathlib import Path
 
 from bench_kernel import cpu_model  # this directory is sys.path[0]
 
-from stoop._cache import kernel_hash
+from stoop.fingerprint import kernel_id
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -45,7 +45,7 @@ KERNELS = ("scalar", "lanes")
 
 _PROBE = """
 import time; t0 = time.perf_counter()
-from stoop.batch import run_batch
+from stoop.kernel import run_batch
 from stoop.model import Integration, Model
 from stoop.sampling import Ranges, draw_strategies
 t1 = time.perf_counter()
@@ -115,7 +115,7 @@ def main() -> None:
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "python": platform.python_version(), "loadavg_start": os.getloadavg()},
         "command": f"stoop sweep --prey jinking --n {a.n} --kernel K --threads {a.threads}",
-        "kernel_hash": {k: kernel_hash(k) for k in KERNELS},
+        "kernel_id": {k: kernel_id(k) for k in KERNELS},
         "start": {},
         "sweep": {k: [] for k in KERNELS},
     }  # fmt: skip

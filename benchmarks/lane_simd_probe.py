@@ -10,20 +10,20 @@ of the repeats:
    over n independent inputs. ``scalar`` is the project's physics functions one input
    after the other; ``lanes_libm`` the same functions over SoA arrays, inlined into the
    loop (stoop._jit.LANE_CALLERS), with the libm calls kept;
-   ``lanes_poly`` with stoop.lanemath's atan2 and cbrt, which leaves nothing in the loop
+   ``lanes_poly`` with stoop.kernels.lanemath's atan2 and cbrt, which leaves nothing in the loop
    that LLVM cannot vectorise. Throughput: no input depends on an
    output.
 2. ``bird``: one bird's whole flight step (stoop.physics.flight.bird_step: lift demand,
    controller, roll, e_z' rotation, force, kick), chained step after step as in the
    kernel (e_z' and ω carried on), for W = 8 lanes: ``bird_step`` one lane after the other
-   versus stoop.lanes._bird_step (the same function per lane, stoop.lanemath) over the
+   versus stoop.kernels.lanes._bird_step (the same function per lane, with lanemath) over the
    lanes kernel's (rows, W) state array of constant shape. Latency and throughput as in
    a lanes kernel.
 3. ``engagement_step``: the part of an engagement step that runs every step, both birds,
    chained for W = 8 jinking engagements: kick, drift, closest approach, frames, the
    prey's command and both bird steps (the falcon's command held, as between samples; no
    jinking switch, no termination test), through the physics functions one lane after
-   the other versus stoop.lanes' vector stages; and how far the states drift apart in
+   the other versus stoop.kernels.lanes' vector stages; and how far the states drift apart in
    10 000 steps (1 s).
 4. ``kernel``: the scalar kernel (stoop.kernel._batch_serial), per prey motion, with the
    species parameters as arrays (as run_batch passed them before issue #13) versus as
@@ -48,10 +48,11 @@ from pathlib import Path
 
 import numpy as np
 
-from stoop import _jit, lanemath
+from stoop import _jit
 from stoop._jit import JIT, njit
+from stoop.kernels import lanemath
 
-# the physics functions inline into this module's lane loops as into stoop.lanes' (before
+# the physics functions inline into this module's lane loops as into stoop.kernels.lanes' (before
 # they are compiled); its scalar baselines call them, as stoop.kernel does
 _jit.LANE_CALLERS.update(
     f"{__name__}.{f}"
@@ -60,7 +61,7 @@ _jit.LANE_CALLERS.update(
 
 from stoop import lanes  # noqa: E402
 from stoop.codes import MOTION_JINKING  # noqa: E402
-from stoop.lanes import (  # noqa: E402
+from stoop.kernels.lanes import (  # noqa: E402
     B_A,
     B_V,
     B_X,
@@ -114,7 +115,7 @@ def _make_chunk_lanes(poly: bool):
     @njit(**NOCACHE)
     def chunk_lanes(p, v, ls, ez, u, ex, out):
         """The same physics functions over SoA arrays, inlined (stoop._jit.LANE_CALLERS),
-        with libm's or stoop.lanemath's cbrt and atan2."""
+        with libm's or stoop.kernels.lanemath's cbrt and atan2."""
         p = _constant_friction(p)
         for i in range(v.shape[0]):
             lift, fwd, mode, lmax, span = aero.lift_controller_code(p, v[i], ls[i], cbrt)
@@ -137,13 +138,13 @@ chunk_lanes_poly = _make_chunk_lanes(True)
 
 # --- 2. one bird's whole flight step, chained ------------------------------------------
 
-N_BIRD_OUT = 10  # v (3), a (3), e_z' (3), ω: rows R_OUT.. of stoop.lanes' state
+N_BIRD_OUT = 10  # v (3), a (3), e_z' (3), ω: rows R_OUT.. of stoop.kernels.lanes' state
 
 
 @njit(**NOCACHE)
 def bird_lanes(p, S0, dt, steps):
-    """`steps` chained steps of W lanes through stoop.lanes._bird_step (flight.bird_step
-    per lane) on the lanes kernel's state array (rows of stoop.lanes, step in G_HS)."""
+    """`steps` chained steps of W lanes through stoop.kernels.lanes._bird_step (flight.bird_step
+    per lane) on the lanes kernel's state array (rows of stoop.kernels.lanes, step in G_HS)."""
     p = _constant_friction(p)
     S = np.empty((NS, W))
     for r in range(NS):
@@ -187,7 +188,7 @@ def bird_scalar(p, S0, dt, steps):
 
 @njit(**NOCACHE)
 def step_lanes(fp, pp, coef, S0, steps):
-    """`steps` engagement steps of W lanes through stoop.lanes' vector stages: kick,
+    """`steps` engagement steps of W lanes through stoop.kernels.lanes' vector stages: kick,
     drift, closest approach, frames (`_drift_stage`), the jinking prey's command and both
     birds' bird_step (`_force_stage`); falcon command held (sample and hold), no jinking
     switch, no termination: the parts of a step that run every step."""
@@ -272,7 +273,7 @@ def engagement_step(repeat: int, rng: np.random.Generator, steps: int = 20_000) 
     S0[G_MIND] = np.inf
     hs = 1e-4
     S0[G_HS] = hs
-    coef_t = tuple(float(c) for c in coef)  # as stoop.lanes passes them
+    coef_t = tuple(float(c) for c in coef)  # as stoop.kernels.lanes passes them
     a = step_lanes(fp, pp, coef_t, S0, 10_000)  # 1 s, compared below
     b = step_scalar(fp, pp, coef, S0, hs, 10_000)
     rows = [F0 + B_X, F0 + B_X + 1, F0 + B_X + 2, P0 + B_X, P0 + B_X + 1, P0 + B_X + 2,

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from stoop.config import load_scenario
 from stoop.converge import CATCH_DTS, catch_row
-from stoop.kernel import kernel_hash
+from stoop.fingerprint import kernel_id
 from stoop.paper import table5_text
 from stoop.reproduce import machine
 from stoop.store import prefix_rows
@@ -42,13 +42,13 @@ def main() -> None:
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc = {"m": a.m, "seed": a.seed, "dts": list(CATCH_DTS), "machine": machine(),
-           "python": platform.python_version(), "kernel_hash": kernel_hash(), "prey": {}}
+           "python": platform.python_version(), "kernel_id": kernel_id(), "prey": {}}
     lines = [
         "# Table 5's catch-success row, as a batch statistic",
         "",
         f"Command: `python scripts/converge_catch.py {' '.join(sys.argv[1:])}`; machine: "
         f"{machine()}; "
-        f"kernel {kernel_hash()}.",
+        f"kernel {kernel_id()}.",
         "",
         f"{a.m} strategies drawn uniformly from the paper's box (N 1-20, altitude -200-1500 m, "
         "distance 0-800 m), the same strategies and seeds at every dt; each dt is compared "

@@ -27,9 +27,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from stoop._cache import kernel_hash  # noqa: E402
-from stoop.batch import run_batch  # noqa: E402
-from stoop.kernel import CATCH, OUTCOMES  # noqa: E402
+from stoop.fingerprint import kernel_id  # noqa: E402
+from stoop.kernel import (  # noqa: E402
+    CATCH,
+    OUTCOMES,
+    run_batch,  # noqa: E402
+)
 from stoop.model import Model, PreyMotion  # noqa: E402
 from stoop.sampling import Ranges, draw_strategies  # noqa: E402
 from tests.test_lanes import compare  # noqa: E402
@@ -50,13 +53,13 @@ def main() -> None:
     seed = 2018
     s = draw_strategies(Ranges(), seed, 0, args.n)
     doc = {"n_per_prey": args.n, "seed": seed, "threads": args.threads,
-           "kernel_hash": {"scalar": kernel_hash(), "lanes": kernel_hash("lanes")},
+           "kernel_id": {"scalar": kernel_id(), "lanes": kernel_id("lanes")},
            "test_level": 0.01, "per_prey": {}}  # fmt: skip
     if args.keep and OUT.exists():
         old = json.loads(OUT.read_text())
         for motion, row in old.get("per_prey", {}).items():
             if motion not in args.prey:  # each row names the kernels it was measured with
-                row.setdefault("kernel_hash", old["kernel_hash"])
+                row.setdefault("kernel_id", old.get("kernel_id", old.get("kernel_hash")))
                 row.setdefault("n", old["n_per_prey"])
                 doc["per_prey"][motion] = row
     for motion in args.prey:
@@ -86,7 +89,7 @@ def main() -> None:
         row["rows_bit_identical"] = float(np.mean(bits))
         row["wall_s"] = wall
         row["steps"] = {"scalar": int(b["n_steps"].sum()), "lanes": int(a["n_steps"].sum())}
-        row["kernel_hash"] = doc["kernel_hash"]
+        row["kernel_id"] = doc["kernel_id"]
         row["n"] = args.n
         row["passes_99"] = all(row[k] > 0.01 for k in ("catch_p", "outcomes_p",
                                                        "intercept_speed_p"))  # fmt: skip

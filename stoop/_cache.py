@@ -33,11 +33,6 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def kernel_hash(kernel: str = "scalar") -> str:
-    """Transitional: the source hash (every kernel shares it)."""
-    return source_hash()
-
-
 def _cache_key() -> str:
     """The numba cache directory's key: every jitted source."""
     return source_hash()

@@ -1,38 +1,61 @@
-"""Kernels proven to compute the same results: old kernel hash -> new kernel hash.
+"""Which recorded kernel identities this checkout accepts as its own.
 
-The kernel hash (stoop._cache) changes with any edit of a jitted source, including
-behaviour-neutral ones, and a results directory is resumable only by the kernel that
-wrote it. An entry here says that the old kernel and the new one give bit-identical
-engagement results, so a directory of the old one may be resumed, inspected and analysed
-by the new one. Each entry is added only together with its evidence:
-``tests/data/equivalence-<old>.npz``, the engagement set of tests/equivalence.py as the
-old checkout computed it, which tests/test_compat.py requires the current kernel to
-reproduce bit for bit.
+A results directory records ``kernel_id``, the identity by behaviour of the kernel that
+wrote it (stoop.fingerprint: a digest of its results on a fixed engagement set). A sweep
+resumes a directory only under the same identity, or one proven equivalent here.
+
+Two tables map other records onto identities; each entry comes with its evidence:
+
+- `LEGACY`: directories written before identities by behaviour recorded ``kernel_hash``,
+  a hash of the jitted source bytes. Every such hash whose kernel was proven to compute
+  the same bits as the identity's kernel maps to that identity. The evidence is
+  ``tests/data/equivalence-<hash>.npz`` (the old kernel's results on an engagement set,
+  written by its own checkout), which tests/test_compat.py requires the kernel of that
+  identity to reproduce bit for bit. The table was generated once, when the identity
+  replaced the hash (scripts/legacy_identities.py), and is checked by that test.
+- `EQUIVALENT`: identity -> identity, for a kernel whose results changed on no engagement
+  of the older set (say, the set grew a case for a new variant). The evidence is
+  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit. Empty so far.
 """
 
 from __future__ import annotations
 
-#: old kernel hash -> the kernel hash it was proven equivalent to (with its commit).
-EQUIVALENT: dict[str, str] = {
-    # 30ae13d -> issue #12 (physics moved to physics/flight.py, encounter.py, prey.py;
-    # variant codes to stoop/codes.py): no arithmetic changed
-    "5d5fbc8fba5c0e29": "dfc8e8d16c577502",
-    # issue #14: the range-adaptive step (integration.dt_far, off by default); the fixed
-    # step computes time as t_base + (n - n_base) dt with t_base = 0, n_base = 0: same bits
-    "dfc8e8d16c577502": "dc440dfd31aeee01",
-    # issue #13: the species parameters reach the kernel as tuples, not arrays (no NRT
-    # reference counting at the physics calls of the step loop, 1.13x); same arithmetic
-    "dc440dfd31aeee01": "97e208d86a2b0499",
-    # issue #13: the physics functions take their atan2 / cbrt / sincos as arguments (libm
-    # in the scalar kernel, stoop.lanemath in the lanes kernel), aero.max_lift_fraction
-    # takes its root unconditionally, run_batch's rows assembled in one place (with
-    # stoop.lanes); the same libm calls, the same arithmetic
-    "97e208d86a2b0499": "e637f559369a5e3d",
+from collections.abc import Mapping
+from typing import Any
+
+#: source hash recorded by an older stoop -> the identity its kernel is proven equal to.
+LEGACY: dict[str, str] = {
+    # the scalar kernel's hashes, proven bit-identical to each other one by one (the
+    # refactors of issues #12-#14) and to the kernels package of issue #19
+    "5d5fbc8fba5c0e29": "scalar-f4c87d8bd1af9466",
+    "dfc8e8d16c577502": "scalar-f4c87d8bd1af9466",
+    "dc440dfd31aeee01": "scalar-f4c87d8bd1af9466",
+    "97e208d86a2b0499": "scalar-f4c87d8bd1af9466",
+    "e637f559369a5e3d": "scalar-f4c87d8bd1af9466",
 }
+
+#: identity -> the identity it was proven equivalent to.
+EQUIVALENT: dict[str, str] = {}
+
+
+def identity_of(value: str) -> str:
+    """An identity ('<kernel>-<hex>') as it is, a legacy source hash as the identity it
+    maps to; an unmapped hash stands for itself ('source-<hash>', equal to no kernel)."""
+    if "-" in value:
+        return value
+    return LEGACY.get(value, f"source-{value}")
+
+
+def recorded_identity(record: Mapping[str, Any]) -> str:
+    """The kernel identity a record (a directory's identity, a chunk's provenance) names:
+    its ``kernel_id``, or the identity its legacy ``kernel_hash`` maps to."""
+    if record.get("kernel_id"):
+        return str(record["kernel_id"])
+    return identity_of(str(record.get("kernel_hash")))
 
 
 def _classes() -> list[set[str]]:
-    """The entries as equivalence classes (bit-identical results are symmetric, transitive)."""
+    """The EQUIVALENT entries as equivalence classes (symmetric, transitive)."""
     classes: list[set[str]] = []
     for a, b in EQUIVALENT.items():
         hit = [c for c in classes if a in c or b in c]
@@ -42,24 +65,21 @@ def _classes() -> list[set[str]]:
 
 
 def equivalent(a: str, b: str) -> bool:
-    """Whether kernels `a` and `b` are the same kernel or proven equivalent."""
+    """Whether identities `a` and `b` are the same or proven equivalent."""
     return a == b or any(a in c and b in c for c in _classes())
 
 
-def current_equivalent(old: str) -> str:
-    """The newest kernel reached from `old` by following the entries (old itself if none)."""
-    seen = {old}
-    while old in EQUIVALENT and EQUIVALENT[old] not in seen:
-        old = EQUIVALENT[old]
-        seen.add(old)
-    return old
-
-
-def note(found: str, current: str) -> str | None:
-    """One line for a directory of kernel `found` read by kernel `current`; None if the same."""
-    if found == current or not equivalent(found, current):
+def note(record: Mapping[str, Any], current: str) -> str | None:
+    """One line for a directory whose record differs from `current` but is accepted;
+    None if it is the same identity or not accepted."""
+    found = recorded_identity(record)
+    if not equivalent(found, current):
         return None
-    return (
-        f"kernel {found} of these results is proven equivalent to this kernel {current} "
-        "(stoop.compat: bit-identical results): accepted"
-    )
+    if not record.get("kernel_id"):
+        return (f"kernel hash {record.get('kernel_hash')} of these results (recorded before "
+                f"identities by behaviour) is this kernel's identity {current} (stoop.compat: "
+                "bit-identical results): accepted")
+    if found != current:
+        return (f"kernel {found} of these results is proven equivalent to this kernel "
+                f"{current} (stoop.compat: bit-identical results): accepted")
+    return None

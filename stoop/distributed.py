@@ -40,9 +40,9 @@ import dask
 import numba
 from distributed import Client, KilledWorker, LocalCluster, TimeoutError, get_worker, wait
 
-from stoop.batch import run_batch
 from stoop.config import Scenario
 from stoop.errors import ConfigError, DataError
+from stoop.kernel import run_batch
 from stoop.plan import Chunk
 from stoop.sampling import draw_strategies
 from stoop.store import ParquetStore

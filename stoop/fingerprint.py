@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -168,7 +169,8 @@ def _cache_file(kernel: str) -> Path:
     from stoop._cache import source_hash
 
     magic = repr(numba.core.registry.cpu_target.target_context.codegen().magic_tuple())
-    key = hashlib.sha256(f"{source_hash()}/{magic}/{numba.__version__}".encode()).hexdigest()
+    key = f"{source_hash()}/{magic}/{numba.__version__}/{sys.version}"
+    key = hashlib.sha256(key.encode()).hexdigest()
     base = Path(numba.config.CACHE_DIR or Path.home() / ".cache" / "stoop")
     return base / f"identity-{kernel}-{key[:16]}.json"
 
@@ -176,8 +178,12 @@ def _cache_file(kernel: str) -> Path:
 _MEMO: dict[str, str] = {}
 
 
-def kernel_id(kernel: str = "scalar") -> str:
-    """This checkout's identity of `kernel`, computed once per compiled kernel and CPU."""
+def kernel_id(kernel: str = "scalar", compute: bool = True) -> str | None:
+    """This checkout's identity of `kernel`, computed once per compiled kernel and CPU.
+
+    With compute=False, only a cached identity is returned (None if there is none):
+    reading results never compiles a kernel.
+    """
     from stoop.kernels.scope import check_kernel
 
     check_kernel(kernel)
@@ -187,6 +193,8 @@ def kernel_id(kernel: str = "scalar") -> str:
     try:
         ident = json.loads(path.read_text())["identity"]
     except (OSError, ValueError, KeyError, TypeError):
+        if not compute:
+            return None
         ident = fingerprint(kernel)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")

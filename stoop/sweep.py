@@ -29,12 +29,12 @@ import numpy as np
 import pyarrow as pa
 
 import stoop
-from stoop._cache import kernel_hash
-from stoop.batch import run_batch
+from stoop._cache import source_hash
 from stoop.config import Scenario
 from stoop.design import draw
 from stoop.errors import DataError
-from stoop.kernel import OUTCOMES
+from stoop.fingerprint import kernel_id
+from stoop.kernel import OUTCOMES, run_batch
 from stoop.plan import Chunk, Shard, plan
 from stoop.store import FORMAT_VERSION, ParquetStore, Store, results_to_table
 
@@ -125,7 +125,7 @@ def identity(scenario: Scenario) -> dict[str, Any]:
         "n_chunks": scenario.n_chunks,
         "seed": scenario.seed,
         "config_hash": scenario.config_hash(),
-        "kernel_hash": kernel_hash(scenario.kernel),
+        "kernel_id": kernel_id(scenario.kernel),
         "config": scenario.resolved(),
         "created": _now(),
         "stoop_version": stoop.__version__,
@@ -138,7 +138,8 @@ def environment(kernel: str = "scalar") -> dict[str, Any]:
     env = {
         "stoop_version": stoop.__version__,
         "git_commit": git_commit(),
-        "kernel_hash": kernel_hash(kernel),
+        "kernel_id": kernel_id(kernel),
+        "source_hash": source_hash(),
         "numba_version": numba.__version__,
         "numpy_version": np.__version__,
         "pyarrow_version": pa.__version__,
@@ -147,8 +148,7 @@ def environment(kernel: str = "scalar") -> dict[str, Any]:
         "host": socket.gethostname(),
         "pid": os.getpid(),
     }
-    if kernel != "scalar":  # the scalar kernel's provenance stays as it was
-        env["kernel"] = kernel
+    env["kernel"] = kernel
     return env
 
 

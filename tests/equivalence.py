@@ -1,4 +1,12 @@
-"""The fixed engagement set behind stoop.compat's proven-equivalent kernels.
+"""The legacy engagement sets behind stoop.compat.LEGACY (source hashes -> identities).
+
+Before identities by behaviour (stoop.fingerprint), a kernel was named by the hash of its
+sources, and each refactor that kept the bits was proven so on this set:
+`compute()` (16 cases, 640 engagements, three traces), stored per old hash as
+tests/data/equivalence-<hash>.npz. `extended()` adds 12 cases (adaptive step, laws,
+targets, Blasius, geometries) and both kernels, run by the last source-hash checkout
+(e637f559 scalar, 736f915d lanes) before the kernels package: the before/after check of
+issue #19.
 
 Run with any checkout's `stoop` on PYTHONPATH to write that kernel's results:
 
@@ -16,8 +24,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from stoop.model import Flight, Guidance, Integration, Model, PreyMotion, Termination
-from stoop.sampling import Ranges, draw_strategies
+from stoop.model import Flight, Guidance, Integration, Model, PreyMotion, Start, Termination
+from stoop.sampling import STRATEGY_DTYPE, Ranges, draw_strategies
+from stoop.species import FALCON, STARLING
 
 SEED = 20180401
 PER_CASE = 40  # engagements per case; 16 cases -> 640 engagements
@@ -60,6 +69,65 @@ def strategies(k: int) -> np.ndarray:
     return draw_strategies(RANGES, SEED, k * PER_CASE, (k + 1) * PER_CASE)
 
 
+ADAPT = Integration(dt=1e-4, t_max=1.5, dt_far=1e-3, switch_distance=20.0)
+
+
+def extra_cases() -> dict[str, Model]:
+    """The 12 cases `extended()` adds to `cases()`."""
+    return {
+        "pursuit": _m(guidance=Guidance(law="pursuit", pursuit_gain=2.0)),
+        "stationary_full": _m(target="stationary"),
+        "ideal_sample_hold": _m(dynamics="ideal", target="stationary"),
+        "blasius": _m(falcon=replace(FALCON, friction="blasius"),
+                      prey=replace(STARLING, friction="blasius")),
+        "adaptive_jinking": _m(integration=ADAPT),
+        "adaptive_smooth": _m("smooth", integration=ADAPT),
+        "adaptive_straight_original": _m("straight", integration=ADAPT,
+                                         termination=Termination(rule="original")),
+        "adaptive_chi": _m(integration=ADAPT, guidance=Guidance(chi=0.01)),
+        "no_thrust": _m(thrust_drag=False),
+        "heading_error": _m(start=Start(heading_error=0.3)),
+        "tau_25ms": _m(guidance=Guidance(tau=0.025)),
+        "geometry": _m(),
+    }
+
+
+def _geometry() -> np.ndarray:
+    s = np.zeros(5, STRATEGY_DTYPE)
+    rows = [(3.0, 50.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0), (3.0, -30.0, 0.0, 1.0),
+            (3.0, 0.0, 40.0, 2.0), (1.0, 1e-3, 0.0, 0.5)]
+    for i, (n, h, d, a) in enumerate(rows):
+        s[i] = (10_000 + i, n, h, d, a)
+    return s
+
+
+def extended(kernel: str, parallel: bool = False) -> dict[str, np.ndarray]:
+    """`kernel`'s rows on every case of cases() and extra_cases() in its scope
+    (keys '<kernel>/<case>'), as the last source-hash checkout computed them."""
+    from stoop.kernel import run_batch
+    from stoop.kernels.scope import in_lanes_scope
+
+    out = {}
+    for k, (name, model) in enumerate({**cases(), **extra_cases()}.items()):
+        if kernel == "lanes" and not in_lanes_scope(model):
+            continue
+        s = _geometry() if name == "geometry" else strategies(k)
+        out[f"{kernel}/{name}"] = run_batch(model, s, seed=SEED, parallel=parallel,
+                                            kernel=kernel, threads=2 if parallel else None)
+    return out
+
+
+def extended_traces(kernel: str) -> dict[str, np.ndarray]:
+    """The extended set's trace (scalar only: `trace` runs the scalar kernel)."""
+    if kernel != "scalar":
+        return {}
+    from stoop.kernel import trace
+
+    _, rows = trace(_m(integration=ADAPT), N=3.0, altitude=20.0, distance=45.0, azimuth=0.4,
+                    seed=SEED, index=7, every=50)
+    return {"trace/adaptive_jinking": rows}
+
+
 def compute() -> dict[str, np.ndarray]:
     """Results of every case (serial driver) and one trace per prey motion."""
     from stoop.kernel import run_batch, trace  # noqa: F401
@@ -75,7 +143,7 @@ def compute() -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    from stoop.kernel import kernel_hash
+    from stoop.kernel import kernel_hash  # an old checkout's: a set is written by its own
 
     res = compute()
     np.savez_compressed(sys.argv[1], kernel_hash=np.array(kernel_hash()), **res)

@@ -1,9 +1,11 @@
-"""Proven-equivalent kernels (stoop.compat): each entry is backed by stored results.
+"""Recorded kernel identities this checkout accepts (stoop.compat), each with evidence.
 
-tests/data/equivalence-<old hash>.npz holds the results of the engagement set of
-tests/equivalence.py as the old kernel computed them (written by that checkout). The
-current kernel must reproduce every field of every row bit for bit; only then may
-stoop.compat map the old hash onto the current one.
+tests/data/equivalence-<hash>.npz holds a legacy kernel's results (a kernel named by its
+source hash, before identities by behaviour), written by that kernel's own checkout:
+the 16-case set of tests/equivalence.compute(), or, for the last source-hash kernels
+(scalar e637f559, lanes 736f915d), the extended set with both drivers. stoop.compat.LEGACY
+maps the hash onto an identity; while that identity is this kernel's, the kernel must
+reproduce the fixture bit for bit, serially and in parallel.
 """
 
 from __future__ import annotations
@@ -14,33 +16,45 @@ import numpy as np
 import pytest
 
 from stoop import compat
-from stoop.kernel import kernel_hash
+from stoop.fingerprint import kernel_id
 from tests import equivalence
 
 DATA = Path(__file__).parent / "data"
 FIXTURES = sorted(DATA.glob("equivalence-*.npz"))
 
 
-def test_engagement_set_is_large_and_covers_the_readings() -> None:
-    names = set(equivalence.cases())
-    assert len(names) * equivalence.PER_CASE >= 500
-    for need in ("straight", "smooth", "jinking", "mode_rule_paper_text", "noise_per_sample",
-                 "noise_direction_only", "noise_own_velocity", "delay_continuous",
-                 "termination_original", "wing_area_effective"):  # fmt: skip
-        assert need in names
+def _kind(stored) -> str:
+    return str(stored["kernel"]) if "kernel" in stored.files else "scalar"
+
+
+def test_every_legacy_entry_has_its_fixture_and_names_an_identity() -> None:
+    stored = {p.stem.removeprefix("equivalence-"): p for p in FIXTURES}
+    assert compat.LEGACY, "no entries"
+    for old, ident in compat.LEGACY.items():
+        assert old in stored, f"LEGACY entry {old} has no tests/data/equivalence-{old}.npz"
+        kind = _kind(np.load(stored[old]))
+        assert ident.startswith(f"{kind}-"), (old, ident, kind)
+    assert set(stored) == set(compat.LEGACY), "a fixture without an entry proves nothing"
 
 
 @pytest.fixture(scope="module")
-def current() -> dict[str, np.ndarray]:
+def legacy_set() -> dict[str, np.ndarray]:
     return equivalence.compute()
 
 
 @pytest.mark.parametrize("path", FIXTURES, ids=[p.stem for p in FIXTURES])
-def test_fixture_reproduced_bit_for_bit(path: Path, current) -> None:
+def test_legacy_fixture_reproduced_bit_for_bit(path: Path, legacy_set) -> None:
     stored = np.load(path)
     old = str(stored["kernel_hash"])
     assert path.stem == f"equivalence-{old}"
-    keys = [k for k in stored.files if k != "kernel_hash"]
+    kind = _kind(stored)
+    if not compat.equivalent(compat.LEGACY[old], kernel_id(kind)):
+        pytest.skip(f"{old} maps to {compat.LEGACY[old]}, not this kernel {kernel_id(kind)}")
+    keys = [k for k in stored.files if k not in ("kernel_hash", "kernel")]
+    if any(k.startswith("batch/") for k in keys):  # the 16-case set
+        current = legacy_set
+    else:  # the extended set of both drivers, and one adaptive trace
+        current = {**equivalence.extended(kind), **equivalence.extended_traces(kind)}
     assert sorted(keys) == sorted(current)
     for k in keys:
         a, b = stored[k], current[k]
@@ -49,38 +63,35 @@ def test_fixture_reproduced_bit_for_bit(path: Path, current) -> None:
         assert a.tobytes() == b.tobytes(), f"{k}: differs from kernel {old}"
 
 
-@pytest.mark.parametrize("path", FIXTURES, ids=[p.stem for p in FIXTURES])
-def test_fixture_reproduced_by_the_parallel_driver(path: Path) -> None:
-    from stoop.kernel import run_batch
-
+@pytest.mark.parametrize("kind", ["scalar", "lanes"])
+def test_extended_fixture_reproduced_by_the_parallel_driver(kind: str) -> None:
+    (path,) = [p for p in FIXTURES if _kind(np.load(p)) == kind and "geometry" in
+               " ".join(np.load(p).files)]
     stored = np.load(path)
-    for k, (name, model) in enumerate(equivalence.cases().items()):
-        if name in ("jinking", "chi_0.01", "delay_continuous"):
-            got = run_batch(model, equivalence.strategies(k), seed=equivalence.SEED,
-                            threads=2, parallel=True)  # fmt: skip
-            assert got.tobytes() == stored[f"batch/{name}"].tobytes(), name
-
-
-def test_every_entry_has_a_fixture_and_reaches_this_kernel() -> None:
-    stored = {p.stem.removeprefix("equivalence-") for p in FIXTURES}
-    assert compat.EQUIVALENT, "no entries"
-    for old in compat.EQUIVALENT:
-        assert old in stored, f"compat entry {old} has no tests/data/equivalence-{old}.npz"
-        # the fixture test above proves old == this kernel; the entry must say so
-        assert compat.current_equivalent(old) == kernel_hash(), (
-            f"{old} -> {compat.current_equivalent(old)}, but this kernel is {kernel_hash()}: "
-            "rerun this test and add an entry only once the fixtures are reproduced"
-        )
+    if not compat.equivalent(compat.LEGACY[str(stored["kernel_hash"])], kernel_id(kind)):
+        pytest.skip("not this kernel")
+    got = equivalence.extended(kind, parallel=True)
+    for k, rows in got.items():
+        assert rows.tobytes() == stored[k].tobytes(), k
 
 
 def test_equivalence_is_symmetric_and_transitive(monkeypatch) -> None:
-    monkeypatch.setattr(compat, "EQUIVALENT", {"a" * 16: "b" * 16, "b" * 16: "c" * 16})
-    assert compat.equivalent("a" * 16, "c" * 16) and compat.equivalent("c" * 16, "a" * 16)
-    assert compat.equivalent("d" * 16, "d" * 16)
-    assert not compat.equivalent("a" * 16, "d" * 16)
-    note = compat.note("a" * 16, "c" * 16)
-    assert note is not None and "a" * 16 in note and "c" * 16 in note
-    assert compat.note("c" * 16, "c" * 16) is None
+    a, b, c, d = "scalar-" + "a" * 16, "scalar-" + "b" * 16, "scalar-" + "c" * 16, "x-d"
+    monkeypatch.setattr(compat, "EQUIVALENT", {a: b, b: c})
+    assert compat.equivalent(a, c) and compat.equivalent(c, a)
+    assert compat.equivalent(d, d)
+    assert not compat.equivalent(a, d)
+    line = compat.note({"kernel_id": a}, c)
+    assert line is not None and a in line and c in line
+    assert compat.note({"kernel_id": c}, c) is None
+    assert compat.note({"kernel_id": d}, c) is None  # not accepted: no note, refused
+
+
+def test_a_legacy_hash_reads_as_its_identity() -> None:
+    old, ident = next(iter(compat.LEGACY.items()))
+    assert compat.recorded_identity({"kernel_hash": old}) == ident
+    assert compat.recorded_identity({"kernel_hash": "0" * 16}) == "source-" + "0" * 16
+    assert compat.recorded_identity({"kernel_id": ident, "kernel_hash": "x"}) == ident
 
 
 # ------------------------------------------------------- a directory made before the refactor
@@ -119,14 +130,14 @@ def test_old_directory_resumes_with_a_note_and_bit_identical_rows(tmp_path: Path
 
     root, part = _old_copy(tmp_path)
     ident = json.loads((part / "_scenario.json").read_text())
-    assert ident["kernel_hash"] == OLD != kernel_hash()
+    assert ident["kernel_hash"] == OLD and "kernel_id" not in ident
     sc = load_scenario(OLD_CONFIG, {"out": str(root)})
     assert ident["config_hash"] == sc.config_hash()  # same config, same hash
 
     sw = Sweep(sc)
     assert [c.id for c in sw.done] == [0] and [c.id for c in sw.todo] == [1]
     (line,) = sw.store.notes
-    assert OLD in line and kernel_hash() in line and "equivalent" in line
+    assert OLD in line and kernel_id() in line and "before identities by behaviour" in line
     list(sw.run())
     assert sw.complete
 
@@ -140,9 +151,9 @@ def test_old_directory_refused_without_the_entry(tmp_path: Path, monkeypatch) ->
     from stoop.errors import DataError
     from stoop.sweep import Sweep
 
-    monkeypatch.setattr(compat, "EQUIVALENT", {})
+    monkeypatch.setattr(compat, "LEGACY", {})
     root, _ = _old_copy(tmp_path)
-    with pytest.raises(DataError, match=r"different kernel \(physics code\): kernel_hash"):
+    with pytest.raises(DataError, match=r"different kernel \(its results differ\): kernel source-"):
         Sweep(load_scenario(OLD_CONFIG, {"out": str(root)}))
 
 
@@ -153,13 +164,13 @@ def test_info_and_reader_name_both_hashes(tmp_path: Path) -> None:
     root, _ = _old_copy(tmp_path)
     res = open_results(root)
     (line,) = res.notes
-    assert OLD in line and kernel_hash() in line
+    assert OLD in line and kernel_id() in line
     (sd,) = res.scenarios
     assert sd.kernel["equivalent"] and not sd.kernel["same"] and sd.missing == [1]
     r = cli("info", str(root))
     assert r.returncode == 0, r.stderr
     err, out = " ".join(r.stderr.split()), " ".join(r.stdout.split())
-    assert f"note: kernel {OLD}" in err and kernel_hash() in err
+    assert f"note: kernel hash {OLD}" in err and kernel_id() in err
     assert "proven equivalent to this kernel" in out
 
 
@@ -172,15 +183,13 @@ def test_analyze_notes_an_equivalent_kernel(tmp_path: Path) -> None:
     write_synthetic(tmp_path, 20_000, seed=1, surface=Surface(p_max=0.5))
     (ident_path,) = tmp_path.rglob("_scenario.json")
     ident = json.loads(ident_path.read_text())
+    ident.pop("kernel_id")
     ident_path.write_text(json.dumps(dict(ident, kernel_hash=OLD)))
     r = cli("analyze", str(tmp_path), "--bins", "20", "--splines", "5", "--json")
     assert r.returncode == 0, r.stderr
     err = " ".join(r.stderr.split())
-    assert f"note: kernel {OLD} of these results is proven equivalent" in err
-    assert json.loads(r.stdout)["notes"] == [
-        f"kernel {OLD} of these results is proven equivalent to this kernel {kernel_hash()} "
-        "(stoop.compat: bit-identical results): accepted"
-    ]
+    assert f"note: kernel hash {OLD} of these results" in err
+    assert json.loads(r.stdout)["notes"] == [compat.note({"kernel_hash": OLD}, kernel_id())]
 
 
 def test_sweep_command_resumes_an_old_directory_with_a_note(tmp_path: Path) -> None:
@@ -190,5 +199,5 @@ def test_sweep_command_resumes_an_old_directory_with_a_note(tmp_path: Path) -> N
     r = cli("sweep", str(OLD_CONFIG), "--out", str(root), "--quiet")
     assert r.returncode == 0, r.stderr
     err = " ".join(r.stderr.split())
-    assert f"note: kernel {OLD} of these results is proven equivalent to this kernel" in err
-    assert kernel_hash() in err and (part / "_manifest.json").is_file()
+    assert f"note: kernel hash {OLD} of these results (recorded before" in err
+    assert kernel_id() in err and (part / "_manifest.json").is_file()

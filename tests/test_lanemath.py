@@ -1,4 +1,4 @@
-"""stoop.lanemath against libm, and that a lane loop using it is vectorised."""
+"""stoop.kernels.lanemath against libm, and that a lane loop using it is vectorised."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from stoop import lanemath
 from stoop._jit import JIT, njit
+from stoop.kernels import lanemath
 
 RNG = np.random.default_rng(2018)
 #: not cached: inspect_asm needs this process's compilation

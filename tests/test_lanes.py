@@ -1,4 +1,4 @@
-"""The lanes kernel (stoop.lanes, issue #13) against itself and against the scalar kernel.
+"""The lanes kernel (stoop.kernels.lanes, issue #13) against itself and against the scalar kernel.
 
 1. A row does not depend on its lane, its lane neighbours, the refill order, threads,
    shares or batch splits: bit-identical rows, as for the scalar kernel.
@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from stoop import lanes
 from stoop.errors import ConfigError
 from stoop.kernel import CATCH, OUTCOMES, run_batch
+from stoop.kernels import lanes
 from stoop.model import Flight, Guidance, Integration, Model, PreyMotion
 from stoop.sampling import Ranges, draw_strategies
 from tests import equivalence
@@ -206,7 +206,7 @@ def test_unsupported_readings_refused(model: Model, key: str) -> None:
 
 
 def test_unknown_kernel_refused() -> None:
-    from stoop.batch import run_batch as any_run_batch
+    from stoop.kernel import run_batch as any_run_batch
 
     s = draw_strategies(Ranges(), 1, 0, 1)
     with pytest.raises(ValueError, match="kernel = 'vector': must be one of scalar, lanes"):
@@ -232,13 +232,10 @@ def test_config_key_only_changes_the_hash_when_set() -> None:
     assert scenario_from_dict({**base, "guidance": {"chi": 0.01}}).kernel == "scalar"
 
 
-def test_kernel_hash_per_kernel() -> None:
-    from stoop import _cache
-    from stoop._cache import kernel_hash
+def test_identity_per_kernel() -> None:
+    from stoop.fingerprint import kernel_id
 
-    assert kernel_hash("lanes") != kernel_hash() == kernel_hash("scalar")
-    # the scalar kernel's hash does not cover the lanes kernel's files: it stays as it was
-    assert not {"lanes.py", "lanemath.py", "batch.py"} & set(_cache._JIT_FILES)
+    assert kernel_id("lanes").startswith("lanes-") and kernel_id().startswith("scalar-")
 
 
 def test_sweep_records_the_kernel(tmp_path) -> None:
@@ -246,7 +243,7 @@ def test_sweep_records_the_kernel(tmp_path) -> None:
 
     import pyarrow.parquet as pq
 
-    from stoop._cache import kernel_hash
+    from stoop.fingerprint import kernel_id
     from stoop.sweep import Sweep
     from tests.test_sweep import tiny
 
@@ -256,7 +253,7 @@ def test_sweep_records_the_kernel(tmp_path) -> None:
     list(sw.run())
     for path in sw.written:
         p = json.loads(pq.read_metadata(path).metadata[b"stoop.provenance"])
-        assert p["kernel"] == "lanes" and p["kernel_hash"] == kernel_hash("lanes")
+        assert p["kernel"] == "lanes" and p["kernel_id"] == kernel_id("lanes")
     got = sw.store.read()
     order = np.argsort(got.column("index").to_numpy())
     want = lanes.run_batch(sc.model, draw_strategies(sc.ranges, sc.seed, 0, sc.n), sc.seed)

@@ -64,7 +64,7 @@ def test_synthetic_data_is_a_valid_results_directory(tmp_path) -> None:
     res = open_results(tmp_path)
     (sd,) = res.scenarios
     assert sd.complete and sd.rows == 2500 and sd.manifest is not None
-    assert sd.identity["kernel_hash"] == SYNTHETIC_KERNEL and not res.notes
+    assert sd.identity["kernel_id"] == SYNTHETIC_KERNEL and not res.notes
     desc = ParquetStore(sd.directory).describe()  # a store reads (and checks) its footers
     assert desc["rows"] == 2500 and desc["missing"] == []
     t = res.read(["outcome", "catch", "n_steps"])

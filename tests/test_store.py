@@ -101,8 +101,8 @@ def test_reopen_same_identity_resumes_and_other_config_is_refused(store):
 def test_kernel_change_is_refused(store):
     ident = identity(scenario())
     store.open(ident)
-    changed = dict(ident, kernel_hash="0" * 16)
-    with pytest.raises(DataError, match=r"different kernel \(physics code\): kernel_hash"):
+    changed = dict(ident, kernel_id="scalar-" + "0" * 16)
+    with pytest.raises(DataError, match=r"different kernel \(its results differ\): kernel s"):
         store.open(changed)
 
 

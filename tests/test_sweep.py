@@ -16,7 +16,8 @@ import pytest
 
 import stoop
 from stoop.config import CONFIG_DIR, scenario_from_dict
-from stoop.kernel import OUTCOMES, kernel_hash
+from stoop.fingerprint import kernel_id
+from stoop.kernel import OUTCOMES
 from stoop.plan import Shard
 from stoop.store import MemoryStore
 from stoop.sweep import Sweep, calibrate
@@ -67,7 +68,7 @@ def test_provenance_in_every_file(tmp_path):
         assert json.loads(meta[b"stoop.config"]) == sc.resolved()
         p = json.loads(meta[b"stoop.provenance"])
         assert p["config_hash"] == sc.config_hash()
-        assert p["kernel_hash"] == kernel_hash()
+        assert p["kernel_id"] == kernel_id()
         assert (p["seed"], p["chunk"], p["index_start"], p["index_stop"]) == (
             11, c, 20 * c, 20 * c + 20,
         )  # fmt: skip
@@ -155,7 +156,7 @@ t_max = 2.0
         (["--threads", "0"], r"--threads = 0: an integer >= 1", ""),
         (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'", ""),
         (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'", ""),
-        # what the lanes kernel does not compute (stoop.batch.check_lanes_model)
+        # what the lanes kernel does not compute (stoop.kernels.scope.check_lanes_model)
         (["--kernel", "lanes", "--prey", "jinking"],
          r"guidance.chi = 0.02: the lanes kernel supports only 0", "[guidance]\nchi = 0.02\n"),
     ],

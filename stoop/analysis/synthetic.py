@@ -219,7 +219,7 @@ def write_synthetic(
             "labels": dict(labels), "partition": "/".join(f"{k}={v}" for k, v in labels.items()),
             "n": n_rows, "chunk": chunk_rows, "n_chunks": n_files, "seed": seed,
             "config_hash": hashlib.sha256(text.encode()).hexdigest(),
-            "kernel_hash": SYNTHETIC_KERNEL, "config": config,
+            "kernel_id": SYNTHETIC_KERNEL, "config": config,
         }, fresh=True)  # fmt: skip
     paths = []
     for i, start in enumerate(range(0, n_rows, chunk_rows)):
@@ -228,7 +228,7 @@ def write_synthetic(
         table = results_to_table(_rows(cols))
         if metadata:
             prov = {"config_hash": store.identity["config_hash"], "index_start": start,
-                    "index_stop": start + n, "kernel_hash": SYNTHETIC_KERNEL,
+                    "index_stop": start + n, "kernel_id": SYNTHETIC_KERNEL,
                     "chunk": i}  # fmt: skip
             path = Path(store.write_chunk(i, table, prov))
         else:

@@ -189,7 +189,7 @@ def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
     rows = [
         ("output", str(sc.out / sc.partition)),
         ("config hash", sw.identity["config_hash"][:16]),
-        ("kernel hash", sw.identity["kernel_hash"]),
+        ("kernel", f"{sw.identity['kernel_id']} (identity by behaviour, stoop.fingerprint)"),
         ("engagements", f"{sc.n:,} (seed {sc.seed})"),
         ("chunks", f"{sc.n_chunks} of {sc.chunk:,}; shard {sw.shard}: {len(sw.chunks)}"),
         ("finished", f"{len(sw.done)} chunks ({ranges_text([c.id for c in sw.done])})"),
@@ -287,6 +287,8 @@ def _sampling_text(key: str, value: Any) -> str:
 
 
 def _kernel_text(k: dict[str, Any]) -> str:
+    if k["current"] is None:
+        return f"{k['hash']} (this checkout's kernel not fingerprinted yet: a sweep does it)"
     if k["same"]:
         return f"{k['hash']} (this kernel)"
     if k["equivalent"]:
@@ -554,7 +556,7 @@ def info(
             ("sampling", ", ".join(_sampling_text(k, v) for k, v in cfg["sampling"].items())),
             ("readings", ", ".join(f"{k} = {v}" for k, v in readings_of(cfg).items())),
             ("config hash", ident["config_hash"]),
-            ("kernel hash", _kernel_text(d["kernel"])),
+            ("kernel", _kernel_text(d["kernel"])),
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),

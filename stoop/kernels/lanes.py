@@ -9,7 +9,7 @@ benchmarks/lane_simd_probe.py). Each step is
 2. per lane, scalar and rare: a vision sample and guidance command every τ
    (`_sample`, the scalar physics functions), a jinking switch (`prey.jink_step`);
 3. `_force_stage` (vector): the prey's command and both birds' flight step, branch-free
-   with stoop.lanemath's atan2 / cbrt / sincos;
+   with stoop.kernels.lanemath's atan2 / cbrt / sincos;
 4. `_end_stage` (vector): finiteness, near miss, timeout as selects;
 5. per lane, scalar: a finished lane writes its row and takes its share's next engagement.
 
@@ -169,7 +169,7 @@ def _prey_command(S, i, pp, coef, motion):
 @njit(**LANE)
 def _bird_step(p, S, b, fwd_on):
     """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b, with
-    stoop.lanemath's transcendentals: inlined, the lane loop is call-free and vectorises."""
+    stoop.kernels.lanemath's transcendentals: inlined, the lane loop is call-free and vectorises."""
     o = b + R_OUT
     for i in range(W):
         v, a, ez, omega, _, _, _, _, _ = bird_step(

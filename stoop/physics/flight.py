@@ -83,7 +83,7 @@ def bird_step(
     `vh`, `speed`, `ex` are the half-step velocity, its norm and direction; `ez`, `omega`
     the frame carried onto `ex` and the roll rate. χ = 0 (the prey, or a falcon without
     control error) draws nothing from `st_ctl` and leaves `cl_prev` alone. `atan2`, `cbrt`,
-    `sincos`: libm (stoop.physics.libm) or, in the lanes kernel, stoop.lanemath's.
+    `sincos`: libm (stoop.physics.libm) or, in the lanes kernel, stoop.kernels.lanemath's.
     Returns (v, a, e_z', ω, ω̇, L, mode, cl_prev, st_ctl).
     """
     ls, u = lift_demand(p, a_cmd, ex, ez)

@@ -1,8 +1,8 @@
 """libm's atan2, cube root and sincos, the default transcendentals of the physics functions.
 
 The few physics functions that need a transcendental take it as an argument (default:
-these): the scalar kernel (stoop.kernel) runs them with libm, the lanes kernel
-(stoop.lanes) with stoop.lanemath's branch-free versions, which LLVM can vectorise. numba
+these): the scalar kernel runs them with libm, the lanes kernel (stoop.kernels.lanes)
+with stoop.kernels.lanemath's branch-free versions, which LLVM can vectorise. numba
 specialises a function on the dispatcher it is handed, so the call is static either way.
 Inlined at numba IR level: the callers compile to the libm call they made before.
 """

@@ -65,7 +65,7 @@ def smooth_turn(t, c1, c2, c3):
 
 @njit(**INLINE)
 def given_turn(f, c1, c2, c3):
-    """`smooth_turn`'s stand-in for a caller that computed the factor f itself (stoop.lanes:
+    """`smooth_turn`'s stand-in for a caller that computed the factor f itself (stoop.kernels.lanes:
     per lane, by `smooth_turn`, out of its vector loop) and passes it in place of t."""
     return f
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from stoop import compat
 from stoop.analysis import Settings
 from stoop.analysis.dataset import ScenarioData
 from stoop.analysis.dataset import load_scenario as load_rows
@@ -59,8 +60,8 @@ def scenario_status(sc: Scenario, stem: str) -> ScenarioStatus:
         st.wall_s += float(prov.get("wall_s", 0.0))
         st.hosts.add(str(prov.get("host")))
         st.threads.add(int(prov.get("threads") or 0))
-        if prov.get("kernel_hash"):
-            st.kernels.add(str(prov["kernel_hash"]))
+        if prov.get("kernel_id") or prov.get("kernel_hash"):
+            st.kernels.add(compat.recorded_identity(prov))
         if prov.get("git_commit"):
             st.commits.add(str(prov["git_commit"]))
         a, b = prov.get("started"), prov.get("finished")

@@ -32,9 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from stoop.compat import equivalent
+from stoop.compat import equivalent, identity_of
 from stoop.config import Scenario, load_scenario
-from stoop.kernel import kernel_hash, run_batch
+from stoop.fingerprint import kernel_id
+from stoop.kernel import run_batch
 from stoop.paper import PREY_TARGETS, READINGS_CLAIMS, TABLE1
 from stoop.preystats import prey_statistics
 from stoop.reproduce.plan import configs_dir
@@ -188,7 +189,7 @@ def run_profile(sc: Scenario, block: str, azimuths: int, threads: int | None) ->
         n.append(int(azimuths))
         k.append(int(caught.sum()))
         v.append(float(r["falcon_speed_at_min"][caught].mean()) if caught.any() else math.nan)
-    return Profile(block, list(PROFILE_N), n, k, v, time.perf_counter() - t0, kernel_hash(),
+    return Profile(block, list(PROFILE_N), n, k, v, time.perf_counter() - t0, kernel_id(),
                    sc.config_hash())  # fmt: skip
 
 
@@ -273,7 +274,7 @@ def _load_checked(path: Path, sc: Scenario) -> Profile | None:
     if doc is None:
         return None
     p = Profile(**doc)
-    if not equivalent(p.kernel_hash, kernel_hash()) or p.config_hash != sc.config_hash():
+    if not equivalent(identity_of(p.kernel_hash), kernel_id()) or p.config_hash != sc.config_hash():
         return None
     return p
 
@@ -521,7 +522,7 @@ def _head_lines(plan: StudyPlan, results: list[RowResult], command: str, wall_s:
         f"Command: `{command}`  ",
         f"Machine: {machine}; wall time of this invocation {wall_s / 60:.1f} min; compute "
         f"recorded in the chunk footers and profile files: {_compute_min(results):.0f} min.  ",
-        f"Kernel of the data {', '.join(_kernels(results)) or '—'} (read by {kernel_hash()}, "
+        f"Kernel of the data {', '.join(_kernels(results)) or '—'} (read by {kernel_id()}, "
         f"stoop.compat); seed {SEED}; scale {plan.scale:g} (sweeps: "
         f"{SWEEP_N[True] * plan.scale:,.0f} jinking engagements for the baseline, "
         f"{SWEEP_N[False] * plan.scale:,.0f} for every other reading).",

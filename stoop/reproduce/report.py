@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import stoop
-from stoop.kernel import kernel_hash
+from stoop.fingerprint import kernel_id
 from stoop.reproduce import convergence, envelope, fig6, mechanisms, table1
 from stoop.reproduce.data import analyze_one, scenario_status
 from stoop.reproduce.markdown import Context, machine, status_table
@@ -41,8 +41,8 @@ def write_report(ctx: Context) -> tuple[Path, list[Path]]:
         f"scenario (x{SECONDARY_FRACTION}); chunks of `chunk_for(n)` engagements",
         f"- results directory: `{ctx.out}` (not committed)",
         f"- machine: {machine()}; hosts in the chunk provenance: {', '.join(hosts) or '—'}",
-        f"- stoop {stoop.__version__}; kernel hash of the chunks {', '.join(kernels) or '—'} "
-        f"(of this checkout: {kernel_hash()}); git commits of the chunks "
+        f"- stoop {stoop.__version__}; kernel of the chunks {', '.join(kernels) or '—'} "
+        f"(of this checkout: {kernel_id()}); git commits of the chunks "
         f"{', '.join(commits) or '—'}",
         f"- compute wall time summed over all chunks: {total_wall:,.0f} s "
         f"({total_wall / 3600:.2f} h); this invocation: @SESSION_WALL@ s "

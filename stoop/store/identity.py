@@ -1,11 +1,10 @@
 """A scenario directory's identity: what may resume or extend it, and how its kernel
 relates to this checkout's.
 
-Every check of the kernel identity a directory records (its ``kernel_hash``, compared on
-resume through `stoop.compat`, and reported by `kernel_status` for `stoop info` and
-`stoop analyze`) is in this module, so it can be replaced in one place. The writer only
-copies ``kernel_hash`` into the manifest (`ParquetStore.finalize`) and hands it to
-`kernel_status` (`ParquetStore.describe`); `stoop.sweep.identity` sets it.
+Every check of the kernel identity a directory records (its ``kernel_id``, the identity by
+behaviour of stoop.fingerprint, or an older directory's ``kernel_hash``, both read through
+`stoop.compat.recorded_identity`) is in this module: compared on resume, and reported by
+`kernel_status` for `stoop info` and `stoop analyze`. `stoop.sweep.identity` sets it.
 """
 
 from __future__ import annotations
@@ -13,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from stoop import _cache, compat
+from stoop import compat, fingerprint
 from stoop.config import rows_hash
 from stoop.errors import DataError
 from stoop.schema import FORMAT_VERSION
@@ -35,26 +34,27 @@ def check_identity(old: Mapping[str, Any], new: Mapping[str, Any], where: str,
             f"{where} holds results format {old.get('format')!r}; this stoop writes format "
             f"{FORMAT_VERSION}. Use another --out, or --fresh to discard them."
         )
-    extend = False
-    for key, what in (("kernel_hash", "kernel (physics code)"), ("config_hash", "config")):
-        if old.get(key) == new.get(key):
-            continue
-        if key == "kernel_hash":
-            line = compat.note(str(old.get(key)), str(new.get(key)))
-            if line is not None:  # proven bit-identical: resumable (stoop.compat)
-                if line not in notes:
-                    notes.append(line)
-                continue
-        elif _extends(old, new, where):
-            extend = True
-            continue
-        diff = describe_difference(old.get("config", {}), new.get("config", {}))
-        raise DataError(
-            f"{where} holds a run of a different {what}: {key} {old.get(key)} there, "
-            f"{new.get(key)} here ({diff}). Results of both cannot be mixed: use "
-            "another --out, or --fresh to discard the old results and start afresh."
-        )
-    return extend
+    found, current = compat.recorded_identity(old), compat.recorded_identity(new)
+    if found != current or "kernel_id" not in old:
+        line = compat.note(old, current)
+        if line is None:
+            raise DataError(
+                f"{where} holds a run of a different kernel (its results differ): kernel "
+                f"{found} there, {current} here. Results of both cannot be mixed: use "
+                "another --out, or --fresh to discard the old results and start afresh."
+            )
+        if line not in notes:  # proven bit-identical: resumable (stoop.compat)
+            notes.append(line)
+    if old.get("config_hash") == new.get("config_hash"):
+        return False
+    if _extends(old, new, where):
+        return True
+    diff = describe_difference(old.get("config", {}), new.get("config", {}))
+    raise DataError(
+        f"{where} holds a run of a different config: config_hash {old.get('config_hash')} "
+        f"there, {new.get('config_hash')} here ({diff}). Results of both cannot be mixed: "
+        "use another --out, or --fresh to discard the old results and start afresh."
+    )
 
 
 def _extends(old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool:
@@ -99,17 +99,24 @@ def plan_hashes(ident: Mapping[str, Any]) -> set[str]:
     return {ident["config_hash"], *(e["config_hash"] for e in ident.get("extended", []))}
 
 
-def kernel_status(found: str, kernel: str = "scalar") -> dict[str, Any]:
-    """How a directory's kernel hash relates to this checkout's kernel (for `info`, `analyze`).
+def kernel_status(record: Mapping[str, Any], kernel: str = "scalar") -> dict[str, Any]:
+    """How a directory's kernel relates to this checkout's (for `info`, `analyze`).
 
-    `kernel` is the batch kernel the directory's config names (`[run] kernel`).
+    `record` is the directory's identity, `kernel` the batch kernel its config names
+    (`[run] kernel`). This checkout's identity is read from the cache only (`current`
+    None until a sweep has compiled and fingerprinted the kernel: reading results never
+    compiles one).
 
     Returns ``{"hash", "current", "same", "equivalent", "note"}``; `note` is the one line
     of `stoop.compat.note` when the two differ but are proven equivalent, else None.
     """
-    current = _cache.kernel_hash(kernel)
+    found = compat.recorded_identity(record)
+    current = fingerprint.kernel_id(kernel, compute=False)
+    if current is None:
+        return {"hash": found, "current": None, "same": None, "equivalent": None,
+                "note": None}
+    same = found == current and "kernel_id" in record
     return {
-        "hash": found, "current": current, "same": found == current,
-        "equivalent": compat.equivalent(found, current), "note": compat.note(found, current),
-    }  # fmt: skip
-
+        "hash": found, "current": current, "same": same,
+        "equivalent": compat.equivalent(found, current), "note": compat.note(record, current),
+    }

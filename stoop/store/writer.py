@@ -35,6 +35,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from stoop import compat
 from stoop.errors import DataError
 from stoop.plan import chunk_of, ranges_text
 from stoop.schema import FORMAT_VERSION, arrow_schema, decode_metadata, file_metadata
@@ -481,7 +482,7 @@ class ParquetStore(Store):
         manifest = {
             "format": FORMAT_VERSION, "complete": True, "rows": self.identity["n"],
             "config_hash": self.identity["config_hash"],
-            "kernel_hash": self.identity["kernel_hash"], "files": files,
+            "kernel_id": compat.recorded_identity(self.identity), "files": files,
         }  # fmt: skip
         write_json_atomic(self.dir / MANIFEST_FILE, manifest)
         return True
@@ -507,7 +508,7 @@ class ParquetStore(Store):
         return {
             "damaged": damaged, "quarantined": self.quarantined(),
             "kernel": kernel_status(
-                str(ident.get("kernel_hash")),
+                ident,
                 ident.get("config", {}).get("run", {}).get("kernel", "scalar"),
             ),
             "directory": str(self.dir), "identity": ident, "rows": rows,
