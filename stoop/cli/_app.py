@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from importlib import metadata
+
 import typer
 from rich.console import Console, ConsoleDimensions
 
@@ -36,3 +38,31 @@ class _Console(Console):
 
 console = _Console()
 console_err = _Console(stderr=True)
+
+
+def version() -> str:
+    """The installed distribution's version; stoop.__version__ when run from a clone that
+    was never installed (PYTHONPATH=/path/to/clone)."""
+    try:
+        return metadata.version("stoop")
+    except metadata.PackageNotFoundError:
+        import stoop
+
+        return stoop.__version__
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        console.print(f"stoop {version()}", highlight=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    show_version: bool = typer.Option(
+        False, "--version", is_eager=True, callback=_print_version,
+        help="Print the version and exit.",
+    ),
+) -> None:
+    # A callback gives the app its own options; the commands register themselves.
+    pass
