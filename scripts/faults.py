@@ -37,18 +37,12 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 REPO = Path(__file__).resolve().parent.parent
-CONFIG = """
-name = "faults"
-n = 480
-seed = 2026
-chunk = 16
-[sampling]
-altitude = [0.0, 60.0]
-distance = [0.0, 60.0]
-[integration]
-t_max = 2.0
-"""
+sys.path.insert(0, str(REPO))  # the clone's tests/ (a plain script has only scripts/ on it)
+from tests.scenarios import write_tiny  # noqa: E402  (stoop-free: the children pick stoop)
+
 N, CHUNKS = 480, 30
+#: The tests' tiny scenario in 30 chunks; the output directory is --out.
+CONFIG = {"name": "faults", "n": N, "seed": 2026, "chunk": 16, "span": 60.0, "out": None}
 MODES = ["time"] * 10 + ["chunk-write"] * 4 + ["chunk-rename"] * 3 + ["manifest"] * 3
 
 
@@ -164,7 +158,7 @@ def _inspect(root: Path) -> dict[str, Any]:
 
 
 def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
-    (work / "cfg.toml").write_text(CONFIG)
+    write_tiny(work / "cfg.toml", **CONFIG)
     # the reference run, watched: when its first and last chunk files appear, so that the
     # random kills fall while chunks are being computed and written, not during start-up
     t0 = time.perf_counter()
@@ -255,8 +249,7 @@ def _wait_chunks(root: Path, k: int, proc: subprocess.Popen, timeout: float = 18
 
 def dask_trial(work: Path) -> dict[str, Any]:
     """A worker SIGKILLed mid-chunk, later the scheduler SIGKILLed; then a rerun."""
-    cfg = CONFIG.replace("n = 480", "n = 960").replace("t_max = 2.0", "t_max = 4.0")
-    (work / "dcfg.toml").write_text(cfg)
+    write_tiny(work / "dcfg.toml", **{**CONFIG, "n": 2 * N, "integration.t_max": 4.0})
     r = _run(work, ["sweep", "dcfg.toml", "--out", str(work / "dref"), "--threads", "1",
                     "--quiet"])  # fmt: skip
     assert r.returncode == 0, r.stderr

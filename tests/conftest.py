@@ -5,13 +5,16 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 import stoop
 from stoop.model import Guidance, Integration, Model, PreyMotion, Start
+from tests.scenarios import write_tiny
 
 REPO = Path(stoop.__file__).resolve().parent.parent
 
@@ -37,6 +40,18 @@ def ideal_model(
         integration=Integration(dt=dt, t_max=t_max),
         start=Start(**start) if start else Start(),
     )
+
+
+@pytest.fixture
+def tiny_scenario(tmp_path: Path) -> Callable[..., Path]:
+    """Writes the tiny scenario of tests/scenarios.py as TOML, with overrides, and returns
+    its path: ``tiny_scenario(n=480, seed=5, span=60.0)`` -> tmp_path/tiny.toml
+    (``path=`` for another file)."""
+
+    def write(span: float | None = None, path: Path | None = None, **overrides: Any) -> Path:
+        return write_tiny(path or tmp_path / "tiny.toml", span, **overrides)
+
+    return write
 
 
 @pytest.fixture

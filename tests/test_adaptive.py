@@ -23,28 +23,17 @@ from stoop.design import draw
 from stoop.store import ParquetStore
 from stoop.sweep import Sweep
 from tests.conftest import REPO, cli
+from tests.scenarios import tiny_doc
 
-TINY = """name = "tiny"
-n = 60
-seed = 11
-chunk = 10
-out = "res"
-[sampling]
-altitude = [0.0, 40.0]
-distance = [0.0, 40.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 6 chunks of 10.
+TINY = {"n": 60, "chunk": 10}
 #: Planning fits on small data: coarse and quick (the GAM resolution is not under test).
 QUICK = ad.AdaptiveSettings(rounds=3, target_ci=0.01, n_draws=40, n_grid=21,
                             analysis=Settings(bins=12, n_splines=5))  # fmt: skip
 
 
 def _tiny(out: Path):
-    doc = {"name": "tiny", "n": 60, "seed": 11, "chunk": 10, "out": str(out),
-           "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0]},
-           "integration": {"t_max": 2.0}}  # fmt: skip
-    return scenario_from_dict(doc)
+    return scenario_from_dict(tiny_doc(**TINY, out=str(out)))
 
 
 def _run(out: Path, threads: int) -> list:
@@ -110,11 +99,11 @@ def test_focused_engagements_lie_in_their_boxes():
     assert 0.4 < near[0].mean() < 0.6
 
 
-def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path):
+def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path, tiny_scenario):
     ref, victim = tmp_path / "ref", tmp_path / "victim"
     for d in (ref, victim):
         d.mkdir()
-        (d / "tiny.toml").write_text(TINY)
+        tiny_scenario(path=d / "tiny.toml", **TINY)
     args = ["sweep", "tiny.toml", "--adaptive", "--rounds", "3", "--quiet", "--threads", "1"]
     r = cli(*args, cwd=ref)
     assert r.returncode == 0, r.stderr
@@ -139,20 +128,20 @@ def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path):
         assert a[k].equals(b[k]), k
 
 
-def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY)
+def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path, tiny_scenario):
+    tiny_scenario(**TINY)
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    (tmp_path / "tiny.toml").write_text(TINY.replace("t_max = 2.0", "t_max = 1.5"))
+    tiny_scenario(**TINY, **{"integration.t_max": 1.5})
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
     assert r.returncode == 2
     assert "integration.t_max: 2.0 -> 1.5" in " ".join(r.stderr.split()), r.stderr
 
 
-def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path):
+def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path, tiny_scenario):
     # before: round 0 ran the plain sweep's engagements again under round=0/, then the
     # pooled read failed on the mixed depths, leaving a directory analyze cannot read
-    (tmp_path / "tiny.toml").write_text(TINY)
+    tiny_scenario(**TINY)
     r = cli("sweep", "tiny.toml", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     before = sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*"))
@@ -162,8 +151,8 @@ def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path):
     assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*")) == before
 
 
-def test_cli_refuses_adaptive_with_shards(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY)
+def test_cli_refuses_adaptive_with_shards(tmp_path, tiny_scenario):
+    tiny_scenario(**TINY)
     r = cli("sweep", "tiny.toml", "--adaptive", "--shard", "0/2", cwd=tmp_path)
     assert r.returncode == 2 and "--adaptive = True: not with --shard" in r.stderr
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "0", cwd=tmp_path)

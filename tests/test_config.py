@@ -14,6 +14,7 @@ from stoop.errors import ConfigError
 from stoop.model import Model
 from stoop.sampling import Ranges
 from stoop.species import FALCON
+from tests.scenarios import tiny_doc
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -122,14 +123,6 @@ def test_labels_and_partition():
     assert sc.partition.as_posix() == "scenario=s1/prey=jinking/tau=0.1/xi=0.014/chi=0.0"
 
 
-GOOD = """
-name = "t"
-n = 10
-seed = 1
-[sampling]
-altitude = [0.0, 10.0]
-"""
-
 # (TOML text, expected message fragment): each names the key, the value, what is allowed.
 BAD = [
     ("bogus = 1", r"bogus = 1: unknown key or section; allowed: name, n"),
@@ -191,11 +184,22 @@ def test_bad_input_names_key_value_and_allowed(tmp_path: Path, text: str, messag
         load_scenario(path)
 
 
-def test_a_good_file_loads(tmp_path: Path):
-    path = tmp_path / "good.toml"
-    path.write_text(GOOD)
+def test_a_good_file_loads(tiny_scenario):
+    path = tiny_scenario(name="t", n=10, seed=1, chunk=5, **{"sampling.altitude": [0.0, 10.0]})
     sc = load_scenario(path)
-    assert (sc.name, sc.n, sc.seed, sc.ranges.altitude) == ("t", 10, 1, (0.0, 10.0))
+    assert (sc.name, sc.n, sc.seed, sc.chunk, sc.ranges.altitude) == ("t", 10, 1, 5, (0.0, 10.0))
+    assert sc.ranges.distance == (0.0, 40.0) and sc.model.integration.t_max == 2.0
+
+
+@pytest.mark.parametrize("overrides", [{}, {"span": 60.0, "n": 480, "out": None},
+                                       {"guidance.chi": 0.02, "species.falcon.m": 0.7}])
+def test_the_tiny_scenario_file_is_its_dict(tiny_scenario, overrides: dict):
+    """tests/scenarios.py writes the TOML of the dict it gives the in-process tests."""
+    doc = tiny_doc(**overrides)
+    path = tiny_scenario(**overrides)
+    assert tomllib.loads(path.read_text()) == doc
+    assert load_scenario(path).config_hash() == scenario_from_dict(doc).config_hash()
+    assert ("out" in doc) == ("out" not in overrides)  # None removes a key
 
 
 def test_invalid_toml_and_missing_file(tmp_path: Path):

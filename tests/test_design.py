@@ -81,8 +81,8 @@ def test_a_log_sweep_runs_the_drawn_strategies(tmp_path) -> None:
     assert np.array_equal(rows.column("N").to_numpy(), want["N"])
 
 
-def test_cli_refuses_a_bad_N_scale(tmp_path) -> None:
-    (tmp_path / "bad.toml").write_text('n = 10\n[sampling]\nN_scale = "sqrt"\n')
+def test_cli_refuses_a_bad_N_scale(tmp_path, tiny_scenario) -> None:
+    tiny_scenario(path=tmp_path / "bad.toml", n=10, **{"sampling.N_scale": "sqrt"})
     r = cli("sweep", "bad.toml", cwd=tmp_path)
     assert r.returncode == 2
     assert "sampling.N_scale = 'sqrt': one of uniform, log" in " ".join(r.stderr.split())

@@ -21,19 +21,14 @@ from stoop.plan import Shard
 from stoop.store import MemoryStore
 from stoop.sweep import Sweep, calibrate
 from tests.conftest import cli
+from tests.scenarios import tiny_doc
 
 REPO = Path(stoop.__file__).resolve().parent.parent
 
 
 def tiny(out: Path | str = "results", **run) -> stoop.config.Scenario:
     """60 short engagements close to the prey: catches, near misses and timeouts in < 1 s."""
-    doc = {
-        "name": "tiny", "n": 60, "seed": 11, "chunk": 20, "out": str(out),
-        "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0]},
-        "integration": {"t_max": 2.0},
-    }  # fmt: skip
-    doc.update(run)
-    return scenario_from_dict(doc)
+    return scenario_from_dict(tiny_doc(**{"n": 60, "out": str(out), **run}))
 
 
 def run_all(sw: Sweep) -> list:
@@ -131,37 +126,24 @@ def test_shard_plans_partition_the_chunks(tmp_path):
 
 
 
-TINY_TOML = """
-name = "tiny"
-n = 40
-seed = 11
-chunk = 20
-out = "res"
-[sampling]
-altitude = [0.0, 40.0]
-distance = [0.0, 40.0]
-[integration]
-t_max = 2.0
-"""
-
-
 @pytest.mark.parametrize(
-    ("args", "message", "toml"),
+    ("args", "message", "overrides"),
     [
-        (["--n", "0"], r"n = 0: an integer in \[1, ", ""),
-        (["--chunk", "0"], r"chunk = 0: an integer in \[1, ", ""),
-        (["--seed", "-3"], r"seed = -3: an integer in \[0, ", ""),
-        (["--shard", "2/2"], r"--shard = '2/2': I/M with 0 <= I < M", ""),
-        (["--threads", "0"], r"--threads = 0: an integer >= 1", ""),
-        (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'", ""),
-        (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'", ""),
+        (["--n", "0"], r"n = 0: an integer in \[1, ", {}),
+        (["--chunk", "0"], r"chunk = 0: an integer in \[1, ", {}),
+        (["--seed", "-3"], r"seed = -3: an integer in \[0, ", {}),
+        (["--shard", "2/2"], r"--shard = '2/2': I/M with 0 <= I < M", {}),
+        (["--threads", "0"], r"--threads = 0: an integer >= 1", {}),
+        (["--prey", "eagle"], r"'eagle' is not one of 'straight', 'smooth', 'jinking'", {}),
+        (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'", {}),
         # what the lanes kernel does not compute (stoop.batch.check_lanes_model)
         (["--kernel", "lanes", "--prey", "jinking"],
-         r"guidance.chi = 0.02: the lanes kernel supports only 0", "[guidance]\nchi = 0.02\n"),
+         r"guidance.chi = 0.02: the lanes kernel supports only 0", {"guidance.chi": 0.02}),
     ],
 )
-def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, args, message, toml):
-    (tmp_path / "tiny.toml").write_text(TINY_TOML + toml)
+def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, tiny_scenario, args, message,
+                                                  overrides):
+    tiny_scenario(**overrides)
     r = cli("sweep", "tiny.toml", *args, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert __import__("re").search(message, " ".join((r.stderr + r.stdout).split())), r.stderr
@@ -177,8 +159,8 @@ def test_cli_bad_config_file_exit_2(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["bad.toml"]
 
 
-def test_cli_sweep_resume_refuse_fresh_and_info(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY_TOML)
+def test_cli_sweep_resume_refuse_fresh_and_info(tmp_path, tiny_scenario):
+    tiny_scenario()
     dry = cli("sweep", "tiny.toml", "--dry-run", cwd=tmp_path)
     assert dry.returncode == 0, dry.stderr
     assert "calibration" in dry.stdout and not (tmp_path / "res").exists()
@@ -228,8 +210,8 @@ def test_kernel_flag_overrides_the_file_and_enters_the_hash():
     )
 
 
-def test_worker_takes_its_shard_from_slurm(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY_TOML.replace("n = 40", "n = 60"))  # 3 chunks
+def test_worker_takes_its_shard_from_slurm(tmp_path, tiny_scenario):
+    tiny_scenario(n=60)  # 3 chunks
     env = dict(os.environ, PYTHONPATH=str(REPO), SLURM_ARRAY_TASK_ID="1",
                SLURM_ARRAY_TASK_COUNT="2", SLURM_CPUS_PER_TASK="1")  # fmt: skip
     r = subprocess.run(

@@ -27,29 +27,16 @@ from stoop.sweep import Sweep
 
 from stoop.distributed import DaskSweep, local_cluster  # isort: skip
 from tests.conftest import cli
+from tests.scenarios import tiny_doc
 
 REPO = Path(stoop.__file__).resolve().parent.parent
 N, CHUNK = 240, 40  # 6 chunks of ~0.4 s (t_max = 1 s: mostly timeouts of 10^4 steps)
-TOML = f"""
-name = "dask"
-n = {N}
-seed = 7
-chunk = {CHUNK}
-out = "res"
-[sampling]
-altitude = [0.0, 60.0]
-distance = [0.0, 60.0]
-[integration]
-t_max = 1.0
-"""
+#: The tiny scenario (tests/scenarios.py) of this module.
+DASK = {"name": "dask", "n": N, "seed": 7, "chunk": CHUNK, "span": 60.0, "integration.t_max": 1.0}
 
 
 def scenario(out: Path | str) -> stoop.config.Scenario:
-    return scenario_from_dict({
-        "name": "dask", "n": N, "seed": 7, "chunk": CHUNK, "out": str(out),
-        "sampling": {"altitude": [0.0, 60.0], "distance": [0.0, 60.0]},
-        "integration": {"t_max": 1.0},
-    })  # fmt: skip
+    return scenario_from_dict(tiny_doc(**DASK, out=str(out)))
 
 
 @pytest.fixture(scope="module")
@@ -202,8 +189,8 @@ def test_workqueue_layer_with_two_dask_threads_is_refused(tmp_path):
 
 
 
-def test_cli_on_a_running_scheduler(client, tmp_path, reference):
-    (tmp_path / "cfg.toml").write_text(TOML)
+def test_cli_on_a_running_scheduler(client, tmp_path, tiny_scenario, reference):
+    tiny_scenario(path=tmp_path / "cfg.toml", **DASK)
     addr = client.scheduler.address
     r = cli("sweep", "cfg.toml", "--scheduler", addr, "--threads", "1", cwd=tmp_path)
     assert r.returncode == 0, r.stderr

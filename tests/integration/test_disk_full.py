@@ -15,17 +15,8 @@ import pytest
 
 from tests.conftest import REPO
 
-CONFIG = """
-name = "full"
-n = 480
-seed = 5
-chunk = 16
-[sampling]
-altitude = [0.0, 60.0]
-distance = [0.0, 60.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 30 chunks; the output directory is --out.
+CONFIG = {"name": "full", "n": 480, "seed": 5, "chunk": 16, "span": 60.0, "out": None}
 
 
 def _mount(where: Path, size: str) -> str | None:
@@ -58,14 +49,14 @@ def _check_visible_files(out: Path) -> int:
     return len(chunks)
 
 
-def test_disk_full_fails_clearly_and_resumes(tmp_path):
+def test_disk_full_fails_clearly_and_resumes(tmp_path, tiny_scenario):
     mnt = tmp_path / f"tmpfs-{uuid.uuid4().hex[:6]}"
     mnt.mkdir()
     reason = _mount(mnt, "48k")
     if reason:
         pytest.skip(reason)
     try:
-        (tmp_path / "cfg.toml").write_text(CONFIG)
+        tiny_scenario(path=tmp_path / "cfg.toml", **CONFIG)
         r = _sweep(tmp_path, mnt / "res")
         assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

@@ -15,19 +15,10 @@ import pytest
 from stoop.cli import main
 from stoop.config import load_scenario
 from stoop.sweep import Sweep
+from tests.scenarios import write_tiny
 
-CONFIG = """
-name = "rd"
-n = 240
-seed = 11
-chunk = 40
-out = "res"
-[sampling]
-altitude = [0.0, 80.0]
-distance = [0.0, 80.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 6 chunks.
+CONFIG = {"name": "rd", "n": 240, "seed": 11, "chunk": 40, "span": 80.0}
 FAST = ["--bins", "10", "--splines", "4"]
 
 
@@ -43,7 +34,7 @@ def cli(monkeypatch, capsys, *args: object) -> tuple[int, str, str]:
 
 
 def run_sweep(cwd: Path, **overrides: object) -> Sweep:
-    (cwd / "cfg.toml").write_text(CONFIG)
+    write_tiny(cwd / "cfg.toml", **CONFIG)
     sc = load_scenario(cwd / "cfg.toml", {"out": str(cwd / "res"), **overrides})
     sw = Sweep(sc, threads=1)
     for _ in sw.run():
@@ -180,7 +171,7 @@ def test_extend_equals_direct_run(n0, direct320, tmp_path, monkeypatch, capsys):
 
 def test_shrink_and_other_chunk_size_are_refused(finished, tmp_path, monkeypatch, capsys):
     shutil.copytree(finished, tmp_path / "res")
-    (tmp_path / "cfg.toml").write_text(CONFIG)
+    write_tiny(tmp_path / "cfg.toml", **CONFIG)
     monkeypatch.chdir(tmp_path)
     before = sorted(p.name for p in (tmp_path / "res").rglob("*"))
     code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "200")
@@ -236,7 +227,7 @@ def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, 
     import json
 
     shutil.copytree(finished, tmp_path / "res")
-    (tmp_path / "cfg.toml").write_text(CONFIG)
+    write_tiny(tmp_path / "cfg.toml", **CONFIG)
     monkeypatch.chdir(tmp_path)
     part = next((tmp_path / "res").rglob("_scenario.json")).parent
     bad = part / "chunk-000002.parquet"

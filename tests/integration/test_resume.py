@@ -16,20 +16,11 @@ import stoop
 from stoop.config import load_scenario
 from stoop.store import MemoryStore
 from stoop.sweep import Sweep
+from tests.scenarios import write_tiny
 
 REPO = Path(stoop.__file__).resolve().parent.parent
-CONFIG = """
-name = "resume"
-n = 480
-seed = 99
-chunk = 16
-out = "res"
-[sampling]
-altitude = [0.0, 60.0]
-distance = [0.0, 60.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 30 chunks.
+CONFIG = {"name": "resume", "n": 480, "seed": 99, "chunk": 16, "span": 60.0}
 N_CHUNKS = 30
 
 
@@ -57,7 +48,7 @@ def wait_for_chunks(part: Path, k: int, proc: subprocess.Popen, timeout: float =
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
-    (d / "cfg.toml").write_text(CONFIG)
+    write_tiny(d / "cfg.toml", **CONFIG)
     sw = Sweep(load_scenario(d / "cfg.toml"), MemoryStore())
     for _ in sw.run():
         pass
@@ -73,7 +64,7 @@ def check_dataset(root: Path, reference) -> None:
 
 
 def test_sigkill_then_resume_is_bit_identical(tmp_path, reference):
-    (tmp_path / "cfg.toml").write_text(CONFIG)
+    write_tiny(tmp_path / "cfg.toml", **CONFIG)
     part = tmp_path / "res" / load_scenario(tmp_path / "cfg.toml").partition
     proc = start(tmp_path, "--quiet")
     wait_for_chunks(part, 3, proc)
@@ -94,7 +85,7 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, reference):
 
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_stops_cleanly_and_says_how_to_resume(tmp_path, reference, sig, code):
-    (tmp_path / "cfg.toml").write_text(CONFIG)
+    write_tiny(tmp_path / "cfg.toml", **CONFIG)
     part = tmp_path / "res" / load_scenario(tmp_path / "cfg.toml").partition
     proc = start(tmp_path)
     wait_for_chunks(part, 2, proc)

@@ -29,17 +29,8 @@ from tests.conftest import REPO
 
 pytestmark = [pytest.mark.slurm, pytest.mark.slow]
 
-CONFIG = """
-name = "slurm"
-n = 480
-seed = 31
-chunk = 16
-[sampling]
-altitude = [0.0, 60.0]
-distance = [0.0, 60.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 30 chunks; the output directory is an argument.
+CONFIG = {"name": "slurm", "n": 480, "seed": 31, "chunk": 16, "span": 60.0, "out": None}
 M = 4
 
 
@@ -158,8 +149,8 @@ def slurm(tmp_path_factory):
             os.kill(munged, signal.SIGTERM)
 
 
-def test_array_and_verify_equal_a_local_run(slurm, tmp_path):
-    (tmp_path / "cfg.toml").write_text(CONFIG)
+def test_array_and_verify_equal_a_local_run(slurm, tmp_path, tiny_scenario):
+    tiny_scenario(path=tmp_path / "cfg.toml", **CONFIG)
     env = dict(slurm, PYTHONPATH=str(REPO),
                PATH=f"{Path(sys.executable).parent}:{os.environ.get('PATH', '/usr/bin:/bin')}")
     env.pop("COLUMNS", None)
