@@ -6,10 +6,19 @@ Measured values (this machine, seeds 0-29, 40 s prey flights) are in README
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pytest
 
 from stoop import sanity
+
+
+@cache
+def _excursion(motion: str) -> dict[str, np.ndarray]:
+    """The 30 forty-second prey flights that both altitude tests of a motion read, run once
+    (measured 12-13 s per motion and call on 2 vCPUs at load 3-5)."""
+    return sanity.altitude_excursion(motion, range(30))
 
 
 def test_stoop_from_1500_m_exceeds_100_m_s() -> None:
@@ -45,7 +54,7 @@ def test_straight_prey_levels_off() -> None:
 @pytest.mark.parametrize("motion", ["smooth", "jinking"])
 def test_prey_mostly_near_start_altitude(motion: str) -> None:
     """The altitude term keeps manoeuvring prey near z0 for most of a 40 s flight."""
-    f = sanity.altitude_excursion(motion, range(30))["fraction_within_20m"]
+    f = _excursion(motion)["fraction_within_20m"]
     assert f.mean() >= 0.75, f.mean()
 
 
@@ -55,7 +64,7 @@ def test_prey_mostly_near_start_altitude(motion: str) -> None:
 @pytest.mark.parametrize("motion", ["smooth", "jinking"])
 def test_prey_always_within_20_m_paper_claim(motion: str) -> None:
     """Paper Sec C: prey stay within ±20 m. Under docs/model.md §7 some do not (README)."""
-    assert np.all(sanity.altitude_excursion(motion, range(30))["max_abs_dz"] <= 20.0)
+    assert np.all(_excursion(motion)["max_abs_dz"] <= 20.0)
 
 
 def test_jinking_rolls_far_harder_than_smooth() -> None:
