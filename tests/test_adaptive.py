@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pytest
@@ -105,23 +106,36 @@ def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path, ti
         d.mkdir()
         tiny_scenario(path=d / "tiny.toml", **TINY)
     args = ["sweep", "tiny.toml", "--adaptive", "--rounds", "3", "--quiet", "--threads", "1"]
-    r = cli(*args, cwd=ref)
-    assert r.returncode == 0, r.stderr
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    p = subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()", *args],
-                         cwd=victim, env=env, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)  # fmt: skip
-    part = victim / "res/scenario=tiny/prey=jinking/tau=0.05/xi=0.007/chi=0.0/round=1"
-    t0 = time.time()
-    while not (part / "chunk-000000.parquet").exists():
-        assert p.poll() is None and time.time() - t0 < 120, "round 1 never started"
-        time.sleep(0.002)
-    os.kill(p.pid, signal.SIGKILL)
-    p.wait()
-    done = len(list(part.glob("chunk-*.parquet")))
-    assert 1 <= done < 6, done  # killed inside round 1
-    r = cli(*args, cwd=victim)
-    assert r.returncode == 0, r.stderr
+
+    def start(cwd: Path, log: int | IO[str]) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
+                                 *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                                stderr=log, text=True)  # fmt: skip
+
+    # The uninterrupted reference runs beside the victim and its resume, on the other core
+    # (each process: one numba thread, one BLAS thread): most of a run is its GAM plan
+    # fits (~7 s each), which need nothing from the other processes.
+    with open(tmp_path / "ref.log", "w") as ref_log:
+        ref_p = start(ref, ref_log)
+        try:
+            p = start(victim, subprocess.DEVNULL)
+            part = victim / "res/scenario=tiny/prey=jinking/tau=0.05/xi=0.007/chi=0.0/round=1"
+            t0 = time.time()
+            while not (part / "chunk-000000.parquet").exists():
+                assert p.poll() is None and time.time() - t0 < 120, "round 1 never started"
+                time.sleep(0.002)
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+            done = len(list(part.glob("chunk-*.parquet")))
+            assert 1 <= done < 6, done  # killed inside round 1
+            r = cli(*args, cwd=victim)
+            assert r.returncode == 0, r.stderr
+            assert ref_p.wait(timeout=300) == 0, (tmp_path / "ref.log").read_text()
+        finally:
+            if ref_p.poll() is None:  # a failed assertion above: no orphan left running
+                ref_p.kill()
+                ref_p.wait()
     a, b = _tables(ref / "res"), _tables(victim / "res")
     assert list(a) == list(b) and len(a) >= 2
     for k in a:
