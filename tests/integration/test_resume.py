@@ -19,8 +19,11 @@ from stoop.sweep import Sweep
 from tests.scenarios import write_tiny
 
 REPO = Path(stoop.__file__).resolve().parent.parent
-#: The tiny scenario (tests/scenarios.py) in 30 chunks.
-CONFIG = {"name": "resume", "n": 480, "seed": 99, "chunk": 16, "span": 60.0}
+#: The tiny scenario (tests/scenarios.py) in 30 chunks, t_max = 1 s: mostly timeouts of
+#: 10^4 steps, half the kernel time of t_max = 2 s (what is tested is the resume, not the
+#: outcomes; a chunk still takes ~0.1 s, time enough to kill the sweep mid-run).
+CONFIG = {"name": "resume", "n": 480, "seed": 99, "chunk": 16, "span": 60.0,
+          "integration.t_max": 1.0}  # fmt: skip
 N_CHUNKS = 30
 
 
