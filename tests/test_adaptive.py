@@ -19,6 +19,7 @@ from stoop import adaptive as ad
 from stoop.analysis import Settings, analyze_path
 from stoop.analysis.dataset import ScenarioData
 from stoop.analysis.synthetic import CliffSurface
+from stoop.cli import main
 from stoop.config import scenario_from_dict
 from stoop.design import draw
 from stoop.store import ParquetStore
@@ -165,14 +166,23 @@ def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path, tiny_sc
     assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*")) == before
 
 
-def test_cli_refuses_adaptive_with_shards(tmp_path, tiny_scenario):
+def test_cli_refuses_adaptive_with_shards(tmp_path, tiny_scenario, monkeypatch, capsys):
     tiny_scenario(**TINY)
-    r = cli("sweep", "tiny.toml", "--adaptive", "--shard", "0/2", cwd=tmp_path)
-    assert r.returncode == 2 and "--adaptive = True: not with --shard" in r.stderr
-    r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "0", cwd=tmp_path)
-    assert r.returncode == 2 and "--rounds = 0: an integer in [1, 1000]" in r.stderr
-    r = cli("sweep", "tiny.toml", "--adaptive", "--regret", "1.5", cwd=tmp_path)
-    assert r.returncode == 2 and "--regret = 1.5: a difference of P in (0, 1)" in r.stderr
+    monkeypatch.chdir(tmp_path)
+
+    def refused(*args: str) -> str:
+        # in this process (main() as the console script runs it): refusals run no sweep,
+        # so a subprocess start per case (~2.5 s) bought nothing
+        monkeypatch.setattr(sys, "argv", ["stoop", "sweep", "tiny.toml", "--adaptive", *args])
+        with pytest.raises(SystemExit) as exc:
+            main()
+        err = capsys.readouterr().err
+        assert exc.value.code == 2, err
+        return " ".join(err.split())
+
+    assert "--adaptive = True: not with --shard" in refused("--shard", "0/2")
+    assert "--rounds = 0: an integer in [1, 1000]" in refused("--rounds", "0")
+    assert "--regret = 1.5: a difference of P in (0, 1)" in refused("--regret", "1.5")
     assert sorted(os.listdir(tmp_path)) == ["tiny.toml"]
 
 
