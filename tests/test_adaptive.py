@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pytest
@@ -18,33 +19,23 @@ from stoop import adaptive as ad
 from stoop.analysis import Settings, analyze_path
 from stoop.analysis.dataset import ScenarioData
 from stoop.analysis.synthetic import CliffSurface
+from stoop.cli import main
 from stoop.config import scenario_from_dict
 from stoop.design import draw
 from stoop.store import ParquetStore
 from stoop.sweep import Sweep
 from tests.conftest import REPO, cli
+from tests.scenarios import tiny_doc
 
-TINY = """name = "tiny"
-n = 60
-seed = 11
-chunk = 10
-out = "res"
-[sampling]
-altitude = [0.0, 40.0]
-distance = [0.0, 40.0]
-[integration]
-t_max = 2.0
-"""
+#: The tiny scenario (tests/scenarios.py) in 6 chunks of 10.
+TINY = {"n": 60, "chunk": 10}
 #: Planning fits on small data: coarse and quick (the GAM resolution is not under test).
 QUICK = ad.AdaptiveSettings(rounds=3, target_ci=0.01, n_draws=40, n_grid=21,
                             analysis=Settings(bins=12, n_splines=5))  # fmt: skip
 
 
 def _tiny(out: Path):
-    doc = {"name": "tiny", "n": 60, "seed": 11, "chunk": 10, "out": str(out),
-           "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0]},
-           "integration": {"t_max": 2.0}}  # fmt: skip
-    return scenario_from_dict(doc)
+    return scenario_from_dict(tiny_doc(**TINY, out=str(out)))
 
 
 def _run(out: Path, threads: int) -> list:
@@ -110,49 +101,62 @@ def test_focused_engagements_lie_in_their_boxes():
     assert 0.4 < near[0].mean() < 0.6
 
 
-def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path):
+def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path, tiny_scenario):
     ref, victim = tmp_path / "ref", tmp_path / "victim"
     for d in (ref, victim):
         d.mkdir()
-        (d / "tiny.toml").write_text(TINY)
+        tiny_scenario(path=d / "tiny.toml", **TINY)
     args = ["sweep", "tiny.toml", "--adaptive", "--rounds", "3", "--quiet", "--threads", "1"]
-    r = cli(*args, cwd=ref)
-    assert r.returncode == 0, r.stderr
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    p = subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()", *args],
-                         cwd=victim, env=env, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)  # fmt: skip
-    part = victim / "res/scenario=tiny/prey=jinking/tau=0.05/xi=0.007/chi=0.0/round=1"
-    t0 = time.time()
-    while not (part / "chunk-000000.parquet").exists():
-        assert p.poll() is None and time.time() - t0 < 120, "round 1 never started"
-        time.sleep(0.002)
-    os.kill(p.pid, signal.SIGKILL)
-    p.wait()
-    done = len(list(part.glob("chunk-*.parquet")))
-    assert 1 <= done < 6, done  # killed inside round 1
-    r = cli(*args, cwd=victim)
-    assert r.returncode == 0, r.stderr
+
+    def start(cwd: Path, log: int | IO[str]) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
+                                 *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                                stderr=log, text=True)  # fmt: skip
+
+    # The uninterrupted reference runs beside the victim and its resume, on the other core
+    # (each process: one numba thread, one BLAS thread): most of a run is its GAM plan
+    # fits (~7 s each), which need nothing from the other processes.
+    with open(tmp_path / "ref.log", "w") as ref_log:
+        ref_p = start(ref, ref_log)
+        try:
+            p = start(victim, subprocess.DEVNULL)
+            part = victim / "res/scenario=tiny/prey=jinking/tau=0.05/xi=0.007/chi=0.0/round=1"
+            t0 = time.time()
+            while not (part / "chunk-000000.parquet").exists():
+                assert p.poll() is None and time.time() - t0 < 120, "round 1 never started"
+                time.sleep(0.002)
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+            done = len(list(part.glob("chunk-*.parquet")))
+            assert 1 <= done < 6, done  # killed inside round 1
+            r = cli(*args, cwd=victim)
+            assert r.returncode == 0, r.stderr
+            assert ref_p.wait(timeout=300) == 0, (tmp_path / "ref.log").read_text()
+        finally:
+            if ref_p.poll() is None:  # a failed assertion above: no orphan left running
+                ref_p.kill()
+                ref_p.wait()
     a, b = _tables(ref / "res"), _tables(victim / "res")
     assert list(a) == list(b) and len(a) >= 2
     for k in a:
         assert a[k].equals(b[k]), k
 
 
-def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY)
+def test_a_changed_config_is_refused_not_resumed_under_the_old_plan(tmp_path, tiny_scenario):
+    tiny_scenario(**TINY)
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    (tmp_path / "tiny.toml").write_text(TINY.replace("t_max = 2.0", "t_max = 1.5"))
+    tiny_scenario(**TINY, **{"integration.t_max": 1.5})
     r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "1", "--quiet", cwd=tmp_path)
     assert r.returncode == 2
     assert "integration.t_max: 2.0 -> 1.5" in " ".join(r.stderr.split()), r.stderr
 
 
-def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path):
+def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path, tiny_scenario):
     # before: round 0 ran the plain sweep's engagements again under round=0/, then the
     # pooled read failed on the mixed depths, leaving a directory analyze cannot read
-    (tmp_path / "tiny.toml").write_text(TINY)
+    tiny_scenario(**TINY)
     r = cli("sweep", "tiny.toml", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     before = sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*"))
@@ -162,14 +166,23 @@ def test_adaptive_into_a_plain_sweep_is_refused_before_running(tmp_path):
     assert sorted(p.relative_to(tmp_path) for p in (tmp_path / "res").rglob("*")) == before
 
 
-def test_cli_refuses_adaptive_with_shards(tmp_path):
-    (tmp_path / "tiny.toml").write_text(TINY)
-    r = cli("sweep", "tiny.toml", "--adaptive", "--shard", "0/2", cwd=tmp_path)
-    assert r.returncode == 2 and "--adaptive = True: not with --shard" in r.stderr
-    r = cli("sweep", "tiny.toml", "--adaptive", "--rounds", "0", cwd=tmp_path)
-    assert r.returncode == 2 and "--rounds = 0: an integer in [1, 1000]" in r.stderr
-    r = cli("sweep", "tiny.toml", "--adaptive", "--regret", "1.5", cwd=tmp_path)
-    assert r.returncode == 2 and "--regret = 1.5: a difference of P in (0, 1)" in r.stderr
+def test_cli_refuses_adaptive_with_shards(tmp_path, tiny_scenario, monkeypatch, capsys):
+    tiny_scenario(**TINY)
+    monkeypatch.chdir(tmp_path)
+
+    def refused(*args: str) -> str:
+        # in this process (main() as the console script runs it): refusals run no sweep,
+        # so a subprocess start per case (~2.5 s) bought nothing
+        monkeypatch.setattr(sys, "argv", ["stoop", "sweep", "tiny.toml", "--adaptive", *args])
+        with pytest.raises(SystemExit) as exc:
+            main()
+        err = capsys.readouterr().err
+        assert exc.value.code == 2, err
+        return " ".join(err.split())
+
+    assert "--adaptive = True: not with --shard" in refused("--shard", "0/2")
+    assert "--rounds = 0: an integer in [1, 1000]" in refused("--rounds", "0")
+    assert "--regret = 1.5: a difference of P in (0, 1)" in refused("--regret", "1.5")
     assert sorted(os.listdir(tmp_path)) == ["tiny.toml"]
 
 
