@@ -20,7 +20,7 @@ def _git(*args: str) -> str | None:
         return subprocess.run(
             ["git", "-C", str(Path(__file__).resolve().parent), *args],
             capture_output=True, text=True, timeout=10, check=True,
-        ).stdout.strip()  # fmt: skip
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
 

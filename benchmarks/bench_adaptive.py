@@ -61,7 +61,7 @@ def needed(ns: list[int], ok: list[bool]) -> int | None:
 
 
 def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
-              max_uniform: int) -> dict:  # fmt: skip
+              max_uniform: int) -> dict:
     from stoop import adaptive as ad
     from stoop.analysis.dataset import ScenarioData
     from stoop.config import scenario_from_dict
@@ -79,7 +79,7 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
     s = ad.AdaptiveSettings(rounds=rounds)
     uni_ns = sorted({n_round * k for k in range(1, rounds + 1)}
                     | {n for n in (40_000, 60_000, 100_000, 150_000, 200_000, 300_000,
-                                   500_000, 1_000_000) if n <= max_uniform})  # fmt: skip
+                                   500_000, 1_000_000) if n <= max_uniform})
     runs = []
     for seed in seeds:
         t0 = time.perf_counter()
@@ -87,7 +87,7 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
         ada = [{"n": d.n_rows, "regret": regret(p.x_hat), "ci_width": p.ci_width,
                 "agree": p.agree_share, "median_regret": p.regret,
                 "converged": p.converged(s)}
-               for _, d, p in ad.simulate(base, s, outcome)]  # fmt: skip
+               for _, d, p in ad.simulate(base, s, outcome)]
         st = draw(base.ranges, base.design, seed + 10_000, 0, uni_ns[-1])
         catch, speed = outcome(st, seed + 10_000)
         X = np.column_stack([st["N"], st["altitude"], st["distance"]])
@@ -106,9 +106,9 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
         print(f"{name} seed {seed}: adaptive regret<= {REGRET} at "
               f"{run['adaptive_needed_regret']}, width< {WIDTH} at {run['adaptive_needed_width']};"
               f" uniform at {run['uniform_needed_regret']} / {run['uniform_needed_width']} "
-              f"({run['wall_s']:.0f} s)", flush=True)  # fmt: skip
+              f"({run['wall_s']:.0f} s)", flush=True)
     out: dict = {"surface": name, "n_round": n_round, "rounds": rounds,
-                 "uniform_checkpoints": uni_ns, "runs": runs}  # fmt: skip
+                 "uniform_checkpoints": uni_ns, "runs": runs}
     for crit in ("regret", "width"):
         a = [r[f"adaptive_needed_{crit}"] for r in runs]
         u = [r[f"uniform_needed_{crit}"] for r in runs]
@@ -120,7 +120,7 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
             "adaptive_reached": sum(v is not None for v in a),
             "uniform_reached": sum(v is not None for v in u),
             "ratio_uniform_over_adaptive": None if not (a_med and u_med) else u_med / a_med,
-        }  # fmt: skip
+        }
     return out
 
 
@@ -141,13 +141,13 @@ def jinking(n: int, rounds: int, threads: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         runs = {"adaptive": ["--adaptive", "--rounds", str(rounds), "--target-ci", "1e-9",
                              "--n", str(n // rounds)],
-                "uniform": ["--n", str(n)]}  # fmt: skip
+                "uniform": ["--n", str(n)]}
         for name, extra in runs.items():
             t0 = time.perf_counter()
             res = Path(tmp) / name
             subprocess.run([sys.executable, "-c", "from stoop.cli import main; main()", "sweep",
                             str(cfg), "--out", str(res), "--quiet", "--threads", str(threads),
-                            *extra], check=True, capture_output=True)  # fmt: skip
+                            *extra], check=True, capture_output=True)
             base = load_scenario(cfg, {"out": str(res), "n": n // rounds})
             if name == "adaptive":
                 data = ad.rounds_data(base, rounds - 1)
@@ -160,7 +160,7 @@ def jinking(n: int, rounds: int, threads: int) -> dict:
             out[name] = {"rows": data.n_rows, "optimum": p.x_hat.tolist(), "p": p.p_hat,
                          "ci": list(p.ci), "ci_width": p.ci_width,
                          "argmax_agree": p.agree_share, "median_regret": p.regret,
-                         "wall_s": time.perf_counter() - t0}  # fmt: skip
+                         "wall_s": time.perf_counter() - t0}
             print(f"jinking {name}: {out[name]}", flush=True)
     out["width_ratio_uniform_over_adaptive"] = (
         out["uniform"]["ci_width"] / out["adaptive"]["ci_width"]
@@ -259,9 +259,9 @@ def analyze_optimum(fs, n_grid: int = 61) -> dict:
     i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
     x = refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
     p, lo, hi = (float(v[0]) for v in predict_interval(fs.basis.matrix(x[None, :]), fs.fit,
-                                                        logit=True))  # fmt: skip
+                                                        logit=True))
     return {"x_model": x, "optimum": fs.scales.inverse(x).tolist(), "p": p, "ci": [lo, hi],
-            "ci_width": hi - lo}  # fmt: skip
+            "ci_width": hi - lo}
 
 
 class Reference:
@@ -291,7 +291,7 @@ class Reference:
 
 
 def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int],
-                     n_round: int, rounds: int, fill: str | None) -> dict:  # fmt: skip
+                     n_round: int, rounds: int, fill: str | None) -> dict:
     """Engagements to (a) regret ≤ δ under the reference and (b) max-P interval < 0.05."""
     from stoop import adaptive as ad
     from stoop.analysis.gam import single_threaded_blas
@@ -309,7 +309,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
             base = dataclasses.replace(eng.base, n=n_round, seed=seed)
             ada_runs[seed] = [(d, p) for _, d, p in ad.simulate(base, s, eng.outcome)]
             print(f"jinking adaptive seed {seed}: {len(ada_runs[seed])} rounds, "
-                  f"{eng.engagements} engagements run", flush=True)  # fmt: skip
+                  f"{eng.engagements} engagements run", flush=True)
     if fill in (None, "uniform"):
         for seed in seeds:
             eng.uniform(seed + 10_000, max_uniform)
@@ -322,7 +322,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
         ref = Reference(fit_surface(eng.data(Xr, cr, vr, "ref"), s.analysis))
         h = ref_n // 2
         halves = [Reference(fit_surface(eng.data(Xr[sl], cr[sl], vr[sl], "half"), s.analysis))
-                  for sl in (slice(0, h), slice(h, ref_n))]  # fmt: skip
+                  for sl in (slice(0, h), slice(h, ref_n))]
     split = [halves[1].regret(halves[0].opt["optimum"]), halves[0].regret(halves[1].opt["optimum"])]
     out: dict = {
         "config": eng.cfg.name, "kernel": "lanes", "reference": {
@@ -334,20 +334,20 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
             "split_half_regret": [{"regret": r, "se": e} for r, e in split]},
         "n_round": n_round, "rounds": rounds, "regret_thresholds": list(JINK_REGRETS),
         "width": WIDTH, "runs": [],
-    }  # fmt: skip
+    }
     print(f"jinking reference {ref_n}: optimum {ref.opt['optimum']} P {ref.opt['p']:.3f} "
-          f"{ref.opt['ci']}; split-half regrets {split}", flush=True)  # fmt: skip
+          f"{ref.opt['ci']}; split-half regrets {split}", flush=True)
 
     def score(d) -> dict:
         with single_threaded_blas():
             o = analyze_optimum(fit_surface(d, s.analysis))
         r, se = ref.regret(np.array(o["optimum"]))
         return {"n": d.n_rows, "optimum": o["optimum"], "p": o["p"], "ci": o["ci"],
-                "ci_width": o["ci_width"], "regret": r, "regret_se": se}  # fmt: skip
+                "ci_width": o["ci_width"], "regret": r, "regret_se": se}
 
     uni_ns = sorted({n_round * k for k in range(1, rounds + 1)}
                     | {n for n in (30_000, 40_000, 60_000, 80_000, 100_000, 150_000,
-                                   200_000)} | {max_uniform})  # fmt: skip
+                                   200_000)} | {max_uniform})
     uni_ns = [n for n in uni_ns if n <= max_uniform]
     for seed in seeds:
         base = dataclasses.replace(eng.base, n=n_round, seed=seed)
@@ -355,7 +355,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
         for _, d, p in ad.simulate(base, s, eng.outcome):
             row = score(d)
             row.update({"converged": p.converged(s), "median_regret": p.regret,
-                        "agree": p.agree_share})  # fmt: skip
+                        "agree": p.agree_share})
             ada.append(row)
         X, c, v = eng.uniform(seed + 10_000, max_uniform)
         uni = [score(eng.data(X[:m], c[:m], v[:m], "u")) for m in uni_ns]
@@ -374,7 +374,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
         out["runs"].append(run)
         print(f"jinking seed {seed}: " + ", ".join(
             f"{k}={v}" for k, v in run.items() if "needed" in k or k == "adaptive_stops_at"),
-            flush=True)  # fmt: skip
+            flush=True)
     for crit in [f"regret_{dl}" for dl in JINK_REGRETS] + ["width"]:
         a = [r[f"adaptive_needed_{crit}"] for r in out["runs"]]
         u = [r[f"uniform_needed_{crit}"] for r in out["runs"]]
@@ -387,7 +387,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
             # a median "never" is reported as "> max n": then the ratio is a bound
             "ratio_uniform_over_adaptive": None if not (a_med and u_med) else u_med / a_med,
             "ratio_bound": (f"> {uni_ns[-1] / a_med:.1f}" if (a_med and not u_med) else None),
-        }  # fmt: skip
+        }
     out["uniform_checkpoints"] = uni_ns
     out["wall_s"] = time.perf_counter() - t0
     return out
@@ -413,7 +413,7 @@ def main() -> None:
     ap.add_argument("--jinking-rounds", type=int, default=3)
     ap.add_argument("--jinking-reference", type=int, default=0,
                     help="engagements to criterion on the real kernel: the reference's size"
-                         " (0: skip)")  # fmt: skip
+                         " (0: skip)")
     ap.add_argument("--jinking-max", type=int, default=100_000, help="largest uniform n")
     ap.add_argument("--jinking-round", type=int, default=2000)
     ap.add_argument("--jinking-adaptive-rounds", type=int, default=12)
@@ -442,7 +442,7 @@ def main() -> None:
         eng = Engine(a.cache, a.threads)
         jinking_criteria(eng, a.jinking_reference, a.jinking_max,
                          [int(x) for x in a.jinking_seeds.split(",")], a.jinking_round,
-                         a.jinking_adaptive_rounds, a.jinking_fill)  # fmt: skip
+                         a.jinking_adaptive_rounds, a.jinking_fill)
         print(f"filled {a.jinking_fill}: {eng.engagements} engagements in {eng.kernel_s:.0f} s")
         return
     t0 = time.perf_counter()
@@ -482,7 +482,7 @@ def main() -> None:
         eng = Engine(a.cache, a.threads)
         doc["jinking_criteria"] = jinking_criteria(
             eng, a.jinking_reference, a.jinking_max, [int(x) for x in a.jinking_seeds.split(",")],
-            a.jinking_round, a.jinking_adaptive_rounds, None)  # fmt: skip
+            a.jinking_round, a.jinking_adaptive_rounds, None)
         doc["jinking_criteria"]["kernel_s_this_run"] = eng.kernel_s
         doc["jinking_criteria"]["engagements_run_this_run"] = eng.engagements
     elif "jinking_criteria" in old:

@@ -68,20 +68,20 @@ def main() -> None:
                 "catch_rate": float(np.mean(res[name]["outcome"] == 0)),
             }
         row["step_ratio"] = (row["fixed"]["steps_per_engagement"]
-                             / row["adaptive"]["steps_per_engagement"])  # fmt: skip
+                             / row["adaptive"]["steps_per_engagement"])
         row["time_ratio"] = (row["fixed"]["ms_per_engagement"]
-                             / row["adaptive"]["ms_per_engagement"])  # fmt: skip
+                             / row["adaptive"]["ms_per_engagement"])
         rows[motion] = row
     cores = os.cpu_count() or 1
     project = {name: rows["jinking"][name]["ms_per_engagement"] * 1e-3 * 1e6 / cores / 3600
-               for name in ("fixed", "adaptive")}  # fmt: skip
+               for name in ("fixed", "adaptive")}
     doc = {
         "benchmark": "adaptive_step", "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "machine": machine(), "strategies": a.n, "dt_far": a.dt_far,
         "switch_distance": a.switch_distance, "per_prey": rows,
         "projected_1e6_jinking_hours": project, "cores": cores,
         "target": {"jinking_step_ratio_min": 5.0},
-    }  # fmt: skip
+    }
     out = HERE / "results" / "adaptive_step.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=2) + "\n")
@@ -94,7 +94,7 @@ def main() -> None:
         print(f"{m:<9}{f['steps_per_engagement']:>16,.0f}{d['steps_per_engagement']:>10,.0f}"
               f"{r['step_ratio']:>7.2f}{f['ms_per_engagement']:>14.2f}"
               f"{d['ms_per_engagement']:>10.2f}{r['time_ratio']:>7.2f}"
-              f"{f['ns_per_step']:>8.0f}|{d['ns_per_step']:.0f}")  # fmt: skip
+              f"{f['ns_per_step']:>8.0f}|{d['ns_per_step']:.0f}")
     print(f"projected --n 1000000 jinking on {cores} cores: fixed {project['fixed']:.1f} h, "
           f"adaptive {project['adaptive']:.1f} h; wrote {out}")
 

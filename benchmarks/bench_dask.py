@@ -57,7 +57,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     sc = load_scenario(CONFIG_DIR / "baseline-jinking.toml",
-                       {"n": args.n, "chunk": args.chunk, "out": tempfile.mkdtemp()})  # fmt: skip
+                       {"n": args.n, "chunk": args.chunk, "out": tempfile.mkdtemp()})
     cores = os.cpu_count() or 1
     threads = max(1, cores // args.workers)
     with tempfile.TemporaryDirectory() as cold:
@@ -66,7 +66,7 @@ def main() -> None:
         try:
             cold_run = dask_run(load_scenario(CONFIG_DIR / "quick.toml",
                                               {"n": 4, "chunk": 2, "out": cold}), args.workers,
-                                threads)  # fmt: skip
+                                threads)
         finally:
             if base is None:
                 os.environ.pop("STOOP_NUMBA_BASE")
@@ -98,9 +98,9 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "dask.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     print(f"cold warm-up per worker: {[round(x, 2) for x in cold_run['per_worker_warm_s']]} s; "
-          f"warm: {[round(x, 2) for x in warm['per_worker_warm_s']]} s")  # fmt: skip
+          f"warm: {[round(x, 2) for x in warm['per_worker_warm_s']]} s")
     print(f"local {doc['local']['eng_per_s']:.1f} eng/s, LocalCluster({args.workers}) "
-          f"{warm['eng_per_s']:.1f} eng/s, identical rows: {doc['identical_rows']}")  # fmt: skip
+          f"{warm['eng_per_s']:.1f} eng/s, identical rows: {doc['identical_rows']}")
 
 
 if __name__ == "__main__":

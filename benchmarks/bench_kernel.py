@@ -89,10 +89,10 @@ def c_baseline(strategies: np.ndarray, motion: str, seed: int) -> dict | None:
     with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
         for r in strategies:
             f.write(f"{int(r['index'])} {float(r['N'])!r} {float(r['altitude'])!r} "
-                    f"{float(r['distance'])!r} {float(r['azimuth'])!r}\n")  # fmt: skip
+                    f"{float(r['distance'])!r} {float(r['azimuth'])!r}\n")
         path = f.name
     out = subprocess.run([str(exe), motion, str(seed), path], capture_output=True, text=True,
-                         check=True)  # fmt: skip
+                         check=True)
     os.unlink(path)
     return json.loads(out.stdout)
 
@@ -197,7 +197,7 @@ def main() -> None:
     (RESULTS / "kernel.json").write_text(json.dumps(doc, indent=2) + "\n")
 
     print(f"machine: {doc['machine'].get('cpu', '?')}, {os.cpu_count()} cpus, "
-          f"numba {doc['machine']['numba']}")  # fmt: skip
+          f"numba {doc['machine']['numba']}")
     if compile_s is not None:
         print(f"compile (cold cache) {compile_s:.1f} s, warm start {warm_s:.2f} s")
     hdr = f"{'prey':<9}{'ns/step':>9}{'runs':>24}{'steps/eng':>11}{'par ns/step':>12}"
@@ -211,13 +211,13 @@ def main() -> None:
         ratio_s = f"{ratio:.2f}" if ratio else "—"
         print(f"{m:<9}{r['ns_per_step']:>9.1f}{runs:>24}{r['mean_steps_per_engagement']:>11.0f}"
               f"{r['parallel_ns_per_step']:>12.1f}{r['parallel_speedup']:>9.2f}"
-              f"{c_s:>11}{ratio_s:>9}")  # fmt: skip
+              f"{c_s:>11}{ratio_s:>9}")
     for m, r in rows.items():
         if "lanes_ns_per_step" in r:
             runs = ",".join(f"{x:.0f}" for x in r["lanes_ns_per_step_runs"])
             print(f"{m:<9}lanes {r['lanes_ns_per_step']:.1f} ns/step ({runs}), parallel "
                   f"{r['lanes_parallel_ns_per_step']:.1f}; scalar / lanes "
-                  f"{r['scalar_over_lanes']:.2f}")  # fmt: skip
+                  f"{r['scalar_over_lanes']:.2f}")
     print(f"wrote {RESULTS / 'kernel.json'}")
 
 

@@ -80,12 +80,12 @@ def timed_sweep(prey: str, n: int, chunk: int, t_max: float | None, threads: int
         "mean_steps": steps / n, "engagements_per_s": n / wall, "steps_per_s": steps / wall,
         "warmup_s": warmup_s, "kernel_id": kernel_id(), "rss_after_warmup_bytes": rss0,
         "rss_peak_sampled_bytes": rss_peak,
-    }  # fmt: skip
+    }
 
 
 def child_rss(n: int, t_max: float, chunk: int, threads: int | None) -> dict:
     cmd = [sys.executable, __file__, "--child", "--n", str(n), "--rss-t-max", str(t_max),
-           "--chunk", str(chunk)] + (["--threads", str(threads)] if threads else [])  # fmt: skip
+           "--chunk", str(chunk)] + (["--threads", str(threads)] if threads else [])
     res = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
@@ -106,7 +106,7 @@ def steps_per_engagement(prey: str, k: int, threads: int | None) -> dict:
         "steps_per_s": sps, "catch_fraction": float(np.mean(res["outcome"] == 0)),
         "projection_1e6_s": 1e6 * mean / sps,
         "projection_1e6_h": 1e6 * mean / sps / 3600,
-    }  # fmt: skip
+    }
 
 
 def main() -> None:
@@ -120,7 +120,7 @@ def main() -> None:
     ap.add_argument(
         "--parts", default="steps,memory,overhead",
         help="comma list of parts to (re)measure; the others are kept from --out",
-    )  # fmt: skip
+    )
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/sweep.json")
     a = ap.parse_args()
@@ -137,7 +137,7 @@ def main() -> None:
         "threads_requested": a.threads, "python": platform.python_version(),
         "numba": numba.__version__, "loadavg_start": os.getloadavg(),
         "note": "2 cores shared with other work; load average recorded start and end",
-    }  # fmt: skip
+    }
     if "steps" in parts:
         print("steps per engagement (full physics) ...", flush=True)
         out["steps_per_engagement"] = {
@@ -158,7 +158,7 @@ def main() -> None:
             / rss[0]["rss_peak_sampled_bytes"] - 1,
             "growth_fraction_ru_maxrss": rss[1]["peak_rss_bytes"] / rss[0]["peak_rss_bytes"] - 1,
             "limit_MiB": 1024,
-        }  # fmt: skip
+        }
         out.setdefault("overhead", {})["reduced_t_max"] = {
             k: v for k, v in rss[0].items() if k != "peak_rss_bytes"
         }

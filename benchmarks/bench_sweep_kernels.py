@@ -64,11 +64,11 @@ def start_times(kernel: str, cache: str) -> dict:
     for name in ("cold", "warm"):
         t0 = time.perf_counter()
         r = subprocess.run([sys.executable, "-c", _PROBE.format(kernel=kernel)], env=env,
-                           capture_output=True, text=True, check=True)  # fmt: skip
+                           capture_output=True, text=True, check=True)
         wall = time.perf_counter() - t0
         imp, call, total = map(float, r.stdout.split()[-3:])
         out[name] = {"import_s": imp, "first_call_s": call, "in_process_s": total,
-                     "process_wall_s": wall}  # fmt: skip
+                     "process_wall_s": wall}
     return out
 
 
@@ -79,7 +79,7 @@ def sweep_once(kernel: str, n: int, threads: int, out: Path) -> dict:
 
     cmd = [sys.executable, "-c", "from stoop.cli import main; main()", "sweep", "--prey",
            "jinking", "--n", str(n), "--kernel", kernel, "--threads", str(threads),
-           "--quiet", "--out", str(out)]  # fmt: skip
+           "--quiet", "--out", str(out)]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -118,7 +118,7 @@ def main() -> None:
         "kernel_id": {k: kernel_id(k) for k in KERNELS},
         "start": {},
         "sweep": {k: [] for k in KERNELS},
-    }  # fmt: skip
+    }
     if not a.skip_start:
         for kernel in KERNELS:
             with tempfile.TemporaryDirectory() as cache:
@@ -126,7 +126,7 @@ def main() -> None:
             print(f"{kernel}: cold {st['cold']['in_process_s']:.1f} s, warm "
                   f"{st['warm']['in_process_s']:.2f} s in process "
                   f"({st['warm']['process_wall_s']:.2f} s with the interpreter)",
-                  flush=True)  # fmt: skip
+                  flush=True)
     for kernel in KERNELS:  # the sweep's own compiled functions into the default cache
         with tempfile.TemporaryDirectory() as d:
             sweep_once(kernel, 8, a.threads, Path(d) / "res")
@@ -137,7 +137,7 @@ def main() -> None:
             doc["sweep"][kernel].append(res)
             print(f"{kernel}: {res['wall_s']:.0f} s wall, {res['ns_per_engagement_step']:.1f} ns"
                   f" per engagement-step x thread, catch {res['catch_rate']:.4f}, projected "
-                  f"--n 1000000: {res['projection_1e6_h']:.2f} h", flush=True)  # fmt: skip
+                  f"--n 1000000: {res['projection_1e6_h']:.2f} h", flush=True)
     med = {k: statistics.median(r["wall_s"] for r in doc["sweep"][k]) for k in KERNELS}
     doc["median_wall_s"] = med
     doc["speedup_scalar_over_lanes"] = med["scalar"] / med["lanes"]
@@ -145,7 +145,7 @@ def main() -> None:
     doc["machine"]["loadavg_end"] = os.getloadavg()
     print(f"scalar / lanes wall: {doc['speedup_scalar_over_lanes']:.2f}x; projected --n 1e6: "
           f"scalar {doc['projection_1e6_h']['scalar']:.1f} h, lanes "
-          f"{doc['projection_1e6_h']['lanes']:.1f} h")  # fmt: skip
+          f"{doc['projection_1e6_h']['lanes']:.1f} h")
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "sweep_kernels.json").write_text(json.dumps(doc, indent=2) + "\n")
 

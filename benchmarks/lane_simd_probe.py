@@ -79,7 +79,7 @@ from stoop.kernels.lanes import (  # noqa: E402
     R_SPEED,
     R_VH,
     _constant_friction,
-)  # fmt: skip
+)
 from stoop.physics import aero, flight, libm, prey, roll, vec  # noqa: E402
 from stoop.physics.encounter import closest_approach  # noqa: E402
 from stoop.species import FALCON, pack_species  # noqa: E402
@@ -105,7 +105,7 @@ def chunk_scalar(p, v, ls, ez, u, ex, out):
         out[5, i] = roll.roll_error(
             (ez[i, 0], ez[i, 1], ez[i, 2]), (u[i, 0], u[i, 1], u[i, 2]),
             (ex[i, 0], ex[i, 1], ex[i, 2]), libm.atan2,
-        )  # fmt: skip
+        )
 
 
 def _make_chunk_lanes(poly: bool):
@@ -127,7 +127,7 @@ def _make_chunk_lanes(poly: bool):
             out[5, i] = roll.roll_error(
                 (ez[0, i], ez[1, i], ez[2, i]), (u[0, i], u[1, i], u[2, i]),
                 (ex[0, i], ex[1, i], ex[2, i]), atan2,
-            )  # fmt: skip
+            )
 
     return chunk_lanes
 
@@ -177,7 +177,7 @@ def bird_scalar(p, S0, dt, steps):
             v, a, ez, w, acc, lift, mode, _, _ = flight.bird_step(
                 p, acmd, vh, S0[R_SPEED, j], ex, ez, w, 0, 1.0, dt, 0.0, 0.0, np.uint64(0),
                 libm.atan2, libm.cbrt, libm.sincos,
-            )  # fmt: skip
+            )
         for k in range(3):
             out[k, j], out[3 + k, j], out[6 + k, j] = v[k], a[k], ez[k]
         out[9, j] = w
@@ -241,7 +241,7 @@ def step_scalar(fp, pp, coef, S0, hs, steps):
             acmd_p = prey.prey_command(
                 pp, coef, MOTION_JINKING, 0, 0.0, xp[2], exp_, vec.cross(ezp, exp_), speed_p,
                 qj, 1.0, qj, prey.smooth_turn,
-            )  # fmt: skip
+            )
             vp, ap, ezp, wp, _a, _l, _m, _c, st = flight.bird_step(
                 pp, acmd_p, vph, speed_p, exp_, ezp, wp, 0, 1.0, hs, 0.0, 0.0, st,
                 libm.atan2, libm.cbrt, libm.sincos,
@@ -277,7 +277,7 @@ def engagement_step(repeat: int, rng: np.random.Generator, steps: int = 20_000) 
     a = step_lanes(fp, pp, coef_t, S0, 10_000)  # 1 s, compared below
     b = step_scalar(fp, pp, coef, S0, hs, 10_000)
     rows = [F0 + B_X, F0 + B_X + 1, F0 + B_X + 2, P0 + B_X, P0 + B_X + 1, P0 + B_X + 2,
-            F0 + B_V, F0 + B_V + 1, F0 + B_V + 2, P0 + B_V, P0 + B_V + 1, P0 + B_V + 2]  # fmt: skip
+            F0 + B_V, F0 + B_V + 1, F0 + B_V + 2, P0 + B_V, P0 + B_V + 1, P0 + B_V + 2]
     rel = float((np.abs(a[rows] - b[rows]) / np.maximum(np.abs(b[rows]), 1.0)).max())
     calls = {
         "scalar": lambda: step_scalar(fp, pp, coef, S0, hs, steps),
@@ -288,7 +288,7 @@ def engagement_step(repeat: int, rng: np.random.Generator, steps: int = 20_000) 
         "ns_per_engagement_step": ns, "speedup": ns["scalar"] / ns["lanes"],
         "max_rel_diff_x_v_after_1_s": rel,
         "asm_lanes": _packed(step_lanes.inspect_asm(step_lanes.signatures[0])),
-    }  # fmt: skip
+    }
 
 
 # --- measurement ------------------------------------------------------------------------
@@ -299,7 +299,7 @@ def _packed(asm: str) -> dict[str, int]:
         "packed vdivpd": r"vdivpd\s+[^\n]*%[yz]mm", "packed vsqrtpd": r"vsqrtpd\s+[^\n]*%[yz]mm",
         "packed fma": r"vf[n]?m(add|sub)\d+pd\s+[^\n]*%[yz]mm", "zmm instructions": r"%zmm",
         "scalar vdivsd": r"vdivsd", "scalar vsqrtsd": r"vsqrtsd",
-    }  # fmt: skip
+    }
     return {k: len(re.findall(v, asm)) for k, v in pat.items()}
 
 
@@ -395,13 +395,13 @@ def kernel(n_eng: int, repeat: int, motion: str) -> dict:
     def run(f, s, key):
         def go():
             out = (np.full((n_eng, N_OUT), np.nan), np.empty(n_eng, np.int8),
-                   np.empty(n_eng, np.int64))  # fmt: skip
+                   np.empty(n_eng, np.int64))
             _batch_serial(f, s, cfg, strat, 2018, *out, 1)
             res[key] = out
         return go
 
     calls = {"arrays": run(fp, pp, "arrays"),
-             "tuples": run(species_tuple(fp), species_tuple(pp), "tuples")}  # fmt: skip
+             "tuples": run(species_tuple(fp), species_tuple(pp), "tuples")}
     for f in calls.values():
         f()
     steps = int(res["arrays"][2].sum())
@@ -409,7 +409,7 @@ def kernel(n_eng: int, repeat: int, motion: str) -> dict:
     a, b = res["arrays"], res["tuples"]
     same = all(x.tobytes() == y.tobytes() for x, y in zip(a, b, strict=True))
     return {"engagements": n_eng, "steps": steps, "ns_per_step": ns,
-            "speedup_tuples": ns["arrays"] / ns["tuples"], "bit_identical": same}  # fmt: skip
+            "speedup_tuples": ns["arrays"] / ns["tuples"], "bit_identical": same}
 
 
 def main() -> None:
@@ -430,7 +430,7 @@ def main() -> None:
         "kernel": {m: kernel(args.engagements, max(3, args.repeat // 2), m)
                    for m in ("straight", "smooth", "jinking")},
         "load_average_end": os.getloadavg(),
-    }  # fmt: skip
+    }
     try:
         from benchmarks.bench_kernel import machine
     except ImportError:  # run as a script from benchmarks/

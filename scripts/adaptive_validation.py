@@ -38,14 +38,14 @@ from stoop.sweep import Sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 PHYSICS = ("prey", "guidance", "flight", "termination", "start", "model", "atmosphere",
-           "species", "sampling")  # fmt: skip
+           "species", "sampling")
 
 
 def fit(rows: np.ndarray, sel: np.ndarray, ranges, settings: Settings) -> dict:
     """The GAM optimum and the Fig 5 curve (max over N per speed band) of rows[sel]."""
     with single_threaded_blas():
         r = analyze_scenario(data_from_results(rows[sel], ranges, {"scenario": "validation"}),
-                             settings)  # fmt: skip
+                             settings)
     o = r.optimum
     curve = {}
     if r.fig5 is not None:
@@ -54,7 +54,7 @@ def fit(rows: np.ndarray, sel: np.ndarray, ranges, settings: Settings) -> dict:
             if np.isfinite(col).any():
                 curve[round(float(v), 6)] = float(np.nanmax(col))
     return {"N": o.N, "altitude": o.altitude, "distance": o.distance, "p": o.p,
-            "curve": curve}  # fmt: skip
+            "curve": curve}
 
 
 def main() -> None:
@@ -80,7 +80,7 @@ def main() -> None:
         "name": name, "n": a.n, "chunk": min(1000, a.n), "out": str(a.out), "seed":
         fixed_cfg["run"]["seed"], "integration.dt_far": a.dt_far,
         "integration.switch_distance": a.switch_distance,
-    })  # fmt: skip
+    })
     mine = sc.resolved()
     for k in PHYSICS:  # the fixed run must be the same physics, bar the step
         if mine[k] != fixed_cfg[k]:
@@ -102,7 +102,7 @@ def main() -> None:
         "steps_per_engagement": {"adaptive": float(adapt["n_steps"].mean()),
                                  "fixed": float(fixed["n_steps"].mean())},
         "compute_s": {"adaptive": adapt_wall, "fixed": fixed_wall},
-    }  # fmt: skip
+    }
     doc["step_ratio"] = doc["steps_per_engagement"]["fixed"] / doc["steps_per_engagement"][
         "adaptive"]
     settings = Settings()
@@ -119,21 +119,21 @@ def main() -> None:
         diffs = np.array([x[k] - y[k] for x, y in boots])
         lo, hi = np.percentile(diffs, [2.5, 97.5])
         opt[k] = {"adaptive": fa[k], "fixed": ff[k], "diff": fa[k] - ff[k], "lo": lo, "hi": hi,
-                  "pass": bool(lo <= 0.0 <= hi)}  # fmt: skip
+                  "pass": bool(lo <= 0.0 <= hi)}
     curve = {}
     for v in sorted(set(fa["curve"]) & set(ff["curve"])):
         diffs = np.array([x["curve"][v] - y["curve"][v] for x, y in boots
-                          if v in x["curve"] and v in y["curve"]])  # fmt: skip
+                          if v in x["curve"] and v in y["curve"]])
         if diffs.size < 0.8 * a.boot:
             continue
         lo, hi = np.percentile(diffs, [2.5, 97.5])
         curve[v] = {"adaptive": fa["curve"][v], "fixed": ff["curve"][v],
                     "diff": fa["curve"][v] - ff["curve"][v], "lo": lo, "hi": hi,
-                    "pass": bool(lo <= 0.0 <= hi)}  # fmt: skip
+                    "pass": bool(lo <= 0.0 <= hi)}
     doc["optimum"] = opt
     doc["fig5_curve"] = curve
     doc["pass"] = bool(abs(d) < 0.01 and dlo <= 0.0 <= dhi and all(x["pass"] for x in opt.values())
-                       and all(x["pass"] for x in curve.values()))  # fmt: skip
+                       and all(x["pass"] for x in curve.values()))
     doc["wall_s"] = time.perf_counter() - t0
     out = a.json or ROOT / "benchmarks" / "results" / f"adaptive-{a.prey}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -145,7 +145,7 @@ def main() -> None:
           + ", ".join(f"{k} {v['diff']:+.3g} [{v['lo']:+.3g}, {v['hi']:+.3g}]"
                       for k, v in opt.items())
           + f"; Fig 5 bands failing: {sum(not x['pass'] for x in curve.values())}/{len(curve)}"
-          f"; pass = {doc['pass']}; wrote {out}")  # fmt: skip
+          f"; pass = {doc['pass']}; wrote {out}")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument("--fine", type=Path, default=None,
                     help="a `stoop reproduce` results root: take the dt = 1e-4 rows from its "
                     "baseline-<prey> directories (the same strategies and seeds) instead of "
-                    "running them again")  # fmt: skip
+                    "running them again")
     a = ap.parse_args()
     t0 = time.perf_counter()
     doc = {"m": a.m, "seed": a.seed, "dts": list(CATCH_DTS), "machine": machine(),
@@ -64,11 +64,11 @@ def main() -> None:
         if a.fine is not None:
             fine, _, wall = prefix_rows(a.fine / f"scenario=baseline-{motion}", a.m)
         rows = catch_row(sc.model, a.m, a.seed, ranges=sc.ranges, threads=a.threads,
-                         finest=fine, finest_wall_s=wall)  # fmt: skip
+                         finest=fine, finest_wall_s=wall)
         doc["prey"][motion] = [r.as_dict() for r in rows]
         lines += [f"## {motion}", "",
                   "| dt (s) | catch rate [95 %] | Δ to 1e-4 [95 %] | same outcome | "
-                  "steps / engagement | wall (s) |", "|---|---|---|---|---|---|"]  # fmt: skip
+                  "steps / engagement | wall (s) |", "|---|---|---|---|---|---|"]
         for r in rows:
             lines.append(
                 f"| {r.dt:g} | {100 * r.rate:.2f} [{100 * r.rate_lo:.2f}, {100 * r.rate_hi:.2f}] "

@@ -123,7 +123,7 @@ def _sweep_args(out: Path, *extra: str) -> list[str]:
 def _run(cwd: Path, args: list[str], timeout: float = 600) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", "from stoop.cli import main; main()", *args],
                           cwd=cwd, env=_env(), capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
+                          timeout=timeout)
 
 
 def _table_bits(root: Path) -> dict[str, bytes]:
@@ -136,7 +136,7 @@ def _table_bits(root: Path) -> dict[str, bytes]:
     for name in t.column_names:
         col = t[name].to_numpy(zero_copy_only=False)
         out[name] = col.view(np.uint64).tobytes() if col.dtype == np.float64 else repr(
-            col.tolist()).encode()  # fmt: skip
+            col.tolist()).encode()
     return out
 
 
@@ -154,7 +154,7 @@ def _inspect(root: Path) -> dict[str, Any]:
     return {"chunks_visible": len(chunks), "chunks_whole": whole,
             "temporaries": len([p for p in root.rglob(".*") if p.is_file()]),
             "manifest": manifest,
-            "ok": whole == len(chunks) and (not manifest or whole == CHUNKS)}  # fmt: skip
+            "ok": whole == len(chunks) and (not manifest or whole == CHUNKS)}
 
 
 def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
@@ -165,7 +165,7 @@ def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
     proc = subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
                              *_sweep_args(work / "ref")], cwd=work, env=_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+                            text=True)
     t_first = None
     while proc.poll() is None:
         if t_first is None and list((work / "ref").rglob("chunk-*.parquet")):
@@ -183,12 +183,12 @@ def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
         k, frac = rng.randint(1, CHUNKS), rng.random()
         delay = rng.uniform(0.8 * t_first, t_ref)
         cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, str(k), str(frac),
-               "--", *_sweep_args(out)]  # fmt: skip
+               "--", *_sweep_args(out)]
         if mode == "time":
             cmd = [sys.executable, "-c", "from stoop.cli import main; main()", *_sweep_args(out)]
         ts = time.perf_counter()
         proc = subprocess.Popen(cmd, cwd=work, env=_env(), stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)  # fmt: skip
+                                stderr=subprocess.PIPE, text=True)
         if mode == "time":
             try:
                 proc.wait(timeout=delay)
@@ -205,12 +205,12 @@ def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
                      "kill_at_s": round(delay, 2) if mode == "time" else None,
                      "killed": killed, "after_kill": seen, "resume_rc": r.returncode,
                      "identical": same, "temporaries_after_resume": left,
-                     "seconds": round(time.perf_counter() - ts, 1)})  # fmt: skip
+                     "seconds": round(time.perf_counter() - ts, 1)})
         print(f"trial {i:2d} {mode:12s} killed={killed!s:5} visible={seen['chunks_visible']:2d}"
               f" reader-ok={seen['ok']!s:5} resume={r.returncode} identical={same}",
-              flush=True)  # fmt: skip
+              flush=True)
     good = [x for x in rows if x["identical"] and x["after_kill"]["ok"]
-            and not x["temporaries_after_resume"]]  # fmt: skip
+            and not x["temporaries_after_resume"]]
     return {"reference_s": round(t_ref, 1), "first_chunk_s": round(t_first, 2),
             "kill_window_s": [round(0.8 * t_first, 2), round(t_ref, 2)],
             "trials": rows, "passed": len(good),
@@ -227,12 +227,12 @@ def _dask_cluster(port: int, workers: int) -> tuple[subprocess.Popen, list[subpr
     bindir = Path(sys.executable).parent
     sched = subprocess.Popen([str(bindir / "dask"), "scheduler", "--port", str(port),
                               "--no-dashboard"], env=_env(), stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)  # fmt: skip
+                             stderr=subprocess.DEVNULL)
     time.sleep(2)
     ws = [subprocess.Popen([str(bindir / "dask"), "worker", f"tcp://127.0.0.1:{port}",
                             "--nthreads", "1", "--no-nanny", "--no-dashboard"], env=_env(),
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-          for _ in range(workers)]  # fmt: skip
+          for _ in range(workers)]
     time.sleep(3)
     return sched, ws
 
@@ -251,17 +251,17 @@ def dask_trial(work: Path) -> dict[str, Any]:
     """A worker SIGKILLed mid-chunk, later the scheduler SIGKILLed; then a rerun."""
     write_tiny(work / "dcfg.toml", **{**CONFIG, "n": 2 * N, "integration.t_max": 4.0})
     r = _run(work, ["sweep", "dcfg.toml", "--out", str(work / "dref"), "--threads", "1",
-                    "--quiet"])  # fmt: skip
+                    "--quiet"])
     assert r.returncode == 0, r.stderr
     ref = _table_bits(work / "dref")
     port = _free_port()
     sched, ws = _dask_cluster(port, 2)
     out = work / "dask"
     args = ["sweep", "dcfg.toml", "--out", str(out), "--threads", "1", "--quiet",
-            "--scheduler", f"tcp://127.0.0.1:{port}"]  # fmt: skip
+            "--scheduler", f"tcp://127.0.0.1:{port}"]
     client = subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
                                *args], cwd=work, env=_env(), stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True)  # fmt: skip
+                              stderr=subprocess.PIPE, text=True)
     at_worker_kill = _wait_chunks(out, 4, client)
     ws[0].send_signal(signal.SIGKILL)
     at_sched_kill = _wait_chunks(out, at_worker_kill + 8, client)
@@ -300,7 +300,7 @@ def dask_trial(work: Path) -> dict[str, Any]:
         "client_exit_s": round(client_s, 1), "client_stderr_tail": err_lines[-3:],
         "after_kills": seen, "rerun_rc": r.returncode, "identical": same,
         "rerun_stderr_tail": [ln for ln in r.stderr.splitlines() if ln.strip()][-3:],
-    }  # fmt: skip
+    }
 
 
 def main() -> None:
@@ -321,7 +321,7 @@ def main() -> None:
                 "platform": platform.platform(), "cpus": os.cpu_count(),
                 "load_avg_start": os.getloadavg()},
             "kills": kill_trials(work, a.trials, random.Random(a.seed)),
-        }  # fmt: skip
+        }
         if not a.skip_dask:
             doc["dask"] = dask_trial(work)
         doc["wall_s"] = round(time.perf_counter() - t0, 1)

@@ -48,13 +48,13 @@ def main() -> None:
     ap.add_argument("--t-max", type=float, default=None, help="s; default the model's 40 s")
     ap.add_argument("--prey", nargs="*", default=["straight", "smooth", "jinking"])
     ap.add_argument("--keep", action="store_true",
-                    help="keep the other prey's rows already in the results file")  # fmt: skip
+                    help="keep the other prey's rows already in the results file")
     args = ap.parse_args()
     seed = 2018
     s = draw_strategies(Ranges(), seed, 0, args.n)
     doc = {"n_per_prey": args.n, "seed": seed, "threads": args.threads,
            "kernel_id": {"scalar": kernel_id(), "lanes": kernel_id("lanes")},
-           "test_level": 0.01, "per_prey": {}}  # fmt: skip
+           "test_level": 0.01, "per_prey": {}}
     if args.keep and OUT.exists():
         old = json.loads(OUT.read_text())
         for motion, row in old.get("per_prey", {}).items():
@@ -81,7 +81,7 @@ def main() -> None:
         row["catch_rate_scalar"] = row.pop("catch_rate_b")
         for name, r in (("lanes", a), ("scalar", b)):
             row[f"outcome_counts_{name}"] = {o: int(np.sum(r["outcome"] == k))
-                                             for k, o in enumerate(OUTCOMES)}  # fmt: skip
+                                             for k, o in enumerate(OUTCOMES)}
             v = r["falcon_speed_at_min"][r["outcome"] == CATCH]
             row[f"mean_intercept_speed_{name}"] = float(v.mean()) if len(v) else None
         row["rows_same_outcome_and_steps"] = float(same.mean())
@@ -92,7 +92,7 @@ def main() -> None:
         row["kernel_id"] = doc["kernel_id"]
         row["n"] = args.n
         row["passes_99"] = all(row[k] > 0.01 for k in ("catch_p", "outcomes_p",
-                                                       "intercept_speed_p"))  # fmt: skip
+                                                       "intercept_speed_p"))
         doc["per_prey"][motion] = row
         print(motion, json.dumps(row), flush=True)
         OUT.parent.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ from stoop.sampling import Ranges, draw_strategies
 
 OUT = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "robustness.json"
 FIELDS = ("t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
-          "prey_speed_at_min", "falcon_max_speed")  # fmt: skip
+          "prey_speed_at_min", "falcon_max_speed")
 
 
 def main() -> None:
@@ -40,10 +40,10 @@ def main() -> None:
         doc["per_prey"][motion] = {
             "outcomes": counts, "non_finite": bad, "wall_s": time.time() - t0,
             "mean_steps": float(r["n_steps"].mean()),
-        }  # fmt: skip
+        }
         print(motion, counts, "non-finite:", bad, f"{time.time() - t0:.0f} s", flush=True)
     ok = all(v["outcomes"]["error"] == 0 and not any(v["non_finite"].values())
-             for v in doc["per_prey"].values())  # fmt: skip
+             for v in doc["per_prey"].values())
     doc["ok"] = ok
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(doc, indent=2) + "\n")

@@ -122,7 +122,7 @@ def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
         z = np.random.default_rng(seed).standard_normal((s.n_draws, fs.basis.n_coefs))
         betas = np.vstack([fs.fit.beta, fs.fit.beta + z @ L.T])  # row 0: the fit itself
         eta = np.einsum("ia,jb,kc,nabc->nijk", *B, betas.reshape(len(betas), *ns),
-                        optimize=True).reshape(len(betas), -1)  # fmt: skip
+                        optimize=True).reshape(len(betas), -1)
     idx = np.argmax(eta, axis=1)
     ijk = np.unravel_index(idx, (s.n_grid,) * 3)
     pts = np.column_stack([axes[d][ijk[d]] for d in range(3)])  # model coordinates
@@ -136,7 +136,7 @@ def posterior(data: ScenarioData, s: AdaptiveSettings, seed: int) -> Posterior:
     phat, lo, hi = predict_interval(Xhat, fs.fit, logit=True)
     return Posterior(data.n_rows, real[0], float(phat[0]), float(lo[0]), float(hi[0]), p[1:],
                      real[1:], float(near.mean()),
-                     _median_regret(fs, axes, eta[1:], pts[0], Xhat, betas[1:]))  # fmt: skip
+                     _median_regret(fs, axes, eta[1:], pts[0], Xhat, betas[1:]))
 
 
 def _median_regret(fs: SurfaceFit, axes: list[np.ndarray], eta: np.ndarray, x_hat: np.ndarray,
@@ -167,7 +167,7 @@ def focus(r: int, base: Scenario, post: Posterior | None, s: AdaptiveSettings) -
     """Round r's focus: none for round 0, else around the previous posterior's argmax draws."""
     points = () if post is None else tuple(tuple(map(float, p)) for p in post.argmax)
     return Focus(round=r, base_seed=base.seed, points=points, fraction=s.fraction,
-                 half_width=s.half_width, log_N=s.analysis.N_scale == "log")  # fmt: skip
+                 half_width=s.half_width, log_N=s.analysis.N_scale == "log")
 
 
 def round_scenario(base: Scenario, f: Focus) -> Scenario:
@@ -253,7 +253,7 @@ Outcome = Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray]]
 
 
 def simulate(base: Scenario, s: AdaptiveSettings, outcome: Outcome, rounds: int | None = None
-             ) -> Iterator[tuple[int, ScenarioData, Posterior]]:  # fmt: skip
+             ) -> Iterator[tuple[int, ScenarioData, Posterior]]:
     """The same rounds as `run` with `outcome` in place of the kernel and the store (tests,
     benchmarks/bench_adaptive.py): yields (round, pooled rows so far, posterior after it)
     for every round, without stopping early."""
@@ -267,6 +267,6 @@ def simulate(base: Scenario, s: AdaptiveSettings, outcome: Outcome, rounds: int 
             {"scenario": base.name}, np.concatenate([p[0] for p in parts]),
             np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]),
             [base.ranges.N, base.ranges.altitude, base.ranges.distance], "config",
-        )  # fmt: skip
+        )
         post = posterior(data, s, round_seed(base.seed, r + 1))
         yield r, data, post

@@ -1,10 +1,11 @@
 """Every name -> integer code that the kernel compiles in, defined once.
 
 The model's [variant] fields (stoop.model) are strings in configs and results; the
-kernel branches on these integers (STYLE.md: variants as int codes), and it returns
-outcome codes, which stoop.schema maps back to names. Physics modules compare against
-the named constants, config checks and CLI choices list the dict keys, and
-`stoop.kernel.pack_model` looks the codes up here, so a new variant is added in one place.
+kernel branches on these integers (inside jitted code a variant is an int code, never a
+string), and it returns outcome codes, which stoop.schema maps back to names. Physics
+modules compare against the named constants, config checks and CLI choices list the dict
+keys, and `stoop.kernels.contract.pack_model` looks the codes up here, so a new variant is
+added in one place.
 
 This file is hashed with the jitted sources (stoop._cache): numba freezes the
 constants into the compiled kernel.

@@ -27,11 +27,11 @@ from typing import Any
 LEGACY: dict[str, str] = {
     # the scalar kernel's hashes, proven bit-identical to each other one by one (the
     # refactors of issues #12-#14) and to the kernels package of issue #19
-    "5d5fbc8fba5c0e29": "scalar-f4c87d8bd1af9466",
-    "dfc8e8d16c577502": "scalar-f4c87d8bd1af9466",
-    "dc440dfd31aeee01": "scalar-f4c87d8bd1af9466",
-    "97e208d86a2b0499": "scalar-f4c87d8bd1af9466",
-    "e637f559369a5e3d": "scalar-f4c87d8bd1af9466",
+    "5d5fbc8fba5c0e29": "scalar-803dadabc6e97856",
+    "dfc8e8d16c577502": "scalar-803dadabc6e97856",
+    "dc440dfd31aeee01": "scalar-803dadabc6e97856",
+    "97e208d86a2b0499": "scalar-803dadabc6e97856",
+    "e637f559369a5e3d": "scalar-803dadabc6e97856",
 }
 
 #: identity -> the identity it was proven equivalent to.

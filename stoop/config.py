@@ -68,7 +68,7 @@ RUN_KEYS = ("name", "n", "seed", "chunk", "out", "kernel")
 SECTIONS = (
     "run", "sampling", "prey", "guidance", "flight", "integration", "termination", "start",
     "model", "atmosphere", "species",
-)  # fmt: skip
+)
 SPECIES_ROLES = {"falcon": FALCON, "prey": STARLING}
 CAP_AT_SPEED = {
     "load_factor_cap_at_speed": "load_factor_cap",
@@ -151,7 +151,7 @@ class Scenario:
             # an adaptive round is its own sub-dataset (stoop.adaptive)
             **({} if self.design.adaptive is None
                else {"round": str(self.design.adaptive.round)}),
-        }  # fmt: skip
+        }
 
     @property
     def partition(self) -> Path:
@@ -179,7 +179,7 @@ class Scenario:
             "atmosphere": dataclasses.asdict(m.atmosphere),
             "species": {"falcon": m.falcon.to_dict(), "prey": m.prey.to_dict()},
             "derived": dict(self.derived),
-        }  # fmt: skip
+        }
         if self.kernel != "scalar":  # only then: configs without the key keep their hash
             d["run"]["kernel"] = self.kernel
         return _json_safe(d)
@@ -337,7 +337,7 @@ def _species(
 
 
 def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | None = None
-                       ) -> Scenario:  # fmt: skip
+                       ) -> Scenario:
     """Build and check a Scenario from a parsed TOML document.
 
     Parameters
@@ -389,7 +389,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
     ranges = Ranges(**_kwargs(Ranges, "sampling", sampling))
     prey_motion = PreyMotion(**_kwargs(PreyMotion, "prey", sec["prey"]))
     model_kw = _kwargs(Model, "model", sec["model"], skip=tuple(
-        f for f in _field_names(Model) if f not in MODEL_KEYS))  # fmt: skip
+        f for f in _field_names(Model) if f not in MODEL_KEYS))
     atmosphere = Atmosphere(**_kwargs(Atmosphere, "atmosphere", sec["atmosphere"]))
     for k in _field_names(Atmosphere):
         v = getattr(atmosphere, k)
@@ -428,7 +428,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
         name=name, n=run["n"], seed=run["seed"], chunk=run["chunk"], out=Path(out),
         ranges=ranges, model=model, derived=derived, design=design,
         kernel=run.get("kernel", "scalar"),
-    )  # fmt: skip
+    )
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:

@@ -176,5 +176,5 @@ def catch_row(
         d, dlo, dhi = paired_difference(caught, ref_catch)
         rows.append(CatchRow(dt, m, p, lo, hi, d, dlo, dhi,
                              float(np.mean(r["outcome"] == ref["outcome"])),
-                             float(r["n_steps"].mean()), wall))  # fmt: skip
+                             float(r["n_steps"].mean()), wall))
     return rows

@@ -69,7 +69,7 @@ class Focus:
         unknown = [k for k in t if k not in known]
         if unknown:
             raise ConfigError(f"sampling.adaptive.{unknown[0]}", t[unknown[0]],
-                              f"unknown key; allowed: {', '.join(known)}")  # fmt: skip
+                              f"unknown key; allowed: {', '.join(known)}")
         kw = dict(t)
         kw["points"] = tuple(tuple(float(x) for x in p) for p in kw.get("points", ()))
         return cls(**kw)
@@ -77,7 +77,7 @@ class Focus:
     def resolved(self) -> dict[str, Any]:
         return {"round": self.round, "base_seed": self.base_seed,
                 "points": [list(p) for p in self.points], "fraction": self.fraction,
-                "half_width": self.half_width, "log_N": self.log_N}  # fmt: skip
+                "half_width": self.half_width, "log_N": self.log_N}
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ class Design:
             raise ConfigError(
                 "sampling.N_scale", self.N_scale,
                 f"'log' needs sampling.N low > 0 (N = {list(ranges.N)}); or use 'uniform'",
-            )  # fmt: skip
+            )
 
     def resolved(self) -> dict[str, str]:
         """The keys a resolved config shows: none at the default, so configs written before
@@ -119,7 +119,7 @@ def _design_uniforms(seed, start, stop, out):
 
 
 def _focused(ranges: Ranges, f: Focus, base: np.ndarray, u: np.ndarray, seed: int,
-             start: int, stop: int) -> np.ndarray:  # fmt: skip
+             start: int, stop: int) -> np.ndarray:
     """`base` with its focused engagements' (N, altitude, distance) moved into the box
     around their point; `u` holds the same engagements' uniform draws (unit ranges)."""
     v = np.empty((stop - start, 2))
@@ -158,6 +158,6 @@ def draw(ranges: Ranges, design: Design, seed: int, start: int, stop: int) -> np
         out["N"] = np.minimum(lo * np.exp(np.log(hi / lo) * out["N"]), hi)  # rounding: <= hi
     if design.adaptive is not None:
         unit = draw_strategies(replace(ranges, N=(0.0, 1.0), altitude=(0.0, 1.0),
-                                       distance=(0.0, 1.0)), seed, start, stop)  # fmt: skip
+                                       distance=(0.0, 1.0)), seed, start, stop)
         out = _focused(ranges, design.adaptive, out, unit, seed, start, stop)
     return out

@@ -140,7 +140,7 @@ def configure_worker(threads: int | None) -> dict[str, Any]:
     pool = numba.config.NUMBA_NUM_THREADS
     default = max(1, pool // dask_threads)
     return {"threads": max(1, min(threads or default, pool)), "dask_threads": dask_threads,
-            "pool": pool}  # fmt: skip
+            "pool": pool}
 
 
 def warm_up(scenario: Scenario, threads: int | None) -> dict[str, Any]:
@@ -153,11 +153,11 @@ def warm_up(scenario: Scenario, threads: int | None) -> dict[str, Any]:
     t0 = time.perf_counter()
     strategies = draw_strategies(scenario.ranges, scenario.seed, 0, min(2, scenario.n))
     run_batch(scenario.model, strategies, scenario.seed, threads=info["threads"],
-              kernel=scenario.kernel)  # fmt: skip
+              kernel=scenario.kernel)
     return dict(
         info, warm_s=time.perf_counter() - t0, pid=os.getpid(), host=socket.gethostname(),
         layer=_layer_started(), cache_dir=numba.config.CACHE_DIR,
-    )  # fmt: skip
+    )
 
 
 def chunk_task(
@@ -185,7 +185,7 @@ def chunk_task(
     store.identity = identity
     path = store.write_chunk(ch.id, out.table, out.provenance)
     return {"path": path, "outcomes": out.outcomes, "steps": out.steps,
-            "kernel_s": out.kernel_s, "pid": os.getpid()}  # fmt: skip
+            "kernel_s": out.kernel_s, "pid": os.getpid()}
 
 
 class DaskSweep:
@@ -228,7 +228,7 @@ class DaskSweep:
             raise ConfigError(
                 "return_tables", False, "True for a store other than ParquetStore (workers "
                 "can only write Parquet directories)"
-            )  # fmt: skip
+            )
         self.sweep = sweep
         self.client = client
         self.threads = threads
@@ -250,7 +250,7 @@ class DaskSweep:
             return self.client.submit(
                 warm_up, sc, self.threads, key=f"{run}-{addr}", workers=[addr],
                 allow_other_workers=False, pure=False,
-            )  # fmt: skip
+            )
 
         first = submit(addrs[0]).result()
         rest = self.client.gather([submit(a) for a in addrs[1:]])
@@ -275,7 +275,7 @@ class DaskSweep:
         # Absolute: workers run elsewhere (the path must be the same on every node).
         directory = None if self.return_tables else str(Path(sw.store.dir).resolve())
         extra = {"shard": str(sw.shard), "executor": "dask",
-                 "scheduler": self.client.scheduler.address}  # fmt: skip
+                 "scheduler": self.client.scheduler.address}
         run = uuid.uuid4().hex[:8]
         futures = {
             self.client.submit(
@@ -283,7 +283,7 @@ class DaskSweep:
                 key=f"stoop-{sc.name}-chunk-{ch.id:06d}-{run}", pure=False,
             ): ch
             for ch in sw.todo
-        }  # fmt: skip
+        }
         pending = set(futures)
         try:
             while pending:
@@ -325,7 +325,7 @@ class DaskSweep:
             outcomes, steps, kernel_s = res.outcomes, res.steps, res.kernel_s
         else:
             path, outcomes, steps, kernel_s = (res["path"], res["outcomes"], res["steps"],
-                                               res["kernel_s"])  # fmt: skip
+                                               res["kernel_s"])
         fut.release()
         sw.todo.remove(ch)
         sw.done.append(ch)
@@ -337,7 +337,7 @@ class DaskSweep:
 __all__ = [
     "DaskSweep", "available_cores", "chunk_task", "configure_worker", "connect",
     "local_cluster", "warm_up", "worker_env",
-]  # fmt: skip
+]
 
 
 @contextlib.contextmanager

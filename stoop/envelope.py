@@ -22,7 +22,7 @@ UNITS = {
     "level_top_speed": "m/s", "level_min_speed": "m/s", "dive_terminal_speed": "m/s",
     "max_level_accel": "m/s²", "load_factor_21": "L/W", "roll_acc_3": "rad/s²",
     "roll_acc_6": "rad/s²", "roll_acc_100": "rad/s²", "stall_speed": "m/s",
-}  # fmt: skip
+}
 
 
 def level_acceleration(

@@ -255,7 +255,7 @@ class Model:
             raise ConfigError(
                 "model.target_velocity", list(tv),
                 '[0, 0, 0] for target = "stationary" (use target = "constant_velocity")',
-            )  # fmt: skip
+            )
         self._check_adaptive_step()
 
     def _check_adaptive_step(self) -> None:
@@ -267,7 +267,7 @@ class Model:
             raise ConfigError(
                 "integration.dt_far", it.dt_far,
                 'not with guidance.delay = "continuous" (its delay line counts steps)',
-            )  # fmt: skip
+            )
         for name, step in (("dt_far", it.dt_far), ("dt", it.dt)):
             k = g.tau / step
             if abs(k - round(k)) > 1e-9 * max(1.0, k):
@@ -275,10 +275,10 @@ class Model:
                     f"integration.{name}", step,
                     f"a step that divides guidance.tau = {g.tau} s (τ/{name} = {k:.6g} is not "
                     "an integer), so guidance samples stay at k τ",
-                )  # fmt: skip
+                )
         if self.prey_motion.c5 >= 1.0:
             raise ConfigError("integration.dt_far", it.dt_far, "not with prey.c5 = 1 (a jink "
-                              "every step depends on the step); remove dt_far")  # fmt: skip
+                              "every step depends on the step); remove dt_far")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (provenance, hashing)."""

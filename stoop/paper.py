@@ -107,7 +107,7 @@ READINGS_CLAIMS = ReadingsClaims()
 def table5_text(measure: str) -> str:
     """One row of `TABLE5` as text: ``"1e-1 63.2, 1e-2 1.2, ..."``."""
     return ", ".join(f"1e{round(math.log10(dt))} {v:g}"
-                     for dt, v in zip(TABLE5_DTS, TABLE5[measure], strict=True))  # fmt: skip
+                     for dt, v in zip(TABLE5_DTS, TABLE5[measure], strict=True))
 
 
 # ------------------------------------------------------------------------ the comparison

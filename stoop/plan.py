@@ -37,7 +37,7 @@ class Shard:
         if not (
             isinstance(self.index, int) and isinstance(self.count, int)
             and self.count >= 1 and 0 <= self.index < self.count
-        ):  # fmt: skip
+        ):
             raise ConfigError("--shard", f"{self.index}/{self.count}", "I/M with 0 <= I < M")
 
     @classmethod

@@ -102,7 +102,7 @@ def prey_statistics(model: Model, motion: str, flights: int = 8, seed: int = 0) 
         k = max(1, round(ROLL_WINDOW / (t[1] - t[0])))
         acc["load_factor"].append(float(np.mean(_column(rec, "lift")) / weight))
         acc["roll_acc_window"].append(float(np.mean(np.abs(omega[k:] - omega[:-k])) /
-                                            (t[k] - t[0])))  # fmt: skip
+                                            (t[k] - t[0])))
         acc["roll_acc_step"].append(float(np.mean(np.abs(_column(rec, "roll_acc")))))
         acc["within_20m"].append(float(np.mean(np.abs(z) <= 20.0)))
         acc["mean_speed"].append(float(np.mean(speed)))
@@ -112,7 +112,7 @@ def prey_statistics(model: Model, motion: str, flights: int = 8, seed: int = 0) 
     return PreyStats(
         motion=motion, flights=flights, stall_speed=v_stall,
         **{k: float(np.mean(v)) for k, v in acc.items()},
-    )  # fmt: skip
+    )
 
 
 def default_model() -> Model:

@@ -98,7 +98,7 @@ def draw_strategies(ranges: Ranges, seed: int, start: int, stop: int) -> np.ndar
 def strategies_from_arrays(
     N: np.ndarray, altitude: np.ndarray, distance: np.ndarray, azimuth: np.ndarray,
     index: np.ndarray | None = None,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Pack explicit strategies (tests, `stoop trace`) into a STRATEGY_DTYPE array."""
     N = np.atleast_1d(np.asarray(N, np.float64))
     n = N.shape[0]

@@ -17,7 +17,7 @@ COL = {c: k for k, c in enumerate(REC_COLUMNS)}
 def _prey_flight(motion: str, seed: int, every: int) -> np.ndarray:
     """A 40 s prey flight: the falcon (N = 0, far below) never interferes."""
     _, rec = trace(Model(prey_motion=PreyMotion(motion=motion)), 0.0, -200.0, 800.0,
-                   seed=seed, every=every)  # fmt: skip
+                   seed=seed, every=every)
     return rec[:-1]
 
 

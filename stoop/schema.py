@@ -53,13 +53,13 @@ COLUMNS = (
     "index", "N", "altitude", "distance", "azimuth", "outcome", "catch", "t_end",
     "min_distance", "t_min_distance", "falcon_speed_at_min", "prey_speed_at_min",
     "falcon_max_speed", "n_steps",
-)  # fmt: skip
+)
 UNITS = {
     "index": "", "N": "1", "altitude": "m", "distance": "m", "azimuth": "rad", "outcome": "",
     "catch": "", "t_end": "s", "min_distance": "m", "t_min_distance": "s",
     "falcon_speed_at_min": "m/s", "prey_speed_at_min": "m/s", "falcon_max_speed": "m/s",
     "n_steps": "1",
-}  # fmt: skip
+}
 DESCRIPTIONS = {
     "index": "engagement index i in [0, n)",
     "N": "navigation constant",
@@ -89,7 +89,7 @@ def _field(name: str, typ: pa.DataType) -> pa.Field:
     return pa.field(
         name, typ, nullable=False,
         metadata={"unit": UNITS.get(name, ""), "description": DESCRIPTIONS[name]},
-    )  # fmt: skip
+    )
 
 
 def arrow_schema() -> pa.Schema:
@@ -100,7 +100,7 @@ def arrow_schema() -> pa.Schema:
 #: The Hive partition levels of a results directory, in order, with their types
 #: (stoop.config.Scenario.labels). The directory names carry `repr` of the floats.
 PARTITION_FIELDS = (("scenario", pa.string()), ("prey", pa.string()), ("tau", pa.float64()),
-                    ("xi", pa.float64()), ("chi", pa.float64()))  # fmt: skip
+                    ("xi", pa.float64()), ("chi", pa.float64()))
 
 
 def partitioning() -> Any:

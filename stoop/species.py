@@ -1,4 +1,4 @@
-"""Bird morphology (paper Table 4, MODEL.md §3) as frozen data, packed for the kernel.
+"""Bird morphology (paper Table 4, docs/model.md §3) as frozen data, packed for the kernel.
 
 A `Species` holds the Table 4 values; `pack_species` turns it into the float64 array
 the @njit code reads through the named indices below (derived constants included, so
@@ -95,12 +95,12 @@ FALCON = Species(
     name="falcon", f=5.1, l_w=0.284, b_max=0.873, m=0.528, m_w=0.032, I_b=448.0e-6,
     I_wing=296.6e-6, J=2501.3e-6, S_w=89.7e-3, AR=8.49, theta=0.4 * math.pi, S_b=4.275e-3,
     c_body=0.14, c_fric=14e-3, v_thresh=16.5, cl_max=1.6,
-)  # fmt: skip
+)
 STARLING = Species(
     name="starling", f=10.5, l_w=0.185, b_max=0.39, m=0.070, m_w=0.0037, I_b=15.65e-6,
     I_wing=14.55e-6, J=152.8e-6, S_w=24.14e-3, AR=6.40, theta=0.47 * math.pi, S_b=2.1e-3,
     c_body=0.24, c_fric=9.35e-3, v_thresh=11.62, cl_max=1.6,
-)  # fmt: skip
+)
 BUILTIN: dict[str, Species] = {"falcon": FALCON, "starling": STARLING}
 
 # Named indices into the packed species array (read by stoop.physics).
@@ -108,7 +108,7 @@ BUILTIN: dict[str, Species] = {"falcon": FALCON, "starling": STARLING}
     S_M, S_SW, S_AR, S_SB, S_CBODY, S_CFRIC, S_VTHRESH, S_CLMAX, S_BMAX, S_BMIN, S_DB,
     S_L0, S_THRUST, S_IB, S_IWING, S_ICONST, S_IJ, S_FRICTION, S_LCAP, S_RCAP,
     S_RHO, S_G, S_MU,
-) = range(23)  # fmt: skip
+) = range(23)
 N_SPECIES_PARAMS = 23
 
 

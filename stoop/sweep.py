@@ -91,11 +91,11 @@ def git_commit() -> str | None:
         sha = subprocess.run(
             ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
             timeout=5, check=True,
-        ).stdout.strip()  # fmt: skip
+        ).stdout.strip()
         dirty = subprocess.run(
             ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no", "stoop"],
             capture_output=True, text=True, timeout=5, check=True,
-        ).stdout.strip()  # fmt: skip
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return build_commit()
     return f"{sha}-dirty" if dirty else sha or None
@@ -250,14 +250,14 @@ class Sweep:
                     out = chunk_output(
                         sc, ch, parts, env, self.identity["config_hash"], started, t0,
                         threads=self.threads, shard=str(self.shard),
-                    )  # fmt: skip
+                    )
                     path = self.store.write_chunk(ch.id, out.table, out.provenance)
                     self.written.append(path)
                     self.todo.remove(ch)
                     self.done.append(ch)
                 counts = np.bincount(res["outcome"], minlength=len(OUTCOMES))
                 yield BatchReport(ch.id, stop - len(res), stop, tuple(int(x) for x in counts),
-                                  int(res["n_steps"].sum()), dk, path)  # fmt: skip
+                                  int(res["n_steps"].sum()), dk, path)
             if ch in self.todo:  # chunk_batches returned early: should_stop fired
                 self.interrupted = True
                 return
@@ -362,7 +362,7 @@ def chunk_output(
         env, config_hash=config_hash, seed=scenario.seed, chunk=ch.id, index_start=ch.start,
         index_stop=ch.stop, n_steps=steps, **extra, started=started, finished=_now(),
         wall_s=round(time.perf_counter() - t0, 6), kernel_s=round(kernel_s, 6),
-    )  # fmt: skip
+    )
     counts = np.bincount(rows["outcome"], minlength=len(OUTCOMES))
     table = results_to_table(rows)
     if scenario.design.adaptive is not None:  # every row of an adaptive sweep names its round
@@ -389,7 +389,7 @@ def compute_chunk(
     parts = list(chunk_batches(scenario, ch, threads, sizer))
     env = environment(scenario.kernel)
     return chunk_output(scenario, ch, parts, env, config_hash, started, t0,
-                        threads=threads, **extra)  # fmt: skip
+                        threads=threads, **extra)
 
 
 def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> dict[str, float]:

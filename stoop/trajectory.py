@@ -14,7 +14,7 @@ from stoop.kernel import REC_COLUMNS
 _UNITS = {"t": "s", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s",
           "roll_rate": "rad/s", "lift": "N", "mode": "0 flap, 1 glide", "roll_acc": "rad/s²",
           "acmd_x": "m/s²", "acmd_y": "m/s²", "acmd_z": "m/s²", "ax": "m/s²", "ay": "m/s²",
-          "az": "m/s²", "ez_x": "1", "ez_y": "1", "ez_z": "1"}  # fmt: skip
+          "az": "m/s²", "ez_x": "1", "ez_y": "1", "ez_z": "1"}
 
 
 def _unit(col: str) -> str:

@@ -26,7 +26,7 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-c", "from stoop.cli import main; main()", *args],
         cwd=cwd, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    )
 
 
 def ideal_model(

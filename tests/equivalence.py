@@ -60,7 +60,7 @@ def cases() -> dict[str, Model]:
         "ideal_constant_velocity": _m(
             dynamics="ideal", target="constant_velocity", target_velocity=(3.0, -2.0, 1.0),
             guidance=Guidance(tau=0.0, xi=0.0, delay="continuous"),
-        ),  # fmt: skip
+        ),
     }
 
 
@@ -137,7 +137,7 @@ def compute() -> dict[str, np.ndarray]:
         out[f"batch/{name}"] = run_batch(model, strategies(k), seed=SEED, parallel=False)
     for motion in ("straight", "smooth", "jinking"):
         _, rows = trace(_m(motion), N=3.0, altitude=20.0, distance=15.0, azimuth=0.4,
-                        seed=SEED, index=7, every=150)  # fmt: skip
+                        seed=SEED, index=7, every=150)
         out[f"trace/{motion}"] = rows
     return out
 

@@ -26,7 +26,7 @@ from stoop.rng import (
     STREAM_VISION,
     next_uniform,
     stream_key,
-)  # fmt: skip
+)
 from stoop.species import Atmosphere, Species
 
 FLAP, GLIDE = 0, 1
@@ -501,7 +501,7 @@ class BirdState:
     def row(self) -> list[float]:
         """The 19 stoop.kernel.BIRD_COLUMNS values."""
         return [*self.x, *self.v, *self.ez, self.omega, self.lift, float(self.mode),
-                *self.a_cmd, self.roll_acc, *self.a]  # fmt: skip
+                *self.a_cmd, self.roll_acc, *self.a]
 
 
 @dataclass
@@ -599,7 +599,7 @@ def reference_engagement(
     q_jink = random_unit(init, pm.c9)
     rate = -math.log(1.0 - pm.c5) / 1e-4 if pm.c5 < 1.0 else math.inf  # MODEL §7, per 1e-4 s
     t_switch = -math.log(1.0 - forcing.draw()) / rate if 0.0 < rate < math.inf else (
-        0.0 if rate > 0.0 else math.inf)  # fmt: skip
+        0.0 if rate > 0.0 else math.inf)
     if not real_prey:
         vp = tv.copy()
     F = BirdState(xf, vf, ezf)
@@ -627,7 +627,7 @@ def reference_engagement(
         speed = length(P.v)
         ex = P.v / speed
         P.a_cmd = prey_command(prey, pm, 0.0, P.x[2], ex, cross(P.ez, ex), speed, heading,
-                               side, q_jink)  # fmt: skip
+                               side, q_jink)
         demand, _ = weight_support(prey, P.a_cmd, ex, P.ez)
         c = choose_mode(prey, speed, demand)
         P.lift, P.mode = c.lift, c.mode
@@ -703,7 +703,7 @@ def reference_engagement(
             if gd.chi > 0.0:
                 cl = lift_coefficient(falcon, speed, c.lift, c.span)
                 lift = control_error(c.lift, c.limit, cl, cl_prev, gd.chi,
-                                     2.0 * control.draw() - 1.0, dt)  # fmt: skip
+                                     2.0 * control.draw() - 1.0, dt)
                 cl_prev = cl
             F.mode = c.mode
             roll_and_kick(falcon, F, ex, u, speed, lift, c.forward, vfh, dt)
@@ -722,7 +722,7 @@ def reference_engagement(
             ex = vph / speed
             P.ez = carry_frame(P.ez, ex)
             P.a_cmd = prey_command(prey, pm, t, P.x[2], ex, cross(P.ez, ex), speed, heading,
-                                   side, q_jink)  # fmt: skip
+                                   side, q_jink)
             demand, u = weight_support(prey, P.a_cmd, ex, P.ez)
             c = choose_mode(prey, speed, demand)
             P.mode = c.mode
@@ -739,7 +739,7 @@ def reference_engagement(
         # near miss (MODEL §8), armed once the in-step distance fell below the radius
         armed = armed or d_step < tm.near_miss_radius
         if armed and near_miss(tm.rule, r1, exf, tm.near_miss_radius, cos_cone,
-                               tm.original_exit_radius):  # fmt: skip
+                               tm.original_exit_radius):
             outcome, t_end = "near_miss", t
             break
         if n + 1 >= n_model:

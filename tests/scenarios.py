@@ -22,7 +22,7 @@ TINY: dict[str, Any] = {
     "name": "tiny", "n": 40, "seed": 11, "chunk": 20, "out": "res",
     "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0]},
     "integration": {"t_max": 2.0},
-}  # fmt: skip
+}
 
 
 def tiny_doc(span: float | None = None, **overrides: Any) -> dict[str, Any]:
@@ -30,7 +30,7 @@ def tiny_doc(span: float | None = None, **overrides: Any) -> dict[str, Any]:
     doc = copy.deepcopy(TINY)
     if span is not None:
         overrides = {"sampling.altitude": [0.0, span], "sampling.distance": [0.0, span],
-                     **overrides}  # fmt: skip
+                     **overrides}
     for key, value in overrides.items():
         *tables, leaf = key.split(".")
         where = doc

@@ -31,7 +31,7 @@ from tests.scenarios import tiny_doc
 TINY = {"n": 60, "chunk": 10}
 #: Planning fits on small data: coarse and quick (the GAM resolution is not under test).
 QUICK = ad.AdaptiveSettings(rounds=3, target_ci=0.01, n_draws=40, n_grid=21,
-                            analysis=Settings(bins=12, n_splines=5))  # fmt: skip
+                            analysis=Settings(bins=12, n_splines=5))
 
 
 def _tiny(out: Path):
@@ -112,7 +112,7 @@ def test_resume_after_sigkill_mid_round_gives_the_identical_dataset(tmp_path, ti
     def start(cwd: Path, log: int | IO[str]) -> subprocess.Popen:
         return subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
                                  *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
-                                stderr=log, text=True)  # fmt: skip
+                                stderr=log, text=True)
 
     # The uninterrupted reference runs beside the victim and its resume, on the other core
     # (each process: one numba thread, one BLAS thread): most of a run is its GAM plan
@@ -212,7 +212,7 @@ def synthetic():
     X = np.column_stack([st["N"], st["altitude"], st["distance"]])
     ranges = [base.ranges.N, base.ranges.altitude, base.ranges.distance]
     uniform = {m: ad.posterior(ScenarioData({"s": "u"}, X[:m], catch[:m], speed[:m], ranges,
-                                            "config"), s, 1)  # fmt: skip
+                                            "config"), s, 1)
                for m in (12_000, 24_000)}
     return rounds, uniform
 

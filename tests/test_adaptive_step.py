@@ -80,7 +80,7 @@ def test_guidance_samples_stay_at_multiples_of_tau() -> None:
         ({"integration": {"dt_far": 1e-3}, "prey": {"c5": 1.0}}, 1e-3, "c5 = 1"),
         ({"integration": {"dt_far": 1e-3, "switch_distance": -5.0}}, -5.0, "> 0"),
     ],
-)  # fmt: skip
+)
 def test_bad_adaptive_settings_are_refused(section: dict, value: float, message: str) -> None:
     with pytest.raises(ConfigError) as exc:
         scenario_from_dict(section)

@@ -20,12 +20,12 @@ def test_wheel_from_a_clone_records_its_commit(tmp_path):
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "-q", str(REPO), str(clone)], check=True)
     head = subprocess.run(["git", "-C", str(clone), "rev-parse", "HEAD"], check=True,
-                          capture_output=True, text=True).stdout.strip()  # fmt: skip
+                          capture_output=True, text=True).stdout.strip()
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps",
          "-w", str(tmp_path / "dist"), str(clone)],
         check=True, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    )
     (whl,) = (tmp_path / "dist").glob("stoop-*.whl")
     with zipfile.ZipFile(whl) as z:
         assert json.loads(z.read("stoop/_build.json")) == {"git_commit": head}
@@ -34,6 +34,6 @@ def test_wheel_from_a_clone_records_its_commit(tmp_path):
     code = "import stoop; from stoop.sweep import git_commit; print(stoop.__file__, git_commit())"
     env = {"PYTHONPATH": str(tmp_path / "site"), "PATH": "/usr/bin:/bin"}
     got = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True, text=True,
-                         capture_output=True, env=env).stdout.strip()  # fmt: skip
+                         capture_output=True, env=env).stdout.strip()
     where, commit = got.split()
     assert where.startswith(str(tmp_path / "site")) and commit == head

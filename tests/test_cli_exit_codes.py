@@ -27,7 +27,7 @@ def test_lost_scheduler_is_one_line_and_exit_1(monkeypatch, capsys, tmp_path):
 
     monkeypatch.setattr(cli_sweep, "_run_dask", lost)
     code, err = _main(monkeypatch, capsys, "sweep", "configs/quick.toml", "--out",
-                      str(tmp_path), "--scheduler", "tcp://127.0.0.1:1")  # fmt: skip
+                      str(tmp_path), "--scheduler", "tcp://127.0.0.1:1")
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 1 and len(lines) == 1, err
     assert "Dask cluster tcp://127.0.0.1:1 failed mid-run (FuturesCancelledError" in lines[0]
@@ -40,7 +40,7 @@ def test_other_errors_are_not_disguised(monkeypatch, capsys, tmp_path):
 
     monkeypatch.setattr(cli_sweep, "_run_dask", bug)
     argv = ["stoop", "sweep", "configs/quick.toml", "--out", str(tmp_path), "--scheduler",
-            "tcp://127.0.0.1:1"]  # fmt: skip
+            "tcp://127.0.0.1:1"]
     monkeypatch.setattr(sys, "argv", argv)
     with pytest.raises(ZeroDivisionError):
         main()
@@ -55,5 +55,5 @@ def test_oserror_mid_run_exits_1_naming_the_file(monkeypatch, capsys, tmp_path):
 
     monkeypatch.setattr(cli_sweep, "_execute", full)
     code, err = _main(monkeypatch, capsys, "sweep", "configs/quick.toml", "--out", str(tmp_path),
-                      "--quiet")  # fmt: skip
+                      "--quiet")
     assert code == 1 and "chunk-000003.parquet: No space left on device (ENOSPC)" in err, err

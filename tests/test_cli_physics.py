@@ -20,11 +20,11 @@ runner = CliRunner()
 ENVELOPE_KEYS = {
     "level_top_speed", "level_min_speed", "dive_terminal_speed", "max_level_accel",
     "load_factor_21", "roll_acc_3", "roll_acc_6", "roll_acc_100", "stall_speed",
-}  # fmt: skip
+}
 TRACE_KEYS = {
     "outcome", "t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
     "prey_speed_at_min", "falcon_max_speed",
-}  # fmt: skip
+}
 
 
 
@@ -51,7 +51,7 @@ def test_trace_json_out_and_plot(tmp_path) -> None:
     out, png = tmp_path / "traj.parquet", tmp_path / "traj.png"
     r = runner.invoke(app, ["trace", "--prey", "smooth", "--N", "5.6", "--altitude", "350",
                             "--distance", "100", "--seed", "3", "--json", "--out", str(out),
-                            "--every", "50", "--plot", str(png)])  # fmt: skip
+                            "--every", "50", "--plot", str(png)])
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)  # "wrote PATH" lines go to stderr
     assert f"wrote {out}" in r.stderr and f"wrote {png}" in r.stderr
@@ -103,7 +103,7 @@ def _run80(*args: str, tmp: Path | None = None) -> subprocess.CompletedProcess:
     env.update(PYTHONPATH=str(REPO), COLUMNS="80")
     return subprocess.run([sys.executable, "-c", "from stoop.cli import main; main()", *args],
                           env=env, capture_output=True, text=True, timeout=300,
-                          cwd=tmp)  # fmt: skip
+                          cwd=tmp)
 
 
 def test_converge_fits_80_columns() -> None:
@@ -113,9 +113,9 @@ def test_converge_fits_80_columns() -> None:
     assert max(len(ln) for ln in lines) <= 80 and "…" not in r.stdout, r.stdout
     # each measure and each dt of the catch row on one line, every number whole
     assert sum(ln.lstrip().startswith(("distance (m)", "falcon speed (m/s)", "prey speed"))
-               for ln in lines) == 3  # fmt: skip
+               for ln in lines) == 3
     assert sum(ln.split()[:1] in (["0.01"], ["0.005"], ["0.0001"]) and len(ln.split()) >= 9
-               for ln in lines) >= 3, r.stdout  # fmt: skip
+               for ln in lines) >= 3, r.stdout
 
 
 def test_envelope_plot_says_where_it_wrote(tmp_path: Path) -> None:

@@ -30,7 +30,7 @@ def test_shipped_configs_exist():
         "baseline-straight", "baseline-smooth", "baseline-jinking", "quick",
         "robust-tau-0.0001", "robust-tau-0.025", "robust-tau-0.1", "robust-tau-0.15",
         "mech-horizontal-112", "mech-cap-load", "mech-cap-roll", "mech-cap-both",
-    }  # fmt: skip
+    }
     assert needed <= names
     assert any(n.startswith("robust-xi-") for n in names)
     assert any(n.startswith("robust-chi-") for n in names)
@@ -172,7 +172,7 @@ BAD = [
     ("[sampling]\nN_sale = 1", r"sampling\.N_sale = 1: unknown key; allowed: N, .*, N_scale"),
     ("sampling = 3", r"sampling = 3: a table"),
     ('name = "x"\n[run]\nname = "y"', r"name = 'x': given both at top level and in \[run\]"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("text", "message"), BAD, ids=[b[0].split("\n")[-1] for b in BAD])

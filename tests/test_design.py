@@ -72,7 +72,7 @@ def test_default_keeps_the_hash_and_log_changes_it() -> None:
 def test_a_log_sweep_runs_the_drawn_strategies(tmp_path) -> None:
     doc = {"name": "tiny", "n": 40, "seed": 11, "chunk": 20, "out": str(tmp_path),
            "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0], "N_scale": "log"},
-           "integration": {"t_max": 0.5}}  # fmt: skip
+           "integration": {"t_max": 0.5}}
     sc = scenario_from_dict(doc)
     sw = Sweep(sc, MemoryStore())
     list(sw.run())

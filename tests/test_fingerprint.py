@@ -17,6 +17,7 @@ import sys
 from dataclasses import astuple
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stoop import fingerprint
@@ -165,7 +166,7 @@ warnings.filterwarnings("ignore", "overflow", RuntimeWarning)
 from stoop import fingerprint as f
 name, model, s = f.engagement_set()[2]  # jinking
 from stoop.kernel import run_batch
-print(f.digest("scalar", {name: run_batch(model, s[:2], seed=f.SEED, parallel=False)}))
+print(f.__file__, f.digest("scalar", {name: run_batch(model, s[:2], seed=f.SEED, parallel=False)}))
 """
 
 
@@ -182,9 +183,11 @@ def _digest_of_copy(tmp: Path, edit=None) -> str:
                STOOP_CACHE_DIR=str(tmp / "cache"))
     env.pop("STOOP_NUMBA_BASE", None)
     r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                       text=True, timeout=600)
+                       text=True, timeout=600, cwd=root)  # cwd: the copy, not this checkout
     assert r.returncode == 0, r.stderr[-2000:]
-    return r.stdout.strip()
+    where, digest = r.stdout.split()
+    assert where.startswith(str(root)), where  # the copy ran, not this checkout
+    return digest
 
 
 def test_a_constant_changes_the_identity_and_a_comment_does_not(tmp_path) -> None:
@@ -200,3 +203,44 @@ def test_a_constant_changes_the_identity_and_a_comment_does_not(tmp_path) -> Non
                                              "return axpy(0.5000001 * dt, a, vh), a, ez"))
     assert base == comment
     assert base != const
+
+
+# ------------------------------------------------ this checkout's identity and its fixture
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.parametrize("kind", ["scalar", "lanes"])
+def test_identity_is_the_digest_of_this_kernels_results(kind: str) -> None:
+    from stoop.fingerprint import kernel_id
+
+    ident = kernel_id(kind)
+    assert ident.startswith(f"{kind}-")
+    assert ident == fingerprint.digest(kind, fingerprint.results(kind))  # not a stale cache
+    # the serial driver computes the same rows (the identity is the kernel's, not a driver's)
+    assert ident == fingerprint.digest(kind, fingerprint.results(kind, parallel=False))
+    path = DATA / f"fingerprint-{ident}.npz"
+    assert path.is_file(), (
+        f"the kernel's results changed: new identity {ident}. Record its fixture "
+        "(scripts/fingerprint_fixture.py); directories of the old identity are refused "
+        "unless stoop.compat.EQUIVALENT proves them equal"
+    )
+    stored = np.load(path)
+    assert str(stored["identity"]) == ident
+    rows = {k: stored[k] for k in stored.files if k != "identity"}
+    assert fingerprint.digest(kind, rows) == ident  # the fixture is what its name says
+
+
+def test_a_changed_row_changes_the_digest() -> None:
+    name, _, _ = fingerprint.engagement_set()[0]
+    rows = {name: np.zeros(3, fingerprint_dtype())}
+    other = {name: rows[name].copy()}
+    other[name]["min_distance"][1] = np.nextafter(0.0, 1.0)  # one bit of one field
+    assert fingerprint.digest("scalar", rows) != fingerprint.digest("scalar", other)
+    assert fingerprint.digest("scalar", rows) != fingerprint.digest("lanes", rows)
+
+
+def fingerprint_dtype():
+    from stoop.schema import RESULT_DTYPE
+
+    return RESULT_DTYPE

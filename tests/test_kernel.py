@@ -50,7 +50,7 @@ def test_another_seed_differs() -> None:
     b = run_batch(m, s, 2)
     assert not np.array_equal(a["min_distance"], b["min_distance"])
     assert not np.array_equal(draw_strategies(Ranges(), 1, 0, 8)["N"],
-                              draw_strategies(Ranges(), 2, 0, 8)["N"])  # fmt: skip
+                              draw_strategies(Ranges(), 2, 0, 8)["N"])
 
 
 @pytest.mark.parametrize("motion", PREY)
@@ -66,7 +66,7 @@ def test_robust_over_full_ranges(motion: str) -> None:
     assert r.dtype == RESULT_DTYPE
     assert set(np.unique(r["outcome"])) <= {0, 1, 2}
     for name in ("t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
-                 "prey_speed_at_min", "falcon_max_speed"):  # fmt: skip
+                 "prey_speed_at_min", "falcon_max_speed"):
         assert np.all(np.isfinite(r[name])), name
 
 
@@ -121,4 +121,4 @@ def test_outcome_codes_match_names() -> None:
     rows = np.zeros(4, RESULT_DTYPE)
     rows["outcome"] = [ERROR, TIMEOUT, NEAR_MISS, CATCH]
     assert results_to_table(rows)["outcome"].to_pylist() == ["error", "timeout", "near_miss",
-                                                            "catch"]  # fmt: skip
+                                                            "catch"]

@@ -44,7 +44,7 @@ def test_atan2_within_2_ulp_of_libm_in_every_quadrant() -> None:
     x = RNG.choice([-1.0, 1.0], n) * np.exp(RNG.uniform(math.log(1e-9), math.log(1e9), n))
     # and the branch points of the reduction: |y/x| near 0.66 and tan(3π/8)
     t = np.concatenate([0.66 * (1 + RNG.uniform(-1e-6, 1e-6, 1000)),
-                        2.41421356237309504880 * (1 + RNG.uniform(-1e-6, 1e-6, 1000))])  # fmt: skip
+                        2.41421356237309504880 * (1 + RNG.uniform(-1e-6, 1e-6, 1000))])
     y, x = np.concatenate([y, t, -t]), np.concatenate([x, np.ones(2000), -np.ones(2000)])
     got = np.empty_like(y)
     _atan2_all(y, x, got)

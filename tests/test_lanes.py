@@ -32,7 +32,7 @@ from tests import equivalence
 from tests.conftest import with_tmax
 
 FLOATS = ("t_end", "min_distance", "t_min_distance", "falcon_speed_at_min",
-          "prey_speed_at_min", "falcon_max_speed")  # fmt: skip
+          "prey_speed_at_min", "falcon_max_speed")
 
 
 def _model(motion: str, t_max: float = 2.0) -> Model:
@@ -52,7 +52,7 @@ def test_row_independent_of_lane_neighbours_order_threads(motion: str) -> None:
                                   for a, b in ((0, 5), (5, 6), (6, len(s)))]),
         "reversed": lanes.run_batch(m, s[::-1].copy(), 11, parallel=False)[::-1],
         "alone": np.concatenate([lanes.run_batch(m, s[i : i + 1], 11) for i in range(len(s))]),
-    }  # fmt: skip
+    }
     perm = np.random.default_rng(3).permutation(len(s))
     runs["shuffled"] = lanes.run_batch(m, s[perm], 11, parallel=False)[np.argsort(perm)]
     for name, other in runs.items():
@@ -142,7 +142,7 @@ def test_adaptive_step_rows_independent_and_agree(motion: str) -> None:
     a = lanes.run_batch(m, s, 2, parallel=False)
     for other in (lanes.run_batch(m, s, 2, threads=2),
                   np.concatenate([lanes.run_batch(m, s[i : i + 1], 2) for i in range(len(s))])):
-        assert other.tobytes() == a.tobytes()  # fmt: skip
+        assert other.tobytes() == a.tobytes()
     ref = run_batch(m, s, 2, parallel=False)
     assert np.array_equal(a["outcome"], ref["outcome"])
     assert np.array_equal(a["n_steps"], ref["n_steps"])
@@ -176,7 +176,7 @@ def compare(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
         "catch_p": _two_proportion_p(ca, cb, n), "outcomes_p": p_out,
         "intercept_speed_p": p_speed, "catch_rate_a": ca / n, "catch_rate_b": cb / n,
         "same_outcome": float(np.mean(a["outcome"] == b["outcome"])),
-    }  # fmt: skip
+    }
 
 
 @pytest.mark.parametrize("motion", ["straight", "smooth", "jinking"])
@@ -198,7 +198,7 @@ def test_whole_engagements_statistically_equal(motion: str) -> None:
         (Model(flight=Flight(mode_rule="paper_text")), "flight.mode_rule"),
         (Model(dynamics="ideal"), "dynamics"),
     ],
-)  # fmt: skip
+)
 def test_unsupported_readings_refused(model: Model, key: str) -> None:
     s = draw_strategies(Ranges(), 1, 0, 2)
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
@@ -260,3 +260,55 @@ def test_sweep_records_the_kernel(tmp_path) -> None:
     assert list(got.column("outcome").to_numpy()[order]) == [OUTCOMES[o] for o in want["outcome"]]
     for col in ("min_distance", "n_steps"):
         assert np.array_equal(got.column(col).to_numpy()[order], want[col]), col
+
+
+def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> None:
+    """The lanes kernel's drift stage is the one stage it still writes out itself (its
+    vector loop's shape decides which multiply-adds the compiler fuses, and so its bits;
+    docs/kernels.md). It must compute what the shared stages compute: stoop.physics.
+    engagement.half_kick and drift, encounter.closest_approach, engagement.closest_so_far
+    and step_time, to rounding, on random states including a zero relative motion."""
+    from stoop.physics import encounter
+    from stoop.physics import engagement as stage
+
+    rng = np.random.default_rng(7)
+    S = np.zeros((lanes.NS, lanes.W))
+    S[lanes.F0 + lanes.B_X : lanes.F0 + lanes.B_A + 3] = rng.normal(0, 20, (9, lanes.W))
+    S[lanes.P0 + lanes.B_X : lanes.P0 + lanes.B_A + 3] = rng.normal(0, 20, (9, lanes.W))
+    S[lanes.P0 + lanes.B_X : lanes.P0 + lanes.B_X + 3, 0] = S[lanes.F0 + lanes.B_X :
+                                                                lanes.F0 + lanes.B_X + 3, 0]
+    for b in (lanes.F0, lanes.P0):  # lane 0: both birds together, at rest: no relative motion
+        S[b + lanes.B_V : b + lanes.B_A + 3, 0] = 0.0
+    S[lanes.G_HS] = rng.choice([1e-4, 1e-3], lanes.W)
+    S[lanes.G_N], S[lanes.G_NBASE] = 7.0, 2.0
+    S[lanes.G_TBASE] = rng.uniform(0, 1, lanes.W)
+    S[lanes.G_MIND] = np.where(rng.uniform(size=lanes.W) < 0.5, np.inf, 1.0)
+    S[lanes.F0 + lanes.R_EZ + 2] = 1.0
+    S[lanes.P0 + lanes.R_EZ + 2] = 1.0
+    before = S.copy()
+    lanes._drift_stage(S, 0.2)
+
+    def get3(A, r, i):
+        return tuple(A[r : r + 3, i])
+
+    for i in range(lanes.W):
+        h = before[lanes.G_HS, i]
+        x, vh = {}, {}
+        for b in (lanes.F0, lanes.P0):
+            v, a = get3(before, b + lanes.B_V, i), get3(before, b + lanes.B_A, i)
+            vh[b] = stage.half_kick(v, a, h)
+            x[b] = stage.drift(get3(before, b + lanes.B_X, i), vh[b], h)
+            np.testing.assert_allclose(get3(S, b + lanes.R_VH, i), vh[b], rtol=1e-13, atol=1e-12)
+            np.testing.assert_allclose(get3(S, b + lanes.B_X, i), x[b], rtol=1e-13, atol=1e-12)
+        r0 = tuple(np.subtract(get3(before, lanes.F0 + lanes.B_X, i),
+                               get3(before, lanes.P0 + lanes.B_X, i)))
+        r1 = tuple(np.subtract(x[lanes.F0], x[lanes.P0]))
+        d, s = encounter.closest_approach(r0, r1)
+        assert S[lanes.G_DSTEP, i] == pytest.approx(d, rel=1e-12, abs=1e-12)
+        t = stage.step_time(before[lanes.G_TBASE, i], 7.0, 2.0, h, 1.0)
+        assert S[lanes.G_T, i] == pytest.approx(t, rel=1e-14)
+        best = stage.closest_so_far(tuple(before[lanes.G_MIND : lanes.G_MIND + 4, i]), d,
+                                    stage.step_time(before[lanes.G_TBASE, i], 7.0, 2.0, h, s),
+                                    vh[lanes.F0], vh[lanes.P0])
+        np.testing.assert_allclose(S[lanes.G_MIND : lanes.G_VPMIN + 1, i], best, rtol=1e-12)
+        assert S[lanes.G_CAUGHT, i] == (1.0 if d <= 0.2 else 0.0)

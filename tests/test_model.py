@@ -9,7 +9,7 @@ import pytest
 
 from stoop import codes, model
 from stoop.errors import ConfigError
-from stoop.kernel import (
+from stoop.kernels.contract import (
     C_DELAY,
     C_LAW,
     C_MODE_RULE,
@@ -19,7 +19,7 @@ from stoop.kernel import (
     C_RULE,
     C_SWITCH_RATE,
     pack_model,
-)  # fmt: skip
+)
 from stoop.model import (
     Flight,
     Guidance,
@@ -29,7 +29,7 @@ from stoop.model import (
     Start,
     Termination,
     readings_of,
-)  # fmt: skip
+)
 
 
 @pytest.mark.parametrize(
@@ -74,7 +74,7 @@ def test_pack_model_uses_the_codes() -> None:
     m = Model(prey_motion=PreyMotion(motion="smooth"),
               guidance=Guidance(law="tpn", delay="continuous", vision_noise="own_velocity"),
               flight=Flight(mode_rule="paper_text"), termination=Termination(rule="original"),
-              integration=Integration(dt=1e-3, t_max=2.0))  # fmt: skip
+              integration=Integration(dt=1e-3, t_max=2.0))
     _, _, cfg = pack_model(m)
     assert cfg[C_MOTION] == codes.MOTION_SMOOTH and cfg[C_LAW] == codes.LAW_TPN
     assert cfg[C_DELAY] == codes.DELAY_CONTINUOUS and cfg[C_NOISE] == codes.NOISE_OWN_VELOCITY

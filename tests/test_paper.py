@@ -19,7 +19,7 @@ def test_paper_range() -> None:
     "v, lo, hi, d, rel",
     [(3.0, 1.0, 6.0, 0.0, 0.0), (7.0, 1.0, 6.0, 1.0, 1 / 6), (0.5, 1.0, 6.0, -0.5, -0.5),
      (26.34, 28.4, 29.0, 26.34 - 28.4, (26.34 - 28.4) / 28.4), (200.0, 105.0, math.inf, 0, 0)],
-)  # fmt: skip
+)
 def test_difference_is_from_the_nearest_end(v, lo, hi, d, rel) -> None:
     assert paper_difference(v, lo, hi) == pytest.approx(d)
     assert relative_difference(v, lo, hi) == pytest.approx(rel)

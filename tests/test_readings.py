@@ -27,7 +27,7 @@ def _batch(model: Model, seed: int = 5) -> np.ndarray:
     s = strategies_from_arrays(
         rng.uniform(1, 8, N_STRAT), rng.uniform(0, 100, N_STRAT), rng.uniform(0, 100, N_STRAT),
         rng.uniform(0, 2 * np.pi, N_STRAT),
-    )  # fmt: skip
+    )
     return run_batch(model, s, seed)
 
 
@@ -66,10 +66,10 @@ def test_rate_bounded_bounds_the_line_of_sight_rate_noise() -> None:
 def test_direction_only_is_per_sample_without_noise_and_differs_with_it() -> None:
     """"direction_only" differences the true positions: at ξ = 0 every rule is Eq 11 exactly."""
     zero = [_batch(_model(guidance=Guidance(xi=0.0, vision_noise=v)))
-            for v in ("per_sample", "direction_only", "rate_bounded")]  # fmt: skip
+            for v in ("per_sample", "direction_only", "rate_bounded")]
     assert _rows_equal(zero[0], zero[1]) and _rows_equal(zero[0], zero[2])
     noisy = [_batch(_model(guidance=Guidance(vision_noise=v)))
-             for v in ("per_sample", "direction_only")]  # fmt: skip
+             for v in ("per_sample", "direction_only")]
     assert not _rows_equal(*noisy)
 
 
@@ -77,7 +77,7 @@ def test_own_velocity_is_the_rate_of_a_stationary_target() -> None:
     """"own_velocity" (original code N2 = 0) ignores target motion: against a stationary target
     it is Eq 11 bit for bit; against a moving one it is not."""
     for target, velocity, same in (("stationary", (0.0, 0.0, 0.0), True),
-                                   ("constant_velocity", (8.0, -3.0, 0.0), False)):  # fmt: skip
+                                   ("constant_velocity", (8.0, -3.0, 0.0), False)):
         kw = {"target": target, "target_velocity": velocity}
         a = _batch(_model(guidance=Guidance(xi=0.0, vision_noise="own_velocity"), **kw))
         b = _batch(_model(guidance=Guidance(xi=0.0, vision_noise="per_sample"), **kw))
@@ -131,7 +131,7 @@ def test_readings_in_config_and_hash() -> None:
     for section, key, value in (("flight", "mode_rule", "paper_text"),
                                 ("flight", "wing_area", "effective"),
                                 ("guidance", "vision_noise", "own_velocity"),
-                                ("guidance", "xi_time", 0.1)):  # fmt: skip
+                                ("guidance", "xi_time", 0.1)):
         sc = scenario_from_dict({section: {key: value}})
         assert sc.resolved()[section][key] == value
         hashes.add(sc.config_hash())

@@ -10,7 +10,7 @@ from stoop.reproduce import readings as rd
 def _profile(rates: list[float], n: int = 200, block: str = "base-high") -> rd.Profile:
     k = [round(r * n) for r in rates]
     return rd.Profile(block, list(rd.PROFILE_N), [n] * len(rates), k, [100.0] * len(rates),
-                      0.0, "", "")  # fmt: skip
+                      0.0, "", "")
 
 
 def test_peak_set_holds_the_n_indistinguishable_from_the_best() -> None:

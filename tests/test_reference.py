@@ -63,11 +63,11 @@ def assert_match(model: Model, case: Case, conv: Conventions | None = None) -> R
     res, rec = kernel.trace(
         model, case.N, case.altitude, case.distance, case.azimuth, seed=case.seed,
         index=case.index, every=1,
-    )  # fmt: skip
+    )
     ref = reference_engagement(
         model, case.N, case.altitude, case.distance, case.azimuth, case.seed, case.index,
         case.n_steps, conv,
-    )  # fmt: skip
+    )
     assert OUTCOMES[int(res["outcome"][0])] == ref.outcome
     assert int(res["n_steps"][0]) == ref.steps
     assert rec.shape == ref.rows.shape
@@ -90,7 +90,7 @@ def assert_match(model: Model, case: Case, conv: Conventions | None = None) -> R
         "t_end": ref.t_end, "min_distance": ref.min_distance, "t_min_distance": ref.t_min_distance,
         "falcon_speed_at_min": ref.falcon_speed_at_min, "prey_speed_at_min": ref.prey_speed_at_min,
         "falcon_max_speed": ref.falcon_max_speed,
-    }  # fmt: skip
+    }
     for k, v in got.items():
         assert float(res[k][0]) == pytest.approx(v, rel=RTOL), k
     return ref
@@ -190,7 +190,7 @@ def test_ideal_dynamics_against_stationary_target() -> None:
     speed = np.linalg.norm(ref.rows[:-1, 4:7], axis=1)
     np.testing.assert_allclose(speed, 16.0, rtol=1e-12)
     ref = assert_match(model_for(dynamics="ideal", target="stationary"), Case(altitude=1.0,
-                       distance=1.5, seed=2))  # fmt: skip
+                       distance=1.5, seed=2))
     assert ref.outcome == "catch"
 
 
@@ -229,9 +229,9 @@ def test_oracle_is_sensitive() -> None:
     nudged = dataclasses.replace(base, falcon=FALCON.with_overrides(I_b=FALCON.I_b * (1 + 1e-6)))
     case = Case(n_steps=2000)
     res, rec = kernel.trace(nudged, case.N, case.altitude, case.distance, case.azimuth,
-                            seed=case.seed, index=case.index, every=1)  # fmt: skip
+                            seed=case.seed, index=case.index, every=1)
     ref = reference_engagement(base, case.N, case.altitude, case.distance, case.azimuth,
-                               case.seed, case.index, case.n_steps)  # fmt: skip
+                               case.seed, case.index, case.n_steps)
     scale = np.maximum(np.abs(rec[:-1]).max(axis=0), 1e-300)
     assert (np.abs(ref.rows[:-1] - rec[:-1]) / scale).max() > 100 * RTOL
     assert math.isfinite(float(res["min_distance"][0]))

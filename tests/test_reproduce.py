@@ -22,7 +22,7 @@ TINY = [
     "--set", "integration.t_max=3.0", "--set", "integration.dt=1e-3",
     "--set", "sampling.distance=[0.0, 60.0]", "--bins", "8", "--splines", "5",
     "--threads", "1",
-]  # fmt: skip
+]
 NEAR = ["--set", "sampling.altitude=[0.0, 60.0]"]
 
 
@@ -40,7 +40,7 @@ def table1_run(tmp_path_factory) -> tuple[Path, Path, str]:
     tmp = tmp_path_factory.mktemp("repro")
     out, rep = tmp / "results", tmp / "report"
     r = _run("--scale", "40", "--out", str(out), "--report", str(rep), "--only", "table1",
-             *TINY, *NEAR)  # fmt: skip
+             *TINY, *NEAR)
     assert r.exit_code == 0, r.output
     return out, rep, r.output
 
@@ -50,7 +50,7 @@ def test_table1_report_has_paper_and_ours(table1_run) -> None:
     text = (rep / "REPORT.md").read_text()
     assert "## Table 1" in text
     for paper in ("| 1–6 |", "| 150–200 |", "| 5.6 |", "| 350 |", "| 1500 |", "| 641 |",
-                  "| >105 |", "| 35–45 |"):  # fmt: skip
+                  "| >105 |", "| 35–45 |"):
         assert paper in text, paper
     for prey in ("jinking", "smooth", "straight"):
         assert f"| baseline-{prey} | 40 / 40 | 10/10 |" in text
@@ -66,7 +66,7 @@ def test_rerun_resumes_without_rerunning(table1_run) -> None:
     assert first.count("chunk ") == 30
     before = _chunks(out)
     r = _run("--scale", "40", "--out", str(out), "--report", str(rep), "--only", "table1",
-             *TINY, *NEAR)  # fmt: skip
+             *TINY, *NEAR)
     assert r.exit_code == 0, r.output
     assert "chunk " not in r.output.replace("chunk commits", "")
     assert _chunks(out) == before
@@ -81,7 +81,7 @@ def test_interrupted_run_resumes(tmp_path: Path) -> None:
         return calls["n"] > 4
 
     done = list(rp.run_studies(["table1"], 40, tmp_path, threads=1, overrides=ov,
-                               should_stop=stop_after_some))  # fmt: skip
+                               should_stop=stop_after_some))
     assert 0 < len(done) < 30
     # round robin: the scenarios of a phase advance together
     per = {s: sum(d.scenario == s for d in done) for s in rp.BASELINES}
@@ -100,7 +100,7 @@ def test_interrupted_run_resumes(tmp_path: Path) -> None:
 def test_mechanisms_fixed_altitude_and_comparisons(tmp_path: Path) -> None:
     rep = tmp_path / "rep"
     r = _run("--scale", "40", "--out", str(tmp_path / "res"), "--report", str(rep),
-             "--only", "mechanisms", *TINY)  # fmt: skip
+             "--only", "mechanisms", *TINY)
     assert r.exit_code == 0, r.output
     text = (rep / "REPORT.md").read_text()
     assert "## Table 1" not in text
@@ -117,7 +117,7 @@ def test_mechanisms_fixed_altitude_and_comparisons(tmp_path: Path) -> None:
 def test_only_envelope_and_convergence(tmp_path: Path) -> None:
     out = tmp_path / "res"
     r = _run("--scale", "40", "--out", str(out), "--only", "envelope,convergence",
-             "--dts", "0.1")  # fmt: skip
+             "--dts", "0.1")
     assert r.exit_code == 0, r.output
     text = (out / "report" / "REPORT.md").read_text()
     assert "## Flight envelope" in text and "## Convergence" in text
@@ -148,7 +148,7 @@ def test_bad_input_exit_2_writes_nothing(tmp_path: Path, args: list[str]) -> Non
     code = "import sys; from stoop.cli import main; sys.argv = ['stoop', *sys.argv[1:]]; main()"
     out = tmp_path / "res"
     p = subprocess.run([sys.executable, "-c", code, "reproduce", "--out", str(out),
-                        "--only", "table1", *args], capture_output=True, text=True)  # fmt: skip
+                        "--only", "table1", *args], capture_output=True, text=True)
     assert p.returncode == 2, p.stdout + p.stderr
     assert "error" in (p.stderr + p.stdout).lower()
     assert not out.exists()
@@ -157,7 +157,7 @@ def test_bad_input_exit_2_writes_nothing(tmp_path: Path, args: list[str]) -> Non
 def test_scale_resolves_the_shipped_configs(tmp_path: Path) -> None:
     sc = rp.resolve("baseline-jinking", 20000, tmp_path)
     ref = load_scenario(rp.configs_dir() / "baseline-jinking.toml",
-                        {"n": 20000, "chunk": 1000, "out": str(tmp_path)})  # fmt: skip
+                        {"n": 20000, "chunk": 1000, "out": str(tmp_path)})
     assert sc.config_hash() == ref.config_hash()
     assert rp.n_for("robust-tau-0.1", 20000) == 5000
     assert rp.chunk_for(5000) == 500 and rp.chunk_for(20000) == 1000 and rp.chunk_for(3) == 1
@@ -184,7 +184,7 @@ def test_interleave_advances_every_scenario(tmp_path: Path) -> None:
         return calls["n"] > 12
 
     done = list(rp.run_studies(["mechanisms"], 40, tmp_path, threads=1, overrides=ov,
-                               should_stop=stop, interleave=True))  # fmt: skip
+                               should_stop=stop, interleave=True))
     seen = [d.scenario for d in done]
     # the first round already reaches a mechanism scenario (baselines-first would not)
     assert seen[:2] == ["baseline-jinking", "mech-horizontal-112"]

@@ -13,7 +13,7 @@ from stoop.reproduce.markdown import on_edge
 def _fit(N: float, altitude: float, distance: float):
     ranges = [(1.0, 20.0), (-200.0, 1500.0), (0.0, 800.0)]
     return SimpleNamespace(optimum=SimpleNamespace(N=N, altitude=altitude, distance=distance),
-                           fit={"ranges": ranges})  # fmt: skip
+                           fit={"ranges": ranges})
 
 
 @pytest.mark.parametrize("frac", [0.0, 0.5 * EDGE, 0.99 * EDGE, 1.01 * EDGE, 0.02, 0.03, 0.2])

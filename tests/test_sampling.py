@@ -17,7 +17,7 @@ def test_within_ranges_and_spread_over_them() -> None:
     s = draw_strategies(R, seed=5, start=0, stop=20_000)
     assert s.dtype == STRATEGY_DTYPE and np.array_equal(s["index"], np.arange(20_000))
     for name, (lo, hi) in (("N", R.N), ("altitude", R.altitude), ("distance", R.distance),
-                           ("azimuth", R.azimuth)):  # fmt: skip
+                           ("azimuth", R.azimuth)):
         v = s[name]
         assert v.min() >= lo and v.max() < hi
         # uniform: mean within 6 sd (sd = (hi - lo) / sqrt(12 n)) of the centre
@@ -36,7 +36,7 @@ def test_strategy_i_depends_only_on_seed_and_i() -> None:
 def test_ranges_scale_the_same_draws() -> None:
     a = draw_strategies(R, 3, 0, 50)
     b = draw_strategies(Ranges(N=(0.0, 1.0), altitude=(0.0, 1.0), distance=(0.0, 1.0),
-                               azimuth=(0.0, 1.0)), 3, 0, 50)  # fmt: skip
+                               azimuth=(0.0, 1.0)), 3, 0, 50)
     np.testing.assert_allclose(a["N"], 1.0 + 19.0 * b["N"], rtol=1e-12)
     np.testing.assert_allclose(a["distance"], 800.0 * b["distance"], rtol=1e-12)
 

@@ -16,7 +16,7 @@ def test_outcome_names_indexed_by_kernel_codes() -> None:
     for name, code in codes.OUTCOME_CODES.items():
         assert OUTCOMES[code] == name
     assert (OUTCOMES[CATCH], OUTCOMES[NEAR_MISS], OUTCOMES[TIMEOUT], OUTCOMES[ERROR]) == (
-        "catch", "near_miss", "timeout", "error")  # fmt: skip
+        "catch", "near_miss", "timeout", "error")
 
 
 def test_columns_are_the_dtype_plus_catch_with_units_and_descriptions() -> None:

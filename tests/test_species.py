@@ -39,7 +39,7 @@ def test_starling_and_overrides() -> None:
     assert p[sp.S_L0] == pytest.approx(1.7 * 0.070 * 9.81, rel=1e-12)
     assert p[sp.S_BMIN] == pytest.approx(0.020, abs=1e-12)
     q = pack_species(FALCON.with_overrides(b_min=0.4, load_factor_cap=2.0, friction="blasius"),
-                     Atmosphere(g=10.0))  # fmt: skip
+                     Atmosphere(g=10.0))
     assert q[sp.S_BMIN] == 0.4 and q[sp.S_DB] == pytest.approx(0.473, rel=1e-12)
     assert q[sp.S_LCAP] == pytest.approx(2.0 * 0.528 * 10.0, rel=1e-12)
     assert q[sp.S_L0] == pytest.approx(1.7 * 0.528 * 10.0, rel=1e-12)

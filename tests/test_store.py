@@ -226,7 +226,7 @@ def test_prefix_rows_are_the_kernel_rows_of_the_first_n_engagements(tmp_path):
     from stoop.sweep import Sweep
 
     sc = scenario_from_dict({"name": "p", "n": 30, "seed": 5, "chunk": 10, "out": str(tmp_path),
-                             "integration": {"t_max": 0.5}})  # fmt: skip
+                             "integration": {"t_max": 0.5}})
     for _ in Sweep(sc).run():
         pass
     rows, ident, wall = prefix_rows(tmp_path / "scenario=p", 25)
@@ -264,7 +264,7 @@ def test_json_temporaries_of_dead_writers_are_removed(tmp_path):
     st = ParquetStore(tmp_path / "p")
     st.open(identity(scenario()))
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True).stdout.strip()  # fmt: skip
+                          capture_output=True, text=True).stdout.strip()
     host = socket.gethostname()
     names = {
         f"._manifest.json.{host}.{dead}.tmp": True,  # killed while writing the manifest

@@ -66,7 +66,7 @@ def test_provenance_in_every_file(tmp_path):
         assert p["kernel_id"] == kernel_id()
         assert (p["seed"], p["chunk"], p["index_start"], p["index_stop"]) == (
             11, c, 20 * c, 20 * c + 20,
-        )  # fmt: skip
+        )
         assert p["numba_version"] == numba.__version__
         assert p["stoop_version"] == stoop.__version__
         assert p["host"] == socket.gethostname()
@@ -171,7 +171,7 @@ def test_cli_sweep_resume_refuse_fresh_and_info(tmp_path, tiny_scenario):
     part = tmp_path / "res" / tiny().partition
     assert sorted(p.name for p in part.glob("chunk-*.parquet")) == [
         "chunk-000000.parquet", "chunk-000001.parquet",
-    ]  # fmt: skip
+    ]
     again = cli("sweep", "tiny.toml", "--quiet", cwd=tmp_path)
     assert again.returncode == 0 and "0 chunk files written" in " ".join(again.stdout.split())
     other = cli("sweep", "tiny.toml", "--seed", "12", "--quiet", cwd=tmp_path)
@@ -214,11 +214,11 @@ def test_kernel_flag_overrides_the_file_and_enters_the_hash():
 def test_worker_takes_its_shard_from_slurm(tmp_path, tiny_scenario):
     tiny_scenario(n=60)  # 3 chunks
     env = dict(os.environ, PYTHONPATH=str(REPO), SLURM_ARRAY_TASK_ID="1",
-               SLURM_ARRAY_TASK_COUNT="2", SLURM_CPUS_PER_TASK="1")  # fmt: skip
+               SLURM_ARRAY_TASK_COUNT="2", SLURM_CPUS_PER_TASK="1")
     r = subprocess.run(
         [sys.executable, "-c", "from stoop.cli import main; main()", "worker", "tiny.toml"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    )
     assert r.returncode == 0, r.stderr
     assert "shard 1/2, 1 chunks to do" in r.stderr
     part = tmp_path / "res" / tiny().partition

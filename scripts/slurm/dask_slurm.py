@@ -70,7 +70,7 @@ def main() -> None:
         sc = load_scenario(a.config, {"out": str(a.out)})
         sw = Sweep(sc)
         print(f"{sc.name}: {len(sw.todo)} of {sc.n_chunks} chunks to do; "
-              f"waiting for a first worker ({client.dashboard_link})")  # fmt: skip
+              f"waiting for a first worker ({client.dashboard_link})")
         client.wait_for_workers(1)
         dsw = DaskSweep(sw, client, threads=a.cores, return_tables=a.return_tables)
         t0, done = time.perf_counter(), 0
@@ -78,7 +78,7 @@ def main() -> None:
             done += rep.engagements
             rate = done / (time.perf_counter() - t0)
             print(f"chunk {rep.chunk} done: {done:,}/{sw.todo_engagements + done:,} "
-                  f"engagements this session, {rate:,.1f} eng/s", flush=True)  # fmt: skip
+                  f"engagements this session, {rate:,.1f} eng/s", flush=True)
         print("dataset complete" if sw.complete else "not complete: rerun to resume")
 
 

@@ -101,7 +101,7 @@ def completeness(ds: Dataset, files: Sequence[DataFile]) -> dict | None:
         "chunks_missing": missing,
         "chunks_planned": sum(int(sd.identity["n_chunks"]) for sd in dirs),
         "directories": [str(sd.directory) for sd in dirs],
-    }  # fmt: skip
+    }
 
 
 def incomplete_text(labels: dict[str, str], c: dict) -> str:

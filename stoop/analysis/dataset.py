@@ -254,4 +254,4 @@ def data_from_results(
     X = np.column_stack([rows[a][ok] for a in AXES]).astype(float)
     return ScenarioData(labels, X, rows["outcome"][ok] == CATCH,
                         rows["falcon_speed_at_min"][ok].astype(float), list(ranges),
-                        "config", int((~ok).sum()))  # fmt: skip
+                        "config", int((~ok).sum()))

@@ -179,7 +179,7 @@ def _in_N(curve: dict, scales: AxisScales, on_x: bool) -> dict:
 
 
 def _fig5(P: np.ndarray, V: np.ndarray, axes, band: float, observed: tuple[float, float]
-          ) -> dict:  # fmt: skip
+          ) -> dict:
     """Max catch probability per (N, intercept-speed band), and both optimum lines.
 
     Only grid points whose fitted speed lies within the ``observed`` catch speeds count:
@@ -233,7 +233,7 @@ def _unsupported_warning(name: str, what: str, flags: list[bool], level: float) 
         return []
     return [f"scenario {name}: {bad} of {n} {what} are not carried by the raw catch rate "
             "around them (Wilson interval excludes the fitted P): the fit is not supported "
-            "by the data there"]  # fmt: skip
+            "by the data there"]
 
 
 def _coverage_warnings(name: str, box_real: np.ndarray, ranges) -> list[str]:
@@ -348,7 +348,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
     speed_fit, fig5 = None, None
     if data.speed is not None:
         speed_fit, fig5 = _speed_optima(fs, data, settings, axes, P, opt, x, Xopt, name,
-                                        warnings)  # fmt: skip
+                                        warnings)
     fig4 = _fig4(fs, data, settings, axes, box_real, name, warnings)
     fig6 = _fig6(fs, settings, axes, P, name, warnings)
     warnings.extend(_unsupported_warning(
@@ -385,7 +385,7 @@ def _check_rows(data: ScenarioData, name: str, warnings: list[str]) -> dict:
             "the catch probability has no optimum"
         )
     resolution = {"n_rows": data.n_rows, "min_rows": MIN_ROWS_OPTIMUM,
-                  "resolved": data.n_rows >= MIN_ROWS_OPTIMUM}  # fmt: skip
+                  "resolved": data.n_rows >= MIN_ROWS_OPTIMUM}
     if not resolution["resolved"]:
         warnings.append(
             f"scenario {name}: only {data.n_rows:,} rows, fewer than the {MIN_ROWS_OPTIMUM:,} "
@@ -407,7 +407,7 @@ def _support(fs: SurfaceFit, settings: Settings, u: np.ndarray, p_fit: float) ->
 
 def _global_optimum(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, eta,
                     name: str, warnings: list[str],
-                    ) -> tuple[Optimum, np.ndarray, np.ndarray]:  # fmt: skip
+                    ) -> tuple[Optimum, np.ndarray, np.ndarray]:
     """Table 1's optimum: the grid argmax refined off the grid, its interval and support.
 
     Returns (the optimum in N, its model coordinates, its basis row).
@@ -441,7 +441,7 @@ def _global_optimum(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes
 
 def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, P, opt: Optimum,
                   x: np.ndarray, Xopt: np.ndarray, name: str, warnings: list[str],
-                  ) -> tuple[dict | None, dict | None]:  # fmt: skip
+                  ) -> tuple[dict | None, dict | None]:
     """The intercept speed at the optimum (set on `opt`) and Fig 5; (speed_fit, fig5)."""
     sfit = _fit_speed(fs.cells, fs.basis)
     span = np.array([hi - lo for lo, hi in fs.mdata.ranges])
@@ -469,13 +469,13 @@ def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, 
         None if np.isnan(at[0]) else _support(fs, settings, at, pm)
         for at, pm in zip(fig5["best_at"], np.nanmax(
             np.where(np.isnan(fig5["p_max"]), -1, fig5["p_max"]), axis=0), strict=True)
-    ]  # fmt: skip
+    ]
     scales = fs.scales
     fig5.update(
         N=scales.inverse_N(axes[0]), best_N_by_speed=scales.inverse_N(fig5["best_N_by_speed"]),
         optimum=(float(scales.inverse_N(fig5["optimum"][0])), fig5["optimum"][1]),
         best_at=scales.inverse(fig5["best_at"]),
-    )  # fmt: skip
+    )
     flags = [s.supported for s in fig5["support"] if s is not None]
     warnings.extend(
         _unsupported_warning(name, "Fig 5 speed bands' best P", flags, settings.level)
@@ -491,7 +491,7 @@ def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, 
 
 
 def _fig4(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, box_real: np.ndarray,
-          name: str, warnings: list[str]) -> list[dict]:  # fmt: skip
+          name: str, warnings: list[str]) -> list[dict]:
     """The Fig 4 maps: P over (altitude, distance) at each of `settings.fig4_N`."""
     fig4 = []
     for Nv in settings.fig4_N:
@@ -518,7 +518,7 @@ def _fig6(fs: SurfaceFit, settings: Settings, axes, P, name: str, warnings: list
     for key, axis in (("N", 0), ("altitude", 1)):
         c = _curve(fs.basis, fs.fit, P, axes, axis)
         c["supported"] = np.array([_support(fs, settings, u, pv).supported
-                                   for u, pv in zip(c["at"], c["p"], strict=True)])  # fmt: skip
+                                   for u, pv in zip(c["at"], c["p"], strict=True)])
         fig6[key] = _in_N(c, fs.scales, on_x=axis == 0)
         warnings.extend(_unsupported_warning(
             name, f"points of the Fig 6 curve over {key}", list(c["supported"]), settings.level))

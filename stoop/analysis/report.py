@@ -148,7 +148,7 @@ def render(run: AnalysisRun, console: Console) -> None:
             title=f"[bold]{label_text(r.labels)}[/]  ·  {r.n_rows:,} rows, "
             f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%}){status}",
             title_justify="left",
-        )  # fmt: skip
+        )
         t.add_column("global optimum")
         t.add_column("fitted  [95 % interval]", justify="right")
         t.add_column(paper, justify="right")
@@ -190,7 +190,7 @@ def render(run: AnalysisRun, console: Console) -> None:
             # different axes (speed bands, N) and lengths, so side by side they read as one
             # table; a heading, not a title, since rich wraps a title to the table's width
             console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
-                          highlight=False)  # fmt: skip
+                          highlight=False)
             a = Table()
             for col in ("speed band (m/s)", "best N"):
                 a.add_column(col, justify="right")
@@ -199,7 +199,7 @@ def render(run: AnalysisRun, console: Console) -> None:
                     a.add_row(f"{s:.1f}", f"{n:.2f}")
             console.print(a)
             console.print("conditional optima (Fig 5b): best intercept speed for each N",
-                          highlight=False)  # fmt: skip
+                          highlight=False)
             b = Table()
             for col in ("N", "best speed (m/s)"):
                 b.add_column(col, justify="right")

@@ -54,13 +54,13 @@ class Support:
         return {"rows": self.rows, "catches": self.catches, "rate": self.rate,
                 "rate_lo": self.lo, "rate_hi": self.hi, "radius_cells": self.radius,
                 "p_fit": self.p_fit, "supported": self.supported,
-                "checkable": self.checkable}  # fmt: skip
+                "checkable": self.checkable}
 
     def text(self) -> str:
         if self.rows == 0:
             return f"no rows within ±{self.radius} cells"
         return (f"raw rate {self.rate:.3f} [{self.lo:.3f}, {self.hi:.3f}] from {self.catches}"
-                f" of {self.rows} rows within ±{self.radius} cells")  # fmt: skip
+                f" of {self.rows} rows within ±{self.radius} cells")
 
 
 def cell_index(u: np.ndarray, ranges: Sequence[tuple[float, float]], bins: int) -> np.ndarray:
@@ -74,7 +74,7 @@ def cell_index(u: np.ndarray, ranges: Sequence[tuple[float, float]], bins: int) 
 def neighbourhood(
     cells: Cells, ranges: Sequence[tuple[float, float]], bins: int, u: np.ndarray,
     p_fit: float, min_rows: int = MIN_ROWS, max_radius: int = MAX_RADIUS,
-) -> Support:  # fmt: skip
+) -> Support:
     """Raw catch rate in the smallest cube of cells around ``u`` holding ``min_rows`` rows.
 
     Parameters
@@ -117,7 +117,7 @@ def covered_box(
 def supported_points(
     cells: Cells, ranges: Sequence[tuple[float, float]], bins: int, points: np.ndarray,
     min_rows: int = MIN_ROWS, radius: int = MAX_RADIUS,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Per point (model coordinates, (n, 3)): do the ±`radius` cells around it hold at
     least `min_rows` rows? The region where a raw rate can check the fit at all."""
     w = 2 * radius + 1

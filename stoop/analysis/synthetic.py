@@ -220,7 +220,7 @@ def write_synthetic(
             "n": n_rows, "chunk": chunk_rows, "n_chunks": n_files, "seed": seed,
             "config_hash": hashlib.sha256(text.encode()).hexdigest(),
             "kernel_id": SYNTHETIC_KERNEL, "config": config,
-        }, fresh=True)  # fmt: skip
+        }, fresh=True)
     paths = []
     for i, start in enumerate(range(0, n_rows, chunk_rows)):
         n = min(chunk_rows, n_rows - start)
@@ -229,7 +229,7 @@ def write_synthetic(
         if metadata:
             prov = {"config_hash": store.identity["config_hash"], "index_start": start,
                     "index_stop": start + n, "kernel_id": SYNTHETIC_KERNEL,
-                    "chunk": i}  # fmt: skip
+                    "chunk": i}
             path = Path(store.write_chunk(i, table, prov))
         else:
             path = d / f"chunk-{i:06d}.parquet"

@@ -159,7 +159,7 @@ def converge(
     catch_n: Annotated[
         int,
         typer.Option(help="Also Table 5's catch-success row: M uniform strategies over the "
-                     "paper's box, the same strategies and seeds at every dt."),  # fmt: skip
+                     "paper's box, the same strategies and seeds at every dt."),
     ] = 0,
     config: Annotated[Path | None, typer.Option(help="Scenario TOML for the model.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
@@ -195,7 +195,7 @@ def converge(
         return
     # one row for stoop and one for the paper under short names: fits 80 columns
     t = Table(title=f"e_dt (Eq 100), stoop from {altitude:g} m / {distance:g} m, {prey.value}",
-              box=None, pad_edge=False, header_style="bold")  # fmt: skip
+              box=None, pad_edge=False, header_style="bold")
     t.add_column("e_dt at dt (s) =", no_wrap=True)
     t.add_column("")
     for d in dts:
@@ -208,19 +208,19 @@ def converge(
     if rows:
         ct = Table(title=f"Catch success against dt: {catch_n} uniform strategies, {prey.value}"
                    f"\n(Δ: paired with dt = {min(CATCH_DTS):g}, McNemar)", box=None,
-                   pad_edge=False, header_style="bold")  # fmt: skip
+                   pad_edge=False, header_style="bold")
         for c in ("dt (s)", "catch % [95 %]", "Δ points [95 %]", "same", "steps/eng.",
-                  "wall (s)"):  # fmt: skip
+                  "wall (s)"):
             ct.add_column(c, justify="right", no_wrap=True)
         for r in rows:
             ct.add_row(
                 f"{r.dt:g}", f"{100 * r.rate:.1f} [{100 * r.rate_lo:.1f}, {100 * r.rate_hi:.1f}]",
                 f"{100 * r.diff:+.1f} [{100 * r.diff_lo:+.1f}, {100 * r.diff_hi:+.1f}]",
                 f"{100 * r.same_outcome:.1f} %", f"{r.steps_mean:,.0f}", f"{r.wall_s:.1f}",
-            )  # fmt: skip
+            )
         console.print(ct)
         console.print(f"Paper Table 5, catch success e_dt (%): "
-                      f"{table5_text('catch success (%)')} (dt against dt/10).")  # fmt: skip
+                      f"{table5_text('catch success (%)')} (dt against dt/10).")
 
 
 @app.command("prey")

@@ -21,7 +21,7 @@ from stoop.errors import ConfigError
 ScaleOpt = Annotated[
     int,
     typer.Option(help="Engagements per baseline scenario; robustness and mechanism "
-                 "scenarios get a quarter of it."),  # fmt: skip
+                 "scenarios get a quarter of it."),
 ]
 ReportOpt = Annotated[
     Path | None,
@@ -30,7 +30,7 @@ ReportOpt = Annotated[
 OnlyOpt = Annotated[
     list[str] | None,
     typer.Option(help="Run only these studies: envelope, convergence, table1, fig6, "
-                 "mechanisms (repeat or comma-separate)."),  # fmt: skip
+                 "mechanisms (repeat or comma-separate)."),
 ]
 ReportOnlyOpt = Annotated[
     bool, typer.Option("--report-only", help="Run no sweep; report what the directory holds.")
@@ -38,12 +38,12 @@ ReportOnlyOpt = Annotated[
 InterleaveOpt = Annotated[
     bool,
     typer.Option("--interleave", help="One round robin over all scenarios (each advances by "
-                 "the same fraction of its n) instead of the baselines first."),  # fmt: skip
+                 "the same fraction of its n) instead of the baselines first."),
 ]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", hidden=True, help="KEY=VALUE config override for every scenario "
-                 "(tests: e.g. integration.t_max=2.0)."),  # fmt: skip
+                 "(tests: e.g. integration.t_max=2.0)."),
 ]
 BinsOpt = Annotated[int | None, typer.Option(hidden=True, help="Analysis bins per axis.")]
 SplinesOpt = Annotated[int | None, typer.Option(hidden=True, help="B-splines per axis.")]
@@ -56,12 +56,12 @@ DtsOpt = Annotated[
 ReadingsOpt = Annotated[
     bool,
     typer.Option("--readings", help="Run the readings study instead (every reading of the "
-                 "paper scored against its claims; writes readings.md)."),  # fmt: skip
+                 "paper scored against its claims; writes readings.md)."),
 ]
 ReadingsScaleOpt = Annotated[
     float,
     typer.Option(help="Readings study scale: 1 = 20 000 baseline and 5 000 other jinking "
-                 "engagements, 200 (60) azimuths per N profile."),  # fmt: skip
+                 "engagements, 200 (60) azimuths per N profile."),
 ]
 
 
@@ -108,7 +108,7 @@ def reproduce(
     ov = _overrides(set_)
     default = Settings()
     settings = Settings(bins=bins or default.bins, n_splines=splines or default.n_splines,
-                        N_scale=n_scale)  # fmt: skip
+                        N_scale=n_scale)
     conv_dts = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
     if dts:
         try:
@@ -122,7 +122,7 @@ def reproduce(
             for p in rp.run_studies(
                 studies, scale, out, threads=threads, overrides=ov, should_stop=stop,
                 interleave=interleave,
-            ):  # fmt: skip
+            ):
                 if p.interrupted:
                     break
                 console.print(
@@ -133,10 +133,10 @@ def reproduce(
                 )
     if stop():
         console_err.print("stopped; rerun the same command to resume. Writing the report of "
-                          "what has finished.")  # fmt: skip
+                          "what has finished.")
     command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     ctx = rp.Context(studies, scale, out, report or out / "report", command,
-                     t0, ov, settings, conv_dts)  # fmt: skip
+                     t0, ov, settings, conv_dts)
     path, pngs = rp.write_report(ctx)
     console.print(f"wrote {path} and {len(pngs)} PNG(s)")
     if stop():
@@ -144,7 +144,7 @@ def reproduce(
 
 
 def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
-              report_only: bool, ov: dict[str, Any], t0: float) -> None:  # fmt: skip
+              report_only: bool, ov: dict[str, Any], t0: float) -> None:
     from stoop.reproduce import machine
     from stoop.reproduce import readings as rd
 
@@ -154,14 +154,14 @@ def _readings(out: Path, report: Path | None, scale: float, threads: int | None,
     if unknown:
         raise ConfigError("--set", sorted(unknown), "only integration.t_max with --readings")
     plan = rd.StudyPlan(out=out, scale=scale, threads=threads,
-                        t_max=ov.get("integration.t_max"))  # fmt: skip
+                        t_max=ov.get("integration.t_max"))
     for row in plan.rows:
         plan.scenario(row)  # every config error before anything is written
     with StopSignal() as stop:
         if not report_only:
             for p in rd.run_study(plan, should_stop=stop):
                 console.print(f"{time.strftime('%H:%M:%S')} {p.what}, {p.wall_s:.0f} s",
-                              highlight=False)  # fmt: skip
+                              highlight=False)
     command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     path = (report or out / "report") / "readings.md"
     rd.write_markdown(plan, rd.collect(plan), path, command, time.perf_counter() - t0, machine())

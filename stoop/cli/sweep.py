@@ -58,41 +58,41 @@ SchedulerOpt = Annotated[
     str | None,
     typer.Option(help="Run the chunks on this running Dask scheduler, tcp://HOST:PORT "
                  "(output directory on a file system the workers share)."),
-]  # fmt: skip
+]
 LocalClusterOpt = Annotated[
     int | None,
     typer.Option("--local-cluster", metavar="W",
                  help="Run the chunks on a Dask LocalCluster of W worker processes."),
-]  # fmt: skip
+]
 ReturnTablesOpt = Annotated[
     bool,
     typer.Option("--return-tables",
                  help="Dask workers send chunks back and this process writes them (no "
                       "shared file system needed)."),
-]  # fmt: skip
+]
 AdaptiveOpt = Annotated[
     bool,
     typer.Option("--adaptive", help="Rounds of N engagements: the first over the box, then half "
                  "where the GAM's posterior puts the optimum, half over the box (stoop.adaptive)."),
-]  # fmt: skip
+]
 RoundsOpt = Annotated[int, typer.Option("--rounds", help="With --adaptive: at most R rounds.")]
 TargetCiOpt = Annotated[
     float,
     typer.Option("--target-ci", help="With --adaptive: stop once the 95 % interval of max P is "
                  "narrower than W (and the argmax draws agree on the optimum)."),
-]  # fmt: skip
+]
 RegretOpt = Annotated[
     float,
     typer.Option("--regret", help="With --adaptive: the draws also agree when the posterior "
                  "median regret of the fitted optimum over the supported region is at most "
                  "this (docs/analysis.md)."),
-]  # fmt: skip
+]
 KernelOpt = Annotated[
     Kernel | None,
     typer.Option("--kernel", help="Batch kernel (overrides run.kernel): scalar, or lanes, "
                  "W engagements per thread at once, ~4x faster, same statistics, other last "
                  "bits (README, 'Kernels')."),
-]  # fmt: skip
+]
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
@@ -203,7 +203,7 @@ def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
                             f"{calib['engagements_per_s']:.1f} eng/s"),
             ("estimate", f"{steps:.3g} steps, {_fmt_time(todo / calib['engagements_per_s'])} "
                          f"wall (+-50%: few engagements)"),
-        ]  # fmt: skip
+        ]
     for k, v in rows:
         t.add_row(f"[bold]{k}[/]", v)
     console.print(t)
@@ -245,7 +245,7 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
 
 
 def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: bool,
-             log_every: float, run: Callable[[StopSignal], Iterator[Any]]) -> None:  # fmt: skip
+             log_every: float, run: Callable[[StopSignal], Iterator[Any]]) -> None:
     """Drive the sweep generator, rendering progress (rich bar, plain lines or nothing)."""
     if quiet or not sw.todo:
         for rep in run(stop):
@@ -269,7 +269,7 @@ def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: boo
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[rate]} {task.fields[steps]} {task.fields[catch]} "
                        "{task.fields[eta]}"),
-        )  # fmt: skip
+        )
         with Progress(*columns, console=console_err) as prog:
             task = prog.add_task(
                 sw.scenario.name, total=tally.total, completed=tally.already, **tally.fields()
@@ -302,14 +302,14 @@ def _print_notes(sw: Sweep) -> None:
 
 
 def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
-             run: Callable[[StopSignal], Iterator[Any]] | None = None) -> int:  # fmt: skip
+             run: Callable[[StopSignal], Iterator[Any]] | None = None) -> int:
     tally = _Tally(sum(c.size for c in sw.chunks), sum(c.size for c in sw.done))
     _print_notes(sw)
     if sw.removed:
         console_err.print(f"removed {len(sw.removed)} stray temporary files of a killed run")
     for line in sw.set_aside:
         console_err.print(f"[yellow]damaged chunk set aside, to be rerun:[/] {line}",
-                          highlight=False)  # fmt: skip
+                          highlight=False)
     with StopSignal() as stop:
         try:
             _consume(sw, stop, tally, quiet, plain, log_every, run or sw.run)
@@ -361,7 +361,7 @@ def sweep(
     if adaptive:
         other = shard or scheduler or local_cluster or dry_run
         code = _execute_adaptive(scenario, threads, fresh, quiet, log_every, rounds, target_ci,
-                                 regret, other=other)  # fmt: skip
+                                 regret, other=other)
         if code:
             raise typer.Exit(code)
         return
@@ -373,7 +373,7 @@ def sweep(
         return
     if scheduler is not None or local_cluster is not None:
         code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
-                             local_cluster, return_tables)  # fmt: skip
+                             local_cluster, return_tables)
     else:
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
         if not quiet:
@@ -391,7 +391,7 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
 
     if other:
         raise ConfigError("--adaptive", True, "not with --shard, --scheduler, --local-cluster "
-                          "or --dry-run: rounds depend on the rounds before them")  # fmt: skip
+                          "or --dry-run: rounds depend on the rounds before them")
     settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci, regret=regret)
     codes = []
 
@@ -413,7 +413,7 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
             f"{post.agree_share:.0%}, median regret {post.regret:.3f} (target {regret:g})"
             + ("  [green]converged[/]" if post.converged(settings) else ""),
             highlight=False,
-        )  # fmt: skip
+        )
     if codes and codes[-1]:
         return codes[-1]
     if post is not None and not post.converged(settings):
@@ -422,7 +422,7 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
 
 
 def _check_executor(scheduler: str | None, local_cluster: int | None, return_tables: bool,
-                    shard: str | None) -> None:  # fmt: skip
+                    shard: str | None) -> None:
     """Refuse executor flags that contradict each other (exit 2 before anything is written)."""
     dask_flag = "--scheduler" if scheduler is not None else "--local-cluster"
     if scheduler is not None and local_cluster is not None:
@@ -437,26 +437,26 @@ def _check_executor(scheduler: str | None, local_cluster: int | None, return_tab
         raise ConfigError(
             "--shard", shard, f"not with {dask_flag}: the Dask cluster shares out every chunk "
             "itself (use --shard for SLURM arrays, a Dask cluster instead of them)"
-        )  # fmt: skip
+        )
     if importlib.util.find_spec("distributed") is None:
         raise ConfigError(
             dask_flag, scheduler or local_cluster,
             "needs dask[distributed]: pip install 'stoop[dask]'",
-        )  # fmt: skip
+        )
 
 
 def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                   log_every: float, scheduler: str | None, local_cluster: int | None,
-                  return_tables: bool) -> int:  # fmt: skip
+                  return_tables: bool) -> int:
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
     try:
         return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
-                         return_tables)  # fmt: skip
+                         return_tables)
     except StoopError:
         raise
     except (Exception, CancelledError) as exc:  # the cluster went away under the run
         if not type(exc).__module__.startswith(("distributed", "tornado", "asyncio",
-                                                "concurrent")):  # fmt: skip
+                                                "concurrent")):
             raise
         first = (str(exc).strip().splitlines() or [""])[0][:200]
         raise RunError(
@@ -468,12 +468,12 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
 
 def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
               log_every: float, scheduler: str | None, local_cluster: int | None,
-              return_tables: bool) -> int:  # fmt: skip
+              return_tables: bool) -> int:
     from stoop import distributed as sd
 
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
                           local_cluster_workers=local_cluster,
-                          return_tables=return_tables) as dsw:  # fmt: skip
+                          return_tables=return_tables) as dsw:
         sw = dsw.sweep
         if not quiet:
             _print_plan(sw, None)
@@ -561,7 +561,7 @@ def info(
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
             ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
-        ]  # fmt: skip
+        ]
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
         for dm in d["damaged"]:

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
+from collections.abc import Iterator
+from contextlib import contextmanager
 
+import numba
 import numpy as np
 
 from stoop._jit import INLINE, njit
@@ -205,3 +208,19 @@ def write_outputs(out, outcome, best, t_end, vmax2, t_switch):
     out[O_VF_MAX] = math.sqrt(vmax2)
     out[O_T_SWITCH] = t_switch
     return outcome
+
+
+@contextmanager
+def batch_threads(threads: int | None) -> Iterator[int]:
+    """numba's threads for one batch call (all, or `threads`), handing out loop iterations
+    one at a time: engagements last from one step to 4e5, and equal static blocks would give
+    one thread all the timeouts. Restores both settings afterwards; yields the count."""
+    old, old_chunk = numba.get_num_threads(), numba.get_parallel_chunksize()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    numba.set_parallel_chunksize(1)
+    try:
+        yield numba.get_num_threads()
+    finally:
+        numba.set_parallel_chunksize(old_chunk)
+        numba.set_num_threads(old)

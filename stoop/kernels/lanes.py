@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import prange
 from numba.cpython.unsafe.tuple import tuple_setitem
@@ -47,15 +46,20 @@ from stoop.codes import (
     TIMEOUT,
 )
 from stoop.kernels import lanemath
-from stoop.kernels.contract import prepare_batch, result_rows, settings, write_outputs
+from stoop.kernels.contract import (
+    batch_threads,
+    prepare_batch,
+    result_rows,
+    settings,
+    write_outputs,
+)
 from stoop.kernels.scope import check_lanes_model as check_model
 from stoop.model import Model
 from stoop.physics import engagement as stage
 from stoop.physics import prey, vision
-from stoop.physics.encounter import closest_approach
 from stoop.physics.flight import bird_step, carry_frame
 from stoop.physics.prey import K_C1, K_C2, K_C3, K_C8, K_C9
-from stoop.physics.vec import cross, dot, norm, scale, sub
+from stoop.physics.vec import cross, dot, norm, scale
 from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
@@ -83,7 +87,7 @@ G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
     G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
     G_TURN,
-) = range(_g + 9, _g + 30)  # fmt: skip
+) = range(_g + 9, _g + 30)
 NS = _g + 30
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
 # next jinking switch; uint64 rows: vision and prey-forcing streams.
@@ -120,31 +124,52 @@ def _carry_frame(S, b, i):
 
 @njit(**LANE)
 def _kick_drift(S, b, i):
-    """v½ and x after the drift of bird b (Eq 2-3), h the lane's step."""
+    """v½ = v + ½ a h, x += v½ h (Eq 2-3, engagement.half_kick and drift), h the lane's step.
+
+    Written out here, component by component, as is `_drift_stage`: the shape of this
+    vector loop decides which multiply-adds the compiler fuses, and every rewrite through
+    the shared stages tried (6 variants, docs/kernels.md) moved last bits (~1e-14) of the
+    rows; tests/test_lanes.py checks both against the shared stages."""
     hs = S[G_HS, i]
-    vh = stage.half_kick(_get3(S, b + B_V, i), _get3(S, b + B_A, i), hs)
-    _put3(S, b + R_VH, i, vh)
-    _put3(S, b + B_X, i, stage.drift(_get3(S, b + B_X, i), vh, hs))
+    for k in range(3):
+        vh = 0.5 * hs * S[b + B_A + k, i] + S[b + B_V + k, i]
+        S[b + R_VH + k, i] = vh
+        S[b + B_X + k, i] = hs * vh + S[b + B_X + k, i]
 
 
 @njit(**LANE)
 def _drift_stage(S, catch_r):
-    """Kick, drift, closest approach within the step and so far, catch, both frames."""
+    """Kick, drift, closest approach within the step (encounter.closest_approach), the
+    closest approach so far and its outputs (engagement.closest_so_far, step_time), catch,
+    both birds' frames: the stages, written out for the vectoriser (see `_kick_drift`)."""
     for i in range(W):
-        r0 = sub(_get3(S, F0 + B_X, i), _get3(S, P0 + B_X, i))
+        r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
+        r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
+        r0z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
         _kick_drift(S, F0, i)
         _kick_drift(S, P0, i)
-        r1 = sub(_get3(S, F0 + B_X, i), _get3(S, P0 + B_X, i))
-        _put3(S, G_R1, i, r1)
-        d_step, frac = closest_approach(r0, r1)
-        t_base, n, n_base, hs = S[G_TBASE, i], S[G_N, i], S[G_NBASE, i], S[G_HS, i]
-        S[G_T, i] = stage.step_time(t_base, n, n_base, hs, 1.0)
-        t_at = stage.step_time(t_base, n, n_base, hs, frac)
-        best = (S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i])
-        best = stage.closest_so_far(
-            best, d_step, t_at, _get3(S, F0 + R_VH, i), _get3(S, P0 + R_VH, i)
-        )
-        S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i] = best
+        r1x = S[F0 + B_X, i] - S[P0 + B_X, i]
+        r1y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
+        r1z = S[F0 + B_X + 2, i] - S[P0 + B_X + 2, i]
+        S[G_R1, i], S[G_R1 + 1, i], S[G_R1 + 2, i] = r1x, r1y, r1z
+        dx, dy, dz = r1x - r0x, r1y - r0y, r1z - r0z
+        dd = dx * dx + dy * dy + dz * dz
+        sc = min(1.0, max(0.0, -(r0x * dx + r0y * dy + r0z * dz) / (1.0 if dd <= 0.0 else dd)))
+        sc = sc if dd > 0.0 else 0.0
+        cx, cy, cz = sc * dx + r0x, sc * dy + r0y, sc * dz + r0z
+        d_step = math.sqrt(cx * cx + cy * cy + cz * cz)
+        hs, t_base, k_n = S[G_HS, i], S[G_TBASE, i], S[G_N, i] - S[G_NBASE, i]
+        S[G_T, i] = t_base + (k_n + 1.0) * hs
+        t_at = t_base + (k_n + sc) * hs
+        closer = d_step < S[G_MIND, i]
+        fx, fy, fz = S[F0 + R_VH, i], S[F0 + R_VH + 1, i], S[F0 + R_VH + 2, i]
+        px, py, pz = S[P0 + R_VH, i], S[P0 + R_VH + 1, i], S[P0 + R_VH + 2, i]
+        vfn = math.sqrt(fx * fx + fy * fy + fz * fz)
+        vpn = math.sqrt(px * px + py * py + pz * pz)
+        S[G_MIND, i] = d_step if closer else S[G_MIND, i]
+        S[G_TMIN, i] = t_at if closer else S[G_TMIN, i]
+        S[G_VFMIN, i] = vfn if closer else S[G_VFMIN, i]
+        S[G_VPMIN, i] = vpn if closer else S[G_VPMIN, i]
         caught = d_step <= catch_r
         S[G_CAUGHT, i] = 1.0 if caught else 0.0
         S[G_TEND, i] = t_at if caught else S[G_TEND, i]
@@ -162,7 +187,7 @@ def _prey_command(S, i, pp, coef, motion):
         pp, coef, motion, MODE_RULE_CODE, S[G_TURN, i], S[P0 + B_X + 2, i], ex, cross(ez, ex),
         S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
         prey.given_turn,
-    )  # fmt: skip
+    )
     _put3(S, P0 + R_ACMD, i, a)
 
 
@@ -177,7 +202,7 @@ def _bird_step(p, S, b, fwd_on):
             _get3(S, b + R_EX, i), _get3(S, b + R_EZ, i), S[b + R_OMEGA, i], MODE_RULE_CODE,
             fwd_on, S[G_HS, i], 0.0, 0.0, _NO_STREAM, lanemath.atan2, lanemath.cbrt,
             lanemath.sincos,
-        )  # fmt: skip
+        )
         _put3(S, o, i, v)
         _put3(S, o + 3, i, a)
         _put3(S, o + 6, i, ez)
@@ -413,7 +438,8 @@ def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares):
     caller, so one compiled copy of the step (a second caller could be optimised into
     other last bits, with fastmath's arcp, as measured with a serial twin)."""
     for k in prange(shares):
-        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k, shares)
+        # an int64 share index: with prange's own index type numba compiled _share twice
+        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, np.int64(k), shares)
 
 
 def run_batch(
@@ -433,19 +459,11 @@ def run_batch(
     check_model(model)
     fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
-    old = numba.get_num_threads()
-    old_chunk = numba.get_parallel_chunksize()
-    if threads is not None:
-        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    k = (shares or 4 * numba.get_num_threads()) if parallel else 1
-    # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry
-    k = max(1, min(k, -(-n // (W if shares else 4 * W))))
-    numba.set_parallel_chunksize(1)  # shares last very differently: one at a time
-    try:
+    with batch_threads(threads) as n_threads:
+        k = (shares or 4 * n_threads) if parallel else 1
+        # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry
+        k = max(1, min(k, -(-n // (W if shares else 4 * W))))
         _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
-    finally:
-        numba.set_parallel_chunksize(old_chunk)
-        numba.set_num_threads(old)
     return result_rows(strategies, out_f, out_o, out_n)
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import prange
 
@@ -23,6 +22,7 @@ from stoop.kernels.contract import (
     N_OUT,
     N_REC,
     NB,
+    batch_threads,
     delay_rows,
     pack_model,
     prepare_batch,
@@ -191,46 +191,15 @@ def run_batch(
     threads: int | None = None,
     parallel: bool = True,
 ) -> np.ndarray:
-    """Run a batch of engagements; one RESULT_DTYPE row per strategy.
-
-    Parameters
-    ----------
-    model : Model
-        The scenario's physics and guidance.
-    strategies : ndarray of STRATEGY_DTYPE
-        Index, N, altitude, distance, azimuth of each engagement (stoop.sampling).
-    seed : int
-        Scenario seed; engagement i draws from streams keyed (seed, index_i, stream).
-    threads : int, optional
-        Numba threads for this call (restored afterwards); default all.
-    parallel : bool
-        False runs the serial twin (tests, profiling).
-
-    Notes
-    -----
-    Row i depends only on (model, strategy i, seed): bit-identical for any thread
-    count and any split of the batch (MODEL §9).
-    """
+    """stoop.kernel.run_batch through the scalar kernel (`parallel=False`: the serial twin)."""
     fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
-    n = strat.shape[0]
     rows = delay_rows(cfg)
-    if parallel and n > 1:
-        old = numba.get_num_threads()
-        old_chunk = numba.get_parallel_chunksize()
-        if threads is not None:
-            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-        # engagements last from one step to 4e5: hand them out one at a time, not in
-        # equal static blocks, or one thread ends up with all the timeouts
-        numba.set_parallel_chunksize(1)
-        try:
+    if parallel and strat.shape[0] > 1:
+        with batch_threads(threads):
             _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
-        finally:
-            numba.set_parallel_chunksize(old_chunk)
-            numba.set_num_threads(old)
     else:
         _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
-    res = result_rows(strategies, out_f, out_o, out_n)
-    return res
+    return result_rows(strategies, out_f, out_o, out_n)
 
 
 def trace(

@@ -27,7 +27,7 @@ from stoop.species import (
     S_SW,
     S_THRUST,
     S_VTHRESH,
-)  # fmt: skip
+)
 
 MODE_FLAP = 0
 MODE_GLIDE = 1

@@ -77,7 +77,7 @@ def start_acceleration(p, a_cmd, speed, ex, ez, mode_rule, fwd_on, cbrt):
 def bird_step(
     p, a_cmd, vh, speed, ex, ez, omega, mode_rule, fwd_on, dt, chi, cl_prev, st_ctl,
     atan2, cbrt, sincos,
-):  # fmt: skip
+):
     """Lift demand, controller, control error, roll, force, kick (Eq 4-8, 17-36, MODEL §2).
 
     `vh`, `speed`, `ex` are the half-step velocity, its norm and direction; `ez`, `omega`

@@ -39,7 +39,7 @@ from stoop.reproduce.plan import (
     n_for,
     parse_only,
     resolve,
-)  # fmt: skip
+)
 from stoop.reproduce.report import write_report
 from stoop.reproduce.run import RunProgress, run_round_robin, run_studies
 from stoop.stats import wilson
@@ -50,4 +50,4 @@ __all__ = [
     "base_params", "check_scale", "chunk_for", "configs_dir", "fig6_params", "machine",
     "n_for", "paper_range", "parse_only", "range_difference", "raw_near", "resolve",
     "run_round_robin", "run_studies", "scenario_status", "wilson", "write_report",
-]  # fmt: skip
+]

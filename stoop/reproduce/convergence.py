@@ -18,7 +18,7 @@ def section(ctx: Context, lines: list[str]) -> None:
         "`stoop.converge.convergence_table`: stoop from 800 m altitude and 600 m distance, "
         "N = 2.8, seed 1, jinking prey; e_dt of dt against dt/10. 'whole' compares up to the "
         "earliest end of the runs, '1 s' only the first second (`horizon=1`).", "",
-    ]  # fmt: skip
+    ]
     model = Model(prey_motion=PreyMotion(motion="jinking"))
     t0 = time.perf_counter()
     whole = convergence_table(model, dts, catch_n=ctx.convergence_catch_n)
@@ -43,7 +43,7 @@ def section(ctx: Context, lines: list[str]) -> None:
         "path does not converge, because a jink that asks for a roll of nearly ±π is resolved "
         "by the sign of the roll error, which an O(dt) difference flips, after which the two "
         "paths separate (README, Validation).", "",
-    ]  # fmt: skip
+    ]
     d = whole["distance predator to prey (m)"]
     if 1e-4 in d and 1e-5 in d:
         rise = d[1e-5] > d[1e-4]
@@ -51,5 +51,5 @@ def section(ctx: Context, lines: list[str]) -> None:
             f"The paper's rise from e(1e-4) to e(1e-5) (it blames floating-point error) is "
             f"{'also' if rise else 'not'} seen in our whole-stoop distance row "
             f"({d[1e-4]:.3g} -> {d[1e-5]:.3g} m).", "",
-        ]  # fmt: skip
+        ]
 

@@ -119,7 +119,7 @@ def rows_with_dummy_altitude(res: Results, sc: Scenario) -> ScenarioData:
     return ScenarioData(
         {"scenario": sc.name}, X, a["catch"].astype(bool), a["falcon_speed_at_min"].astype(float),
         ranges, "config (altitude: dummy axis)",
-    )  # fmt: skip
+    )
 
 
 def raw_near(sc: Scenario, r: Any, frac: float = 0.1) -> tuple[int, int]:

@@ -19,7 +19,7 @@ def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
         "range, relative.", "",
         "| bird | quantity | unit | paper | ours | difference |",
         "|---|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
     for bird in ("falcon", "starling"):
         s = summary(BUILTIN[bird])
         for k, v in s.items():
@@ -42,5 +42,5 @@ def section(ctx: Context, lines: list[str], pngs: list[Path]) -> None:
         "L/W = 3.5. The paper's roll acceleration (~400 and ~1200 rad/s²) is one value for "
         "'3–6 m/s'; ours grows as v² over that band (compare the 3 and 6 m/s rows). "
         "Nothing was tuned.", "",
-    ]  # fmt: skip
+    ]
 

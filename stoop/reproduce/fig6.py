@@ -19,7 +19,7 @@ from stoop.reproduce.markdown import (
     opt_row,
     pct,
     warning_lines,
-)  # fmt: skip
+)
 from stoop.reproduce.plan import FIG6, base_params, fig6_params
 
 matplotlib.use("Agg")  # before pyplot: the report draws without a display
@@ -28,7 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
                   lines: list[str], pngs: list[Path],
-                  scen: Mapping[str, Scenario]) -> None:  # fmt: skip
+                  scen: Mapping[str, Scenario]) -> None:
     lines += ["## Fig 6: robustness to response delay τ, visual error ξ, control error χ", ""]
     lines += [
         "Jinking prey. Each scenario is the baseline with one parameter changed "
@@ -36,7 +36,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
         "χ, so those are MODEL §4.5 reconstructions). Global optimum per scenario:", "",
         "| scenario | n | catch rate | N* | altitude* (m) | distance* (m) | max P [95 %] "
         "| raw ±10 % box | intercept speed (m/s) |", "|---|---|---|---|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
     base = res.get("baseline-jinking")
     params, base_param = fig6_params(), base_params()
     for stem in ("baseline-jinking", *FIG6):
@@ -44,7 +44,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
         lines.append(opt_row(stem, r, scen[stem]) if r is not None else missing_row(stem, why))
     lines += warning_lines(res, ("baseline-jinking", *FIG6))
     lines += ["", "The paper's claims (Results and Fig 6 caption) and what our fits say:", "",
-              "| paper | ours | agrees? |", "|---|---|---|"]  # fmt: skip
+              "| paper | ours | agrees? |", "|---|---|---|"]
 
     def get(stem: str) -> Any:
         return res.get(stem) if stem != "base" else base
@@ -110,7 +110,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
     lines += ["", "A trend is 'yes' when the fitted optimum moves monotonically the way "
               "the paper says over the values run (the intervals of the maximum P are in "
               "the table above; N* and altitude* have no interval, and at small n they are "
-              "noisy)."]  # fmt: skip
+              "noisy)."]
     png = plot(res, ctx.report_dir / "fig6-robustness.png")
     if png is not None:
         pngs.append(png)
@@ -128,7 +128,7 @@ def plot(res: Mapping[str, Any], path: Path) -> Path | None:
         ("d", "altitude", ("robust-chi-0.001", "robust-chi-0.01")),
         ("e", "altitude", ("robust-tau-0.0001", "robust-tau-0.025", "robust-tau-0.1",
                            "robust-tau-0.15")),
-    ]  # fmt: skip
+    ]
     if not any(s in res for s in ("baseline-jinking", *FIG6)):
         return None
     fig, axs = plt.subplots(1, 5, figsize=(17, 3.4), constrained_layout=True)

@@ -77,7 +77,7 @@ def status_table(statuses: Sequence[ScenarioStatus], lines: list[str]) -> None:
     lines += [
         "| scenario | n reached / planned | chunks | compute wall (s) | first chunk started "
         "| last chunk finished |", "|---|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
     for st in statuses:
         lines.append(
             f"| {st.stem} | {st.rows:,} / {st.n_target:,} | {st.chunks}/{st.n_chunks} | "

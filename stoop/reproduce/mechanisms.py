@@ -15,9 +15,9 @@ from stoop.reproduce.plan import MECHANISMS
 
 
 def section(res: Mapping[str, Any], why: Mapping[str, str],
-                        lines: list[str], scen: Mapping[str, Scenario]) -> None:  # fmt: skip
+                        lines: list[str], scen: Mapping[str, Scenario]) -> None:
     lines += ["## Mechanisms (Results, 'What mechanisms underlie the increased catch success')",
-              ""]  # fmt: skip
+              ""]
     base = res.get("baseline-jinking")
     hor = res.get("mech-horizontal-112")
     rows: list[tuple[str, str, str, str, str]] = []
@@ -26,7 +26,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
         return None if r is None else (r.optimum.p, r.optimum.p_lo, r.optimum.p_hi)
 
     def add(what: str, paper: float, ours: tuple[float, float, float] | None, note: str,
-            ) -> None:  # fmt: skip
+            ) -> None:
         if ours is None:
             rows.append((what, pct(paper), "—", "—", note))
             return
@@ -37,7 +37,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
 
     add("horizontal attack from 112 m/s: max P", MECHANISM_P["horizontal"], p_of(hor),
         "mech-horizontal-112 global optimum over (N, distance)" if hor is not None
-        else why.get("mech-horizontal-112", "not run"))  # fmt: skip
+        else why.get("mech-horizontal-112", "not run"))
     same = None
     note = "needs mech-horizontal-112 and baseline-jinking with a speed model"
     if hor is not None and base is not None and base.fig5 is not None:
@@ -56,38 +56,38 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
                     f"intercept speed {v:.1f} m/s (Fig 5 map; no interval)"
                 )
     add("steep dive intercepting at the same speed: max P", MECHANISM_P["steep_same_speed"],
-        same, note)  # fmt: skip
+        same, note)
     add("roll acceleration capped (30 m/s value): max P", MECHANISM_P["cap_roll"],
         p_of(res.get("mech-cap-roll")), "mech-cap-roll global optimum"
-        if "mech-cap-roll" in res else why.get("mech-cap-roll", "not run"))  # fmt: skip
+        if "mech-cap-roll" in res else why.get("mech-cap-roll", "not run"))
     add("load factor capped (30 m/s value): max P", MECHANISM_P["cap_load"],
         p_of(res.get("mech-cap-load")), "mech-cap-load global optimum"
-        if "mech-cap-load" in res else why.get("mech-cap-load", "not run"))  # fmt: skip
+        if "mech-cap-load" in res else why.get("mech-cap-load", "not run"))
     add("both capped, high speed (stoop): max P", MECHANISM_P["cap_both_fast"],
         p_of(res.get("mech-cap-both")), "mech-cap-both global optimum"
-        if "mech-cap-both" in res else why.get("mech-cap-both", "not run"))  # fmt: skip
+        if "mech-cap-both" in res else why.get("mech-cap-both", "not run"))
     add("both capped, high speed, levelled off (112 m/s horizontal): max P",
         MECHANISM_P["cap_both_fast"], p_of(res.get("mech-horizontal-112-cap-both")),
         "mech-horizontal-112-cap-both global optimum over (N, distance)"
         if "mech-horizontal-112-cap-both" in res
-        else why.get("mech-horizontal-112-cap-both", "not run"))  # fmt: skip
+        else why.get("mech-horizontal-112-cap-both", "not run"))
     level = None
     if base is not None:
         level = curve_at(base, "altitude", 0.0)
     add("sustained level flight: max P", MECHANISM_P["level_flight"], level,
         "baseline-jinking (uncapped), max over N and distance of the fitted P at altitude "
-        "0 (starting level with the prey at 16 m/s; Fig 6 altitude curve)")  # fmt: skip
+        "0 (starting level with the prey at 16 m/s; Fig 6 altitude curve)")
     if base is not None:
         rows.append(("reference: baseline-jinking global max P", "—",
                      pct(base.optimum.p, base.optimum.p_lo, base.optimum.p_hi), "—",
                      f"N* {base.optimum.N:.2f}, altitude* {base.optimum.altitude:.0f} m"))
     lines += ["| comparison | paper | ours [95 %] | ours − paper | our definition |",
-              "|---|---|---|---|---|"]  # fmt: skip
+              "|---|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
     lines += ["", "n and catch rate of each mechanism scenario:", "",
               "| scenario | n | catch rate | N* | altitude* (m) | distance* (m) | max P [95 %] "
               "| raw ±10 % box | intercept speed (m/s) |",
-              "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+              "|---|---|---|---|---|---|---|---|---|"]
     for stem in MECHANISMS:
         r = res.get(stem)
         lines.append(opt_row(stem, r, scen[stem]) if r is not None else missing_row(stem, why))
@@ -99,7 +99,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str],
         "level-flight value costs catch success; (3) a fast falcon with both capped still "
         "beats sustained level flight. Directions in our data: " + directions(res, same),
         "",
-    ]  # fmt: skip
+    ]
 
 
 def directions(res: Mapping[str, Any], same: tuple[float, float, float] | None) -> str:
@@ -108,10 +108,10 @@ def directions(res: Mapping[str, Any], same: tuple[float, float, float] | None) 
     if hor is not None and same is not None:
         d = hor.optimum.p - same[0]
         out.append(f"horizontal − steep at the same speed = {100 * d:+.1f} points "
-                   f"(paper −3)")  # fmt: skip
+                   f"(paper −3)")
     if base is not None:
         for stem, lab in (("mech-cap-roll", "roll cap"), ("mech-cap-load", "load cap"),
-                          ("mech-cap-both", "both caps")):  # fmt: skip
+                          ("mech-cap-both", "both caps")):
             r = res.get(stem)
             if r is not None:
                 lower = r.optimum.p_hi < base.optimum.p_lo
@@ -123,6 +123,6 @@ def directions(res: Mapping[str, Any], same: tuple[float, float, float] | None) 
         if r is not None:
             lv = curve_at(base, "altitude", 0.0)
             out.append(f"both caps (stoop) − level flight = {100 * (r.optimum.p - lv[0]):+.1f} "
-                       "points (paper +5)")  # fmt: skip
+                       "points (paper +5)")
     return "; ".join(out) + "." if out else "not available (scenarios missing)."
 

@@ -29,13 +29,13 @@ BASELINES = ("baseline-jinking", "baseline-smooth", "baseline-straight")
 FIG6 = (
     "robust-tau-0.0001", "robust-tau-0.025", "robust-tau-0.1", "robust-tau-0.15",
     "robust-xi-0.014", "robust-xi-0.021", "robust-chi-0.001", "robust-chi-0.01",
-)  # fmt: skip
+)
 
 
 MECHANISMS = (
     "mech-horizontal-112", "mech-cap-roll", "mech-cap-load", "mech-cap-both",
     "mech-horizontal-112-cap-both",
-)  # fmt: skip
+)
 
 
 #: Scenarios each study needs; fig6 and mechanisms compare against baseline-jinking.
@@ -85,7 +85,7 @@ def fig6_params() -> dict[str, tuple[str, float]]:
         changed = {k: v for k, v in _guidance(stem).items() if v != base[k]}
         if len(changed) != 1:
             raise ConfigError(f"configs/{stem}.toml", changed, "exactly one of tau, xi, chi "
-                              "differing from baseline-jinking")  # fmt: skip
+                              "differing from baseline-jinking")
         ((k, v),) = changed.items()
         out[stem] = (k, v)
     return out

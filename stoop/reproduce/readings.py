@@ -78,7 +78,7 @@ ROWS: tuple[Row, ...] = (
         "the baseline with the original code's near-miss rule"),
     Row("baseline+effective_area", {"flight.wing_area": "effective"},
         "the baseline with the original code's wing area (S_w · 2 l_w / b_max)"),
-)  # fmt: skip
+)
 
 #: Quick probes of other differences of the original code (original-code notes §2.2, §7.1):
 #: the paper's-optimum profile only, at PROBE_AZIMUTHS; rows of their own if they move it.
@@ -90,13 +90,13 @@ PROBES: tuple[Row, ...] = (
         "prey start speed 8.7 m/s, the mean of the original code's 11.62·|h| (paper 11 m/s)"),
     Row("probe: falcon start 15.33 m/s", {"start.falcon_speed": 15.33},
         "falcon start speed 15.33 m/s, the original code's cruise speed (paper 16 m/s)"),
-)  # fmt: skip
+)
 PROBE_AZIMUTHS = 100
 
 PROFILE_N = (1.0, 1.2, 1.5, 2.0, 2.8, 4.0, 5.6, 8.0)
 #: The paper's jinking optimum (Table 1) and a low stoop.
 GEOMETRIES = {"high": (float(TABLE1["jinking"]["altitude"]), float(TABLE1["jinking"]["distance"])),
-              "low": (150.0, 100.0)}  # fmt: skip
+              "low": (150.0, 100.0)}
 CONDITIONS: dict[str, dict[str, Any]] = {
     "base": {},
     "tau_0.1ms": {"guidance.tau": 1e-4},
@@ -140,7 +140,7 @@ def scenario_for(row: Row, out: Path, scale: float, configs: Path) -> Scenario:
     ov: dict[str, Any] = {"name": f"readings-{slug(row.name)}", "n": n,
                           "chunk": max(1, min(1000, -(-n // 10))), "out": str(out / "sweeps")}
     ov.update(row.overrides)
-    return load_scenario(configs / f"{BASE_CONFIG}.toml", ov)  # fmt: skip
+    return load_scenario(configs / f"{BASE_CONFIG}.toml", ov)
 
 
 def azimuths_for(row: Row, block: str, scale: float) -> int:
@@ -190,7 +190,7 @@ def run_profile(sc: Scenario, block: str, azimuths: int, threads: int | None) ->
         k.append(int(caught.sum()))
         v.append(float(r["falcon_speed_at_min"][caught].mean()) if caught.any() else math.nan)
     return Profile(block, list(PROFILE_N), n, k, v, time.perf_counter() - t0, kernel_id(),
-                   sc.config_hash())  # fmt: skip
+                   sc.config_hash())
 
 
 def scenario_with(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
@@ -266,7 +266,7 @@ def load_profile(plan: StudyPlan, row: Row, block: str) -> Profile | None:
     """A finished block of the current (or a proven-equivalent) kernel and config, else None."""
     cond = block.rsplit("-", 1)[0]
     return _load_checked(plan.profile_path(row, block),
-                         scenario_with(plan.scenario(row), CONDITIONS[cond]))  # fmt: skip
+                         scenario_with(plan.scenario(row), CONDITIONS[cond]))
 
 
 def _load_checked(path: Path, sc: Scenario) -> Profile | None:
@@ -280,7 +280,7 @@ def _load_checked(path: Path, sc: Scenario) -> Profile | None:
 
 
 def run_study(plan: StudyPlan, should_stop: Callable[[], bool] | None = None
-              ) -> Iterable[Progress]:  # fmt: skip
+              ) -> Iterable[Progress]:
     """Run what is missing, cheapest evidence first; yields after each unit."""
     from stoop.reproduce import run_round_robin
 
@@ -301,7 +301,7 @@ def run_study(plan: StudyPlan, should_stop: Callable[[], bool] | None = None
     scen = {row.name: plan.scenario(row) for row in plan.rows}
     for p in run_round_robin(scen, threads=plan.threads, should_stop=stop):
         yield Progress(f"sweep {p.scenario} chunk {p.chunk + 1}/{p.n_chunks} "
-                       f"({p.catches}/{p.engagements} caught)", p.wall_s)  # fmt: skip
+                       f"({p.catches}/{p.engagements} caught)", p.wall_s)
         if stop():
             return
     for block in blocks()[1:]:
@@ -331,7 +331,7 @@ def _profiles(plan: StudyPlan, block: str, stop: Callable[[], bool]) -> Iterable
         if load_profile(plan, row, block) is not None:
             continue
         p = run_profile(plan.scenario(row), block, azimuths_for(row, block, plan.scale),
-                        plan.threads)  # fmt: skip
+                        plan.threads)
         _write(plan.profile_path(row, block), p.__dict__)
         yield Progress(f"profile {row.name} {block}", p.wall_s)
 
@@ -415,7 +415,7 @@ class RowResult:
         for key, cond in (("tau_large", "tau_0.15s"), ("xi_large", "xi_x3")):
             s[key] = combine(*(lowers(self.profiles.get(f"base-{g}"),
                                       self.profiles.get(f"{cond}-{g}"))
-                               for g in GEOMETRIES))  # fmt: skip
+                               for g in GEOMETRIES))
         if self.prey is None:
             s["prey_lf"] = s["prey_20m"] = UNSURE
         else:
@@ -450,7 +450,7 @@ def fit_first(sc: Scenario, n: int) -> Any | None:
     ranges = [tuple(sc.ranges.N), tuple(sc.ranges.altitude), tuple(sc.ranges.distance)]
     with single_threaded_blas():
         return analyze_scenario(data_from_results(rows, ranges, {"scenario": sc.name}),
-                                Settings())  # fmt: skip
+                                Settings())
 
 
 def collect(plan: StudyPlan) -> list[RowResult]:
@@ -465,7 +465,7 @@ def collect(plan: StudyPlan) -> list[RowResult]:
         profiles = {b: p for b in blocks() if (p := load_profile(plan, row, b)) is not None}
         out.append(RowResult(row, _load_json(plan.prey_path(row)), fit, err, near, profiles,
                              fit.n_rows if fit is not None else 0,
-                             scenario_status(sc, row.name).wall_s))  # fmt: skip
+                             scenario_status(sc, row.name).wall_s))
     return out
 
 
@@ -488,7 +488,7 @@ def _fit_cells(r: RowResult) -> list[str]:
         p, lo, hi = wilson(k, n)
         raw = f"{k}/{n} = {_pct(p)} [{_pct(lo)}, {_pct(hi)}]"
     return [f"{r.fit.n_rows:,}", f"{o.N:.2f}", f"{o.altitude:.0f}", f"{o.distance:.0f}",
-            f"{_pct(o.p)} [{_pct(o.p_lo)}, {_pct(o.p_hi)}]", f"{raw}; {speed}"]  # fmt: skip
+            f"{_pct(o.p)} [{_pct(o.p_lo)}, {_pct(o.p_hi)}]", f"{raw}; {speed}"]
 
 
 def _profile_cells(p: Profile | None) -> str:
@@ -499,7 +499,7 @@ def _profile_cells(p: Profile | None) -> str:
 
 
 def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, command: str,
-                   wall_s: float, machine: str) -> Path:  # fmt: skip
+                   wall_s: float, machine: str) -> Path:
     """Write readings.md: the scored table first, then the measurements behind it."""
     lines = _head_lines(plan, results, command, wall_s, machine)
     lines += _score_lines(results)
@@ -514,7 +514,7 @@ def write_markdown(plan: StudyPlan, results: list[RowResult], path: Path, comman
 
 
 def _head_lines(plan: StudyPlan, results: list[RowResult], command: str, wall_s: float,
-                machine: str) -> list[str]:  # fmt: skip
+                machine: str) -> list[str]:
     """The title, what ran where, and how to read the table."""
     return [
         "# The readings study: each reading of the paper against its claims",
@@ -539,7 +539,7 @@ def _score_lines(results: list[RowResult]) -> list[str]:
     by = {r.row.name: r for r in results}
     base, cont = by.get("code/rate_bounded"), by.get("baseline+continuous")
     lines = ["| reading | " + " | ".join(c for c, _ in CLAIMS) + " |",
-             "|---|" + "---|" * len(CLAIMS)]  # fmt: skip
+             "|---|" + "---|" * len(CLAIMS)]
     for r in results:
         s = r.scores(base, cont)
         lines.append(f"| {r.row.name} | " + " | ".join(s[k] for _, k in CLAIMS) + " |")
@@ -587,7 +587,7 @@ def _fit_lines(plan: StudyPlan, results: list[RowResult]) -> list[str]:
         "their fits differ, the difference is the sample size alone: a measure of how stable "
         "the GAM optimum is at that n. The two noise rules part only at other τ (the profiles "
         "below).", "",
-    ]  # fmt: skip
+    ]
     warn = [f"- {r.row.name}: {w}" for r in results if r.fit is not None for w in r.fit.warnings]
     if warn:
         lines += ["Fit warnings:", "", *warn, ""]
@@ -607,7 +607,7 @@ def _profile_lines(plan: StudyPlan, results: list[RowResult]) -> list[str]:
         cond, geom = block.rsplit("-", 1)
         h, d = GEOMETRIES[geom]
         lines += [f"### {cond} from {h:g} m / {d:g} m", "", "| reading | catch % by N |",
-                  "|---|---|"]  # fmt: skip
+                  "|---|---|"]
         lines += [f"| {r.row.name} | {_profile_cells(r.profiles.get(block))} |" for r in results]
         lines.append("")
     probes = [(pr, load_probe(plan, pr)) for pr in plan.probes]
@@ -649,7 +649,7 @@ def _prey_lines(results: list[RowResult]) -> list[str]:
     lf, roll = PREY_TARGETS["load_factor"], PREY_TARGETS["roll_acc_window"]
     return lines + ["", f"Paper (Sec C.2-C.3): load factor {lf['jinking']:g}, roll acceleration "
                     f"{roll['smooth']:g} (smooth) and {roll['jinking']:g} rad/s² (jinking), "
-                    "always within ±20 m.", ""]  # fmt: skip
+                    "always within ±20 m.", ""]
 
 
 def _kernels(results: list[RowResult]) -> list[str]:

@@ -47,7 +47,7 @@ def write_report(ctx: Context) -> tuple[Path, list[Path]]:
         f"- compute wall time summed over all chunks: {total_wall:,.0f} s "
         f"({total_wall / 3600:.2f} h); this invocation: @SESSION_WALL@ s "
         "(including the analysis and this report)",
-    ]  # fmt: skip
+    ]
     if ctx.overrides:
         lines.append(f"- config overrides (test hook): `{dict(ctx.overrides)}`")
     lines.append("")
@@ -56,7 +56,7 @@ def write_report(ctx: Context) -> tuple[Path, list[Path]]:
         status_table(statuses, lines)
         lines += ["", "Where a scenario has fewer rows than planned the run was stopped; its "
                   "finished chunks are an index prefix, i.e. a uniform sample of its strategy "
-                  "box, and the fits below use them as they are.", ""]  # fmt: skip
+                  "box, and the fits below use them as they are.", ""]
     res: dict[str, Any] = {}
     why: dict[str, str] = {}
     for s, st in zip(stems, statuses, strict=True):

@@ -101,7 +101,7 @@ def run_round_robin(
                 yield RunProgress(s, c, sc.n_chunks, 0, 0, time.perf_counter() - t0, True)
                 return
             yield RunProgress(s, c, sc.n_chunks, sw.chunks[0].size, catches,
-                              time.perf_counter() - t0)  # fmt: skip
+                              time.perf_counter() - t0)
     for sc in scenarios.values():  # every chunk exists now: record the manifests
         Sweep(sc, threads=threads).store.finalize()
 

@@ -16,7 +16,7 @@ from stoop.reproduce.plan import BASELINES
 
 def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
                     lines: list[str], pngs: list[Path],
-                    scen: Mapping[str, Scenario]) -> None:  # fmt: skip
+                    scen: Mapping[str, Scenario]) -> None:
     lines += ["## Table 1: attack strategies with maximum catch success (Figs 4, 5)", ""]
     lines += [
         "Global optimum of the binomial te(N, altitude, distance) GAM "
@@ -26,7 +26,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
         "",
         "| prey | n | quantity | paper | ours [95 %] | difference |",
         "|---|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
     notes = []
     for stem in BASELINES:
         prey = stem.split("-", 1)[1]
@@ -51,7 +51,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
              range_difference(o.intercept_speed, paper["speed"])),
             ("max P(catch)", "—", pct(o.p, o.p_lo, o.p_hi), ""),
             ("raw catch rate ±10 % around the optimum", "—", raw_text(scen[stem], r), ""),
-        ]  # fmt: skip
+        ]
         for i, (q, p, ours, d) in enumerate(rows):
             lead = f"| {prey} | {r.n_rows:,} " if i == 0 else "| | "
             lines.append(f"{lead}| {q} | {p} | {ours} | {d} |")
@@ -64,7 +64,7 @@ def section(res: Mapping[str, Any], why: Mapping[str, str], ctx: Context,
             )
         if on_edge(r, 2):
             notes.append(f"{prey}: the optimum distance {o.distance:.0f} m is on the edge of "
-                         f"the sampled range {r.fit['ranges'][2]}.")  # fmt: skip
+                         f"the sampled range {r.fit['ranges'][2]}.")
         for w in r.warnings:
             notes.append(f"{prey}: {w}")
         for name, fn in (("fig4", plots.fig4), ("fig5", plots.fig5)):

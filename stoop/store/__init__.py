@@ -21,7 +21,7 @@ from stoop.schema import (
     decode_metadata,
     file_metadata,
     results_to_table,
-)  # fmt: skip
+)
 from stoop.store.difference import IMPLICIT_BEFORE, describe_difference
 from stoop.store.identity import check_identity, extended_identity, kernel_status, plan_hashes
 from stoop.store.reader import (
@@ -33,7 +33,7 @@ from stoop.store.reader import (
     open_results,
     prefix_rows,
     read_file,
-)  # fmt: skip
+)
 from stoop.store.writer import (
     CHUNK_RE,
     JSON_TMP_RE,
@@ -48,7 +48,7 @@ from stoop.store.writer import (
     Store,
     schema,
     write_json_atomic,
-)  # fmt: skip
+)
 
 __all__ = [
     "CHUNK_RE", "COLUMNS", "FORMAT_VERSION", "IMPLICIT_BEFORE", "JSON_TMP_RE", "MANIFEST_FILE",
@@ -58,4 +58,4 @@ __all__ = [
     "file_metadata", "find_scenarios", "kernel_status", "n_chunks", "open_results",
     "plan_hashes", "prefix_rows", "read_file", "results_to_table", "schema",
     "write_json_atomic",
-]  # fmt: skip
+]

@@ -37,7 +37,7 @@ def describe_difference(old: Mapping[str, Any], new: Mapping[str, Any], limit: i
             if k not in a and k in b:
                 a[k] = _Implicit(v)
     diffs = [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in sorted(set(a) | set(b))
-             if a.get(k) != b.get(k) and k != "run.out"]  # fmt: skip
+             if a.get(k) != b.get(k) and k != "run.out"]
     more = f" (+{len(diffs) - limit} more)" if len(diffs) > limit else ""
     return "; ".join(diffs[:limit]) + more if diffs else "only in hashes"
 

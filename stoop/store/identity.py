@@ -20,7 +20,7 @@ from stoop.store.difference import describe_difference
 
 
 def check_identity(old: Mapping[str, Any], new: Mapping[str, Any], where: str,
-                   notes: list[str]) -> bool:  # fmt: skip
+                   notes: list[str]) -> bool:
     """Refuse `new` where `old` is stored; return True when `new` extends `old`.
 
     Extending means the same rows (`stoop.config.rows_hash`: everything but run.out,
@@ -89,7 +89,7 @@ def extended_identity(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[st
         if key in old:
             ident[key] = old[key]
     step = {"n": old["n"], "config_hash": old["config_hash"], "at": new.get("created"),
-            "stoop_version": new.get("stoop_version")}  # fmt: skip
+            "stoop_version": new.get("stoop_version")}
     ident["extended"] = [*old.get("extended", []), step]
     return ident
 

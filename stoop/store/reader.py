@@ -107,7 +107,7 @@ class Results:
     notes: list[str] = field(default_factory=list)
 
     def read(self, columns: Sequence[str] | None = None,
-             files: Sequence[DataFile] | None = None) -> pa.Table:  # fmt: skip
+             files: Sequence[DataFile] | None = None) -> pa.Table:
         """The rows of `files` (default all) as one table, refusing unknown formats."""
         tables = [read_file(f.path, columns) for f in (self.files if files is None else files)]
         if not tables:
@@ -256,7 +256,7 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
             "every chunk must sit at the same depth of key=value directories"
         )
     res = Results(root, files, list(next(iter(keysets))), temporary, scenarios,
-                  damaged_warnings, notes)  # fmt: skip
+                  damaged_warnings, notes)
     if temporary:
         res.warnings.append(
             f"{len(temporary)} temporary file(s) in {str(root)!r} (e.g. "
@@ -284,7 +284,7 @@ def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
         except (OSError, json.JSONDecodeError) as exc:
             raise DataError(f"{directory / MANIFEST_FILE}: unreadable ({exc})") from None
     return ScenarioDir(directory, labels, ident, done, desc["missing"], manifest, desc["kernel"],
-                       desc)  # fmt: skip
+                       desc)
 
 
 def prefix_rows(root: str | os.PathLike, n: int) -> tuple[Any, dict[str, Any], float]:

@@ -320,7 +320,7 @@ class ParquetStore(Store):
             return ""
         with open(qdir / "log.jsonl", "a") as f:
             f.write(json.dumps({"chunk": c, "file": dst.name, "reason": reason,
-                                "at": stamp, "pid": os.getpid()}) + "\n")  # fmt: skip
+                                "at": stamp, "pid": os.getpid()}) + "\n")
             f.flush()
             os.fsync(f.fileno())
         _fsync_dir(self.dir)
@@ -405,7 +405,7 @@ class ParquetStore(Store):
         prov = decode_metadata(meta.metadata, str(path))
         want = chunk_of(c, self.identity["n"], self.identity["chunk"])
         got = (prov.get("config_hash"), prov.get("index_start"), prov.get("index_stop"),
-               meta.num_rows)  # fmt: skip
+               meta.num_rows)
         plan = (want.start, want.stop, want.size)
         if got[0] not in plan_hashes(self.identity) or got[1:] != plan:
             raise DataError(
@@ -478,12 +478,12 @@ class ParquetStore(Store):
         for c in sorted(done):
             ch = chunk_of(c, self.identity["n"], self.identity["chunk"])
             files.append({"chunk": c, "path": self.chunk_path(c).name, "index_start": ch.start,
-                          "index_stop": ch.stop, "rows": ch.size})  # fmt: skip
+                          "index_stop": ch.stop, "rows": ch.size})
         manifest = {
             "format": FORMAT_VERSION, "complete": True, "rows": self.identity["n"],
             "config_hash": self.identity["config_hash"],
             "kernel_id": compat.recorded_identity(self.identity), "files": files,
-        }  # fmt: skip
+        }
         write_json_atomic(self.dir / MANIFEST_FILE, manifest)
         return True
 
@@ -504,7 +504,7 @@ class ParquetStore(Store):
             rows += chunk_of(c, ident["n"], ident["chunk"]).size
         missing = [c for c in range(ident["n_chunks"]) if c not in done]
         damaged = [{"chunk": c, "path": str(self.chunk_path(c)), "reason": r}
-                   for c, r in sorted(self.damaged.items())]  # fmt: skip
+                   for c, r in sorted(self.damaged.items())]
         return {
             "damaged": damaged, "quarantined": self.quarantined(),
             "kernel": kernel_status(
@@ -519,7 +519,7 @@ class ParquetStore(Store):
             "hosts": sorted(h for h in hosts if h),
             "stoop_versions": sorted(v for v in versions if v),
             "git_commits": sorted(g for g in commits if g),
-        }  # fmt: skip
+        }
 
 
 def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool:

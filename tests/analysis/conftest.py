@@ -17,4 +17,4 @@ def cliff_fits(tmp_path_factory):
     root = tmp_path_factory.mktemp("cliff")
     write_synthetic(root, 100_000, seed=1, surface=CLIFF)
     return {s: analyze_path(root, settings=Settings(N_scale=s)).scenarios[0]
-            for s in ("log", "linear")}  # fmt: skip
+            for s in ("log", "linear")}

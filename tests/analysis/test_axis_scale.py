@@ -49,7 +49,7 @@ def test_log_scale_needs_positive_N():
     rng = np.random.default_rng(0)
     X = np.column_stack([rng.uniform(0, 5, 500), rng.uniform(0, 1, 500), rng.uniform(0, 1, 500)])
     data = ScenarioData({"scenario": "z"}, X, rng.random(500) < 0.5, None,
-                        [(0.0, 5.0), (0.0, 1.0), (0.0, 1.0)], "config")  # fmt: skip
+                        [(0.0, 5.0), (0.0, 1.0), (0.0, 1.0)], "config")
     with pytest.raises(DataError, match=r"axes\.N\.scale = 'log' needs N > 0.*--N-scale linear"):
         analyze_scenario(data, Settings())
     assert analyze_scenario(data, Settings(N_scale="linear", bins=10, n_splines=5)).n_rows == 500

@@ -23,7 +23,7 @@ def _data(surface, n, seed, ranges=None) -> ScenarioData:
     c = synthetic_columns(n, seed, surface, ranges)
     X = np.column_stack([c["N"], c["altitude"], c["distance"]])
     return ScenarioData({"scenario": "t"}, X, c["catch"], c["falcon_speed_at_min"], RANGES,
-                        "config")  # fmt: skip
+                        "config")
 
 
 def _analyze(data, settings=FAST):
@@ -114,7 +114,7 @@ def test_fig5_never_reports_a_band_outside_the_observed_speeds(monkeypatch):
     # Control: binned over every fitted speed, bands run far past the observed ones.
     fig5 = om._fig5
     monkeypatch.setattr(om, "_fig5", lambda P, V, axes, b, obs:
-                        fig5(P, V, axes, b, (np.nanmin(V), np.nanmax(V))))  # fmt: skip
+                        fig5(P, V, axes, b, (np.nanmin(V), np.nanmax(V))))
     lo_all, hi_all = _bands(_analyze(data))
     assert lo_all < seen.min() - 4 * band and hi_all > seen.max() + 4 * band
 

@@ -126,7 +126,7 @@ def test_killed_worker_mid_chunk_still_gives_the_local_dataset(client, tmp_path,
     def kill_a_busy_worker() -> bool:
         if not killed:
             busy = client.run(lambda dask_worker: [str(ts.key) for ts in
-                                                   dask_worker.state.executing])  # fmt: skip
+                                                   dask_worker.state.executing])
             for addr, keys in busy.items():
                 chunk_keys = [k for k in keys if "-chunk-" in k]
                 if chunk_keys:

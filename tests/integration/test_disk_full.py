@@ -24,7 +24,7 @@ def _mount(where: Path, size: str) -> str | None:
     if shutil.which("mount") is None:
         return "no mount(8) on this machine"
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
-                       capture_output=True, text=True)  # fmt: skip
+                       capture_output=True, text=True)
     if r.returncode:
         return f"cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): {r.stderr.strip()}"
     return None
@@ -37,7 +37,7 @@ def _sweep(cwd: Path, out: Path) -> subprocess.CompletedProcess:
         [sys.executable, "-c", "from stoop.cli import main; main()", "sweep", "cfg.toml",
          "--out", str(out), "--threads", "1", "--quiet"],
         cwd=cwd, env=env, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    )
 
 
 def _check_visible_files(out: Path) -> int:

@@ -90,7 +90,7 @@ def test_analyze_says_incomplete_and_too_few_rows(copy, monkeypatch, capsys):
     assert s["completeness"] == {
         "complete": False, "rows_planned": 240, "rows_finished": 120, "chunks_missing": 3,
         "chunks_planned": 6, "directories": s["completeness"]["directories"],
-    }  # fmt: skip
+    }
     assert s["resolution"] == {"n_rows": 120, "min_rows": 20_000, "resolved": False}
     text = " ".join(err.split())
     assert "incomplete dataset: 120 of 240 planned engagements (3 of 6 chunks missing)" in text
@@ -150,7 +150,7 @@ def test_extend_equals_direct_run(n0, direct320, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert run_sweep(tmp_path, n=n0).complete
     code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--n", "320", "--threads", "1",
-                         "--quiet")  # fmt: skip
+                         "--quiet")
     assert code == 0, err
     assert "extending" in err and "dataset complete" in out
     assert bits(read_all(tmp_path / "res")) == direct320
@@ -224,7 +224,7 @@ def _garbage(path: Path) -> None:
 
 @pytest.mark.parametrize("damage", [_truncate, _garbage], ids=["truncated", "garbage"])
 def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, monkeypatch,
-                                                    capsys):  # fmt: skip
+                                                    capsys):
     import json
 
     shutil.copytree(finished, tmp_path / "res")
@@ -283,7 +283,7 @@ def test_pandas_and_pyarrow_read_typed_labels(finished):
     df = pd.read_parquet(finished, partitioning=partitioning())
     assert len(df) == 240 and df["index"].is_unique
     for key, want in (("tau", sc.model.guidance.tau), ("xi", sc.model.guidance.xi),
-                      ("chi", sc.model.guidance.chi)):  # fmt: skip
+                      ("chi", sc.model.guidance.chi)):
         assert df[key].dtype == "float64" and (df[key] == want).all()
     assert df["N"].dtype == "float64" and str(df["outcome"].dtype) == "category"
     t = ds.dataset(finished, format="parquet", partitioning=partitioning()).to_table()

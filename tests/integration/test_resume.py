@@ -23,7 +23,7 @@ REPO = Path(stoop.__file__).resolve().parent.parent
 #: 10^4 steps, half the kernel time of t_max = 2 s (what is tested is the resume, not the
 #: outcomes; a chunk still takes ~0.1 s, time enough to kill the sweep mid-run).
 CONFIG = {"name": "resume", "n": 480, "seed": 99, "chunk": 16, "span": 60.0,
-          "integration.t_max": 1.0}  # fmt: skip
+          "integration.t_max": 1.0}
 N_CHUNKS = 30
 
 
@@ -33,7 +33,7 @@ def start(cwd: Path, *extra: str) -> subprocess.Popen:
         [sys.executable, "-c", "from stoop.cli import main; main()", "sweep", "cfg.toml",
          "--threads", "1", *extra],
         cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    )
 
 
 def wait_for_chunks(part: Path, k: int, proc: subprocess.Popen, timeout: float = 90) -> None:

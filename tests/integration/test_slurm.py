@@ -113,10 +113,10 @@ def _stop(pidfile: Path) -> None:
 def slurm(tmp_path_factory):
     """SLURM_CONF of a running one-node cluster, or skip with the reason."""
     missing = [x for x in ("slurmctld", "slurmd", "sbatch", "squeue", "munged", "munge")
-               if shutil.which(x) is None and not Path("/usr/sbin", x).exists()]  # fmt: skip
+               if shutil.which(x) is None and not Path("/usr/sbin", x).exists()]
     if missing:
         pytest.skip(f"SLURM not installed ({', '.join(missing)} missing): "
-                    "apt-get install -y slurm-wlm munge")  # fmt: skip
+                    "apt-get install -y slurm-wlm munge")
     if os.geteuid() != 0:
         pytest.skip("a private slurmd needs root (it launches jobs as their user)")
     munged, reason = _munge()
@@ -132,15 +132,15 @@ def slurm(tmp_path_factory):
     try:
         for _ in range(150):
             r = subprocess.run(["sinfo", "-h", "-o", "%T"], env=env, capture_output=True,
-                               text=True)  # fmt: skip
+                               text=True)
             if r.stdout.strip() in ("idle", "mixed", "allocated"):
                 break
             time.sleep(0.2)
         else:
             logs = " | ".join((d / f).read_text()[-300:] for f in ("slurmctld.log", "slurmd.log")
-                              if (d / f).exists())  # fmt: skip
+                              if (d / f).exists())
             pytest.skip(f"slurmctld/slurmd did not come up (sinfo: {r.stdout.strip()!r} "
-                        f"{r.stderr.strip()!r}; logs: {logs})")  # fmt: skip
+                        f"{r.stderr.strip()!r}; logs: {logs})")
         yield env
     finally:
         _stop(d / "slurmd.pid")
@@ -158,20 +158,20 @@ def test_array_and_verify_equal_a_local_run(slurm, tmp_path, tiny_scenario):
         [sys.executable, "-c", "from stoop.cli import main; main()", "sweep", "cfg.toml",
          "--out", "local", "--threads", "1", "--quiet"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    )
     assert local.returncode == 0, local.stderr
     sub = subprocess.run(
         [str(REPO / "scripts/slurm/submit.sh"), "cfg.toml", "res", str(M), "--cpus-per-task=1",
          "--mem=256M", "--time=00:10:00"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+    )
     assert sub.returncode == 0, sub.stderr
     words = sub.stdout.split()
     array, verify = words[2], words[words.index("verify") + 2]
     t0 = time.monotonic()
     while time.monotonic() - t0 < 400:
         q = subprocess.run(["squeue", "-h", "-j", f"{array},{verify}"], env=env,
-                           capture_output=True, text=True)  # fmt: skip
+                           capture_output=True, text=True)
         if not q.stdout.strip():
             break
         time.sleep(1)
@@ -184,7 +184,7 @@ def test_array_and_verify_equal_a_local_run(slurm, tmp_path, tiny_scenario):
     assert "verify: slurm: complete, 480 rows" in vlog, vlog
     # verify.sh by hand gives its exit code (0: complete)
     r = subprocess.run([str(REPO / "scripts/slurm/verify.sh"), "res", str(M)], cwd=tmp_path,
-                       env=env, capture_output=True, text=True, timeout=120)  # fmt: skip
+                       env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     # each task ran its own shard, and the union is the local run, bit for bit
     files = sorted((tmp_path / "res").rglob("chunk-*.parquet"))

@@ -18,7 +18,7 @@ def scenario(chunk: int, out: str = "results"):
         "name": "det", "n": N, "seed": 2024, "chunk": chunk, "out": out,
         "sampling": {"altitude": [0.0, 40.0], "distance": [0.0, 40.0]},
         "integration": {"t_max": 1.5},
-    })  # fmt: skip
+    })
 
 
 def data(sw: Sweep) -> pa.Table:

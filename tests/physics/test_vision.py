@@ -71,7 +71,7 @@ def test_error_bound_by_reading() -> None:
 
 def test_sampled_relative_velocity_readings() -> None:
     args = ((2.0, 0.0, 0.0), (1.0, 0.0, 0.0), (5.0, 0.0, 0.0), (3.0, 0.0, 0.0),
-            (0.0, 4.0, 0.0), (0.0, 1.0, 0.0), 0.5)  # fmt: skip
+            (0.0, 4.0, 0.0), (0.0, 1.0, 0.0), 0.5)
     assert vision.sampled_relative_velocity(NOISE_PER_SAMPLE, *args) == (2.0, 0.0, 0.0)
     assert vision.sampled_relative_velocity(NOISE_DIRECTION_ONLY, *args) == (4.0, 0.0, 0.0)
     assert vision.sampled_relative_velocity(NOISE_OWN_VELOCITY, *args) == (0.0, 6.0, 0.0)
