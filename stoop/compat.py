@@ -32,6 +32,9 @@ LEGACY: dict[str, str] = {
     "dc440dfd31aeee01": "scalar-803dadabc6e97856",
     "97e208d86a2b0499": "scalar-803dadabc6e97856",
     "e637f559369a5e3d": "scalar-803dadabc6e97856",
+    # the lanes kernel's last source hash (issue #13's final code), as compiled afresh;
+    # before issue #19 it was also loaded from numba's cache, which gave other last bits
+    "736f915dfc7563ce": "lanes-160026a04f80189f",
 }
 
 #: identity -> the identity it was proven equivalent to.

@@ -65,7 +65,13 @@ from stoop.species import S_FRICTION
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
 W = 8
 #: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
-LANE = dict(JIT, inline="always")
+#: Compiled afresh in every process, never loaded from numba's cache: the cached lanes
+#: kernel gave other last bits than the freshly compiled one (measured, issue #19: the
+#: same rows, ~1e-14 apart in min_distance and speeds; the kernel before #19 did the
+#: same), while fresh compiles agree with each other. Determinism first; ~1-2 min of
+#: compilation per process that runs the lanes kernel.
+FRESH = dict(JIT, cache=False)
+LANE = dict(FRESH, inline="always")
 #: bird_step's control-error stream: unused at χ = 0
 _NO_STREAM = np.uint64(0)
 
@@ -298,7 +304,7 @@ def _coefficients(c):
 # --- scalar stages: per lane, rare -----------------------------------------------------
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _sample(S, L, U, i, t, s, xi):
     """A vision sample and the guidance command held until the next (stage.held_command)."""
     sample = (_get3(L, L_RT, i), _get3(L, L_R, i), _get3(L, L_XF, i), L[L_TPREV, i])
@@ -313,7 +319,7 @@ def _sample(S, L, U, i, t, s, xi):
     L[L_TPREV, i] = sample[3]
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _jink(S, L, U, i, t, rate, c8, c9):
     """prey.jink_step: the jinking direction q after the switches due by t (Eq 16)."""
     q = (S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i])
@@ -321,7 +327,7 @@ def _jink(S, L, U, i, t, rate, c8, c9):
     S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i] = q
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _put_bird(S, b, i, x, v, a, ez):
     for k in range(3):
         S[b + B_X + k, i], S[b + B_V + k, i], S[b + B_A + k, i] = x[k], v[k], a[k]
@@ -330,7 +336,7 @@ def _put_bird(S, b, i, x, v, a, ez):
     S[b + R_OMEGA, i] = 0.0
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     """Lane i starts engagement k of `strat`: the engagement's start state (MODEL §8)."""
     falcon, prey_, forcing, (sample, st_vis) = stage.start_state(
@@ -371,7 +377,7 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     U[U_PREY, i] = st_prey
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _finish(S, i, row, out_f, out_o, out_n):
     """Write lane i's engagement to its row (contract.write_outputs, as the scalar kernel)."""
     best = (S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i])
@@ -381,7 +387,7 @@ def _finish(S, i, row, out_f, out_o, out_n):
     out_n[row] = int(S[G_N, i])
 
 
-@njit(**JIT)
+@njit(**FRESH)
 def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
     """Engagements first, first + stride, ... through the W lanes, each finished lane
     refilled at once with the share's next engagement."""
@@ -432,7 +438,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
                 live -= 1
 
 
-@njit(**dict(JIT, parallel=True))
+@njit(**dict(FRESH, parallel=True))
 def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares):
     """Every call goes through here, serial runs as one share: `_share` has this one
     caller, so one compiled copy of the step (a second caller could be optimised into
