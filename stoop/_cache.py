@@ -22,7 +22,7 @@ def source_hash() -> str:
     """SHA-256 (first 16 hex digits) of every source numba compiles: the cache key.
 
     It changes with any edit, a comment included, so it keys the compiled code only;
-    what a dataset records is the kernel's behaviour (stoop.identity).
+    what a dataset records is the kernel's behaviour (stoop.fingerprint).
     """
     files = sorted((_ROOT / "physics").glob("*.py")) + sorted((_ROOT / "kernels").glob("*.py"))
     files += [_ROOT / f for f in _JIT_FILES]

@@ -11,8 +11,9 @@ The set reaches every code path of both kernels: every prey motion, reading, var
 guidance law and step mode, and the start geometries and outcomes that take their own
 branches. tests/test_fingerprint.py runs it under coverage with NUMBA_DISABLE_JIT=1 and
 fails if a line or branch of the jitted code is left unreached. It is small (about
-140 000 steps) so that it is computed in about a second after compilation and cached
-per compiled kernel (`kernel_id`).
+120 000 steps through the scalar kernel, 85 000 through the lanes kernel) so that it is
+computed in about a second after compilation and cached per compiled kernel
+(`kernel_id`).
 """
 
 from __future__ import annotations

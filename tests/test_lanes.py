@@ -57,6 +57,9 @@ def test_row_independent_of_lane_neighbours_order_threads(motion: str) -> None:
     runs["shuffled"] = lanes.run_batch(m, s[perm], 11, parallel=False)[np.argsort(perm)]
     for name, other in runs.items():
         assert other.tobytes() == serial.tobytes(), name
+    # an empty batch: no rows, and no lane started from an engagement that is not there
+    for kernel_run in (lanes.run_batch, run_batch):
+        assert len(kernel_run(m, s[:0], 11)) == 0
     # the set has catches, near misses and timeouts: lanes were refilled mid-run
     assert len(set(serial["outcome"].tolist())) >= 2
 

@@ -64,13 +64,13 @@ from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
 W = 8
-#: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
 #: Compiled afresh in every process, never loaded from numba's cache: the cached lanes
 #: kernel gave other last bits than the freshly compiled one (measured, issue #19: the
 #: same rows, ~1e-14 apart in min_distance and speeds; the kernel before #19 did the
 #: same), while fresh compiles agree with each other. Determinism first; ~1-2 min of
 #: compilation per process that runs the lanes kernel.
 FRESH = dict(JIT, cache=False)
+#: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
 LANE = dict(FRESH, inline="always")
 #: bird_step's control-error stream: unused at χ = 0
 _NO_STREAM = np.uint64(0)
@@ -409,7 +409,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
             row[i] = nxt
             nxt += stride
             live += 1
-        else:  # an idle lane flies a copy of the first (first < n: run_batch), unrecorded
+        else:  # an idle lane flies a copy of the first (first < n, run_batch), unrecorded
             _start(fp, pp, s, xi, S, L, U, i, strat, first, seed)
     while live > 0:
         _drift_stage(S, s.catch_r)
@@ -465,6 +465,8 @@ def run_batch(
     check_model(model)
     fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
+    if n == 0:  # no share to run: _share starts its lanes from engagement `first` < n
+        return result_rows(strategies, out_f, out_o, out_n)
     with batch_threads(threads) as n_threads:
         k = (shares or 4 * n_threads) if parallel else 1
         # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry

@@ -161,7 +161,6 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     return outcome, steps, rows
 
 
-
 @njit(**JIT)
 def _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows):
     rec = np.empty((0, N_REC))

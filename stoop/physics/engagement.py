@@ -1,9 +1,12 @@
 """The stages of one engagement step, written once for both batch kernels (MODEL §2, §8).
 
-The scalar kernel (stoop.kernels.scalar) calls them once per step; the lanes kernel
-(stoop.kernels.lanes) once per lane inside its lane loops. All are inlined at numba IR
-level (`INLINE`), so either kernel compiles to the expression sequence it had when
-these stages were written out in its own loop: the same arithmetic, the same bits.
+The scalar kernel (stoop.kernels.scalar) calls all of them once per step. The lanes
+kernel (stoop.kernels.lanes) calls start_state, sample_due, held_command, state_finite,
+near_miss_test, at_time_limit and goes_fine once per lane; its vector drift stage writes
+out half_kick, drift, step_time and closest_so_far itself (in another shape the compiler
+fused other multiply-adds; tests/test_lanes.py checks it against these). All are inlined
+at numba IR level (`INLINE`), so each kernel compiles to the expression sequence it had
+when it wrote these stages out in its own loop: the same arithmetic, the same bits.
 """
 
 from __future__ import annotations
