@@ -42,7 +42,7 @@ from typing import Any
 
 from stoop.design import Design
 from stoop.errors import ConfigError
-from stoop.kernels.scope import KERNELS, check_lanes_model
+from stoop.kernels.scope import KERNELS, check_lanes_model, default_kernel
 from stoop.model import (
     PREY_MOTIONS,
     Flight,
@@ -105,7 +105,14 @@ class Scenario:
     derived : dict
         Values computed while resolving (e.g. caps at a speed), for provenance.
     kernel : str
-        The batch kernel, "scalar" or "lanes" (`[run] kernel`).
+        The batch kernel, "scalar" or "lanes" (`[run] kernel`); "auto" (the default) is
+        resolved at once to lanes where it computes the model, else scalar.
+    kernel_default : bool
+        Whether the kernel was chosen by default (not named by the config or a flag): a
+        directory written with another kernel is then resumed with that one
+        (stoop.sweep.settle_kernel) instead of refused. Not part of the config hash.
+    kernel_note : str
+        Why the default is the scalar kernel ("" otherwise).
     """
 
     name: str
@@ -117,11 +124,19 @@ class Scenario:
     model: Model = field(default_factory=Model)
     derived: Mapping[str, str] = field(default_factory=dict)
     design: Design = field(default_factory=Design)
-    kernel: str = "scalar"
+    kernel: str = "auto"
+    kernel_default: bool = False
+    kernel_note: str = ""
 
     def __post_init__(self) -> None:
+        if self.kernel == "auto":
+            kernel, why = default_kernel(self.model)
+            object.__setattr__(self, "kernel", kernel)
+            object.__setattr__(self, "kernel_default", True)
+            object.__setattr__(self, "kernel_note", why or "")
         if self.kernel not in KERNELS:
-            raise ConfigError("run.kernel", self.kernel, f"one of {', '.join(KERNELS)}")
+            raise ConfigError("run.kernel", self.kernel,
+                              f"one of {', '.join(KERNELS)} (or leave it out: the default)")
         if self.kernel == "lanes":  # refuse what it does not compute before any run starts
             check_lanes_model(self.model)
         self.design.check(self.ranges)
@@ -427,7 +442,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
     return Scenario(
         name=name, n=run["n"], seed=run["seed"], chunk=run["chunk"], out=Path(out),
         ranges=ranges, model=model, derived=derived, design=design,
-        kernel=run.get("kernel", "scalar"),
+        kernel=run.get("kernel", "auto"),
     )
 
 
@@ -455,6 +470,35 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("config", str(path), f"valid TOML ({exc})") from None
     return scenario_from_dict(raw, overrides)
+
+
+#: The validated range-adaptive step that `--fast` turns on (docs/model.md §2): dt_far
+#: while the birds are at least switch_distance apart. Validated on the statistics the
+#: paper optimises (docs/validation.md, benchmarks/results/adaptive_step.json).
+FAST_STEP = {"integration.dt_far": 1e-3, "integration.switch_distance": 50.0}
+
+
+def fast_scenario(scenario: Scenario) -> Scenario:
+    """`scenario` on the validated range-adaptive step (`--fast`); ConfigError naming
+    `--fast` and the reason where that step is not valid for it."""
+    it = scenario.model.integration
+    dt_far, switch = FAST_STEP.values()
+    if it.dt >= dt_far:
+        raise ConfigError("--fast", True, f"not with integration.dt = {it.dt} s: the step is "
+                          f"already at least the fast step's dt_far = {dt_far} s")
+    try:
+        new = replace_integration(scenario, dt_far=dt_far, switch_distance=switch)
+    except ConfigError as exc:
+        raise ConfigError("--fast", True, f"not valid for this scenario: {exc}") from None
+    return new
+
+
+def replace_integration(scenario: Scenario, **changes: Any) -> Scenario:
+    """The scenario with [integration] keys changed, checked as a config would be."""
+    m = scenario.model
+    model = dataclasses.replace(m, integration=dataclasses.replace(m.integration, **changes))
+    kernel = "auto" if scenario.kernel_default else scenario.kernel
+    return dataclasses.replace(scenario, model=model, kernel=kernel)
 
 
 #: The run keys of the shipped baselines (configs/baseline-<prey>.toml).

@@ -110,6 +110,10 @@ def _cases() -> list[Case]:
         # azimuth in the line of sight), on the prey (caught at once), level
         Case("geometry", _m(), rows=((3.0, 5.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0),
                                       (3.0, -4.0, 0.0, 1.0), (3.0, 0.0, 6.0, 2.0))),
+        # appended (issue #20), so that the engagements above keep their indices: the
+        # continuous delay line at the range-adaptive step (coarse samples held, MODEL §6)
+        Case("adaptive_continuous",
+             _m(integration=ADAPTIVE, guidance=Guidance(delay="continuous", tau=0.01)), n=10),
     ]
 
 

@@ -263,11 +263,6 @@ class Model:
         it, g = self.integration, self.guidance
         if it.dt_far is None:
             return
-        if g.delay == "continuous":
-            raise ConfigError(
-                "integration.dt_far", it.dt_far,
-                'not with guidance.delay = "continuous" (its delay line counts steps)',
-            )
         for name, step in (("dt_far", it.dt_far), ("dt", it.dt)):
             k = g.tau / step
             if abs(k - round(k)) > 1e-9 * max(1.0, k):

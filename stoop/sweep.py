@@ -17,8 +17,8 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from functools import lru_cache
 from pathlib import Path
@@ -133,6 +133,38 @@ def identity(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+def recorded_kernel(record: Mapping[str, Any]) -> str:
+    """The batch kernel a directory's identity was written with (its config's run.kernel,
+    recorded whenever it is not the scalar kernel)."""
+    return str(record.get("config", {}).get("run", {}).get("kernel", "scalar"))
+
+
+def settle_kernel(scenario: Scenario, store: Store) -> tuple[Scenario, str | None]:
+    """The scenario with the kernel a sweep into `store` must use, and a line saying why
+    when that is worth saying.
+
+    A directory keeps the kernel it was written with: a default kernel (no `[run] kernel`,
+    no --kernel) gives way to the recorded one; a kernel named explicitly that differs is
+    refused, unless no chunk of the old plan is there (then the run re-plans it, and the
+    store says so). A scalar default outside the lanes scope says why.
+    """
+    old = store.recorded()
+    if old is None or recorded_kernel(old) == scenario.kernel or not store.has_chunks():
+        return scenario, scenario.kernel_note or None
+    was = recorded_kernel(old)
+    where = getattr(store, "dir", "the store")
+    if scenario.kernel_default:
+        return replace(scenario, kernel=was, kernel_note=""), (
+            f"{was} kernel: {where} was written with it, and a directory never mixes "
+            f"kernels (the default here would be {scenario.kernel}; use another --out for it)"
+        )
+    raise DataError(
+        f"{where} was written with the {was} kernel; run.kernel/--kernel = "
+        f"{scenario.kernel!r} cannot resume or extend it (a directory never mixes kernels). "
+        f"Leave the kernel unset (or --kernel {was}) to resume it, or use another --out."
+    )
+
+
 def environment(kernel: str = "scalar") -> dict[str, Any]:
     """Software and host fields of the provenance (`kernel`: the batch kernel, `[run] kernel`)."""
     env = {
@@ -189,8 +221,13 @@ class Sweep:
         target_batch_s: float = TARGET_BATCH_S,
         dry_run: bool = False,
     ) -> None:
-        self.scenario = scenario
         self.store = store if store is not None else ParquetStore(scenario.out / scenario.partition)
+        self.kernel_note: str | None = None
+        if not fresh:
+            scenario, self.kernel_note = settle_kernel(scenario, self.store)
+        elif scenario.kernel_note:
+            self.kernel_note = scenario.kernel_note
+        self.scenario = scenario
         self.threads = threads
         self.shard = shard or Shard()
         self.target_batch_s = target_batch_s
@@ -392,30 +429,53 @@ def compute_chunk(
                         threads=threads, **extra)
 
 
-def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> dict[str, float]:
-    """Time a few engagements spread over [0, n) (for `--dry-run`); nothing is written.
+def calibrate(scenario: Scenario, threads: int | None = None, budget_s: float = 6.0,
+              first: int = 64, most: int = 20_000) -> dict[str, float]:
+    """Time engagements spread over [0, n) (for `--dry-run`); nothing is written.
+
+    An engagement lasts from a few hundred steps (an early catch) to 4e5 (a timeout), so
+    a few of them say little: the sample grows from `first` engagements until about
+    `budget_s` seconds of kernel time (at most `most`, at most n), and the estimate comes
+    with its 95 % relative error from the spread of the per-engagement step counts.
+    Before timing, one untimed call loads or compiles the kernel.
 
     Returns
     -------
     dict
         ``engagements``, ``mean_steps``, ``ns_per_step``, ``engagements_per_s``,
-        ``kernel_s`` (the timed call; a first untimed call loads or compiles the kernel).
+        ``kernel_s``, ``rel_error`` (95 % half-width of the rate, relative).
     """
-    k = max(1, min(k, scenario.n))
-    idx = np.unique(np.linspace(0, scenario.n - 1, k).astype(np.int64))
-    strategies = np.concatenate(
-        [draw(scenario.ranges, scenario.design, scenario.seed, int(i), int(i) + 1) for i in idx]
-    )
     kw = dict(threads=threads, kernel=scenario.kernel)
-    run_batch(scenario.model, strategies[:1], scenario.seed, **kw)  # load/compile
-    t0 = time.perf_counter()
-    res = run_batch(scenario.model, strategies, scenario.seed, **kw)
-    dt = time.perf_counter() - t0
-    steps = int(res["n_steps"].sum())
+    n = scenario.n
+    run_batch(scenario.model, draw(scenario.ranges, scenario.design, scenario.seed, 0, 1),
+              scenario.seed, **kw)  # load/compile
+    # indices j·φ mod 1 of [0, n) (golden ratio): spread over the plan at every sample size
+    vals = ((np.arange(4 * min(n, most)) * 0.6180339887498949) % 1.0 * n).astype(np.int64)
+    pool = vals[np.sort(np.unique(vals, return_index=True)[1])][: min(n, most)]
+    steps: list[np.ndarray] = []
+    elapsed, done, k = 0.0, 0, min(first, len(pool))
+    while k > 0:
+        idx = pool[done : done + k]
+        strategies = np.concatenate([draw(scenario.ranges, scenario.design, scenario.seed,
+                                          int(i), int(i) + 1) for i in idx])
+        t0 = time.perf_counter()
+        res = run_batch(scenario.model, strategies, scenario.seed, **kw)
+        elapsed += time.perf_counter() - t0
+        steps.append(res["n_steps"].astype(np.float64))
+        done += len(idx)
+        if elapsed >= budget_s:
+            break
+        # aim the next call at the rest of the budget, at least doubling the sample
+        k = min(len(pool) - done, max(done, int(done * (budget_s / max(elapsed, 1e-3) - 1))))
+    all_steps = np.concatenate(steps)
+    m = len(all_steps)
+    mean = float(all_steps.mean())
+    rel = 1.96 * float(all_steps.std(ddof=1)) / (mean * m ** 0.5) if m > 1 and mean else 1.0
     return {
-        "engagements": len(idx),
-        "mean_steps": steps / len(idx),
-        "ns_per_step": dt / max(steps, 1) * 1e9,
-        "engagements_per_s": len(idx) / dt,
-        "kernel_s": dt,
+        "engagements": m,
+        "mean_steps": mean,
+        "ns_per_step": elapsed / max(all_steps.sum(), 1) * 1e9,
+        "engagements_per_s": m / elapsed,
+        "kernel_s": elapsed,
+        "rel_error": rel,
     }

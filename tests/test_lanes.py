@@ -39,9 +39,18 @@ def _model(motion: str, t_max: float = 2.0) -> Model:
     return with_tmax(Model(prey_motion=PreyMotion(motion=motion)), t_max)
 
 
-@pytest.mark.parametrize("motion", ["straight", "smooth", "jinking"])
+_GROWN = {  # the scope grown in issue #20: the continuous delay, χ > 0, both with dt_far
+    "continuous": Model(guidance=Guidance(delay="continuous", tau=0.02)),
+    "chi": Model(guidance=Guidance(chi=0.01)),
+    "adaptive_continuous": Model(
+        guidance=Guidance(delay="continuous", tau=0.02),
+        integration=Integration(dt_far=1e-3, switch_distance=50.0)),
+}
+
+
+@pytest.mark.parametrize("motion", ["straight", "smooth", "jinking", *_GROWN])
 def test_row_independent_of_lane_neighbours_order_threads(motion: str) -> None:
-    m = _model(motion)
+    m = with_tmax(_GROWN[motion], 2.0) if motion in _GROWN else _model(motion)
     s = draw_strategies(equivalence.RANGES, 11, 0, 3 * lanes.W + 3)
     serial = lanes.run_batch(m, s, 11, parallel=False)
     runs = {
@@ -196,9 +205,8 @@ def test_whole_engagements_statistically_equal(motion: str) -> None:
 @pytest.mark.parametrize(
     "model, key",
     [
-        (Model(guidance=Guidance(delay="continuous")), "guidance.delay"),
-        (Model(guidance=Guidance(chi=0.01)), "guidance.chi"),
         (Model(flight=Flight(mode_rule="paper_text")), "flight.mode_rule"),
+        (Model(target="stationary"), "target"),
         (Model(dynamics="ideal"), "dynamics"),
     ],
 )
@@ -223,16 +231,23 @@ def test_config_key_only_changes_the_hash_when_set() -> None:
     plain = scenario_from_dict(base)
     scalar = scenario_from_dict({**base, "run": {"kernel": "scalar"}})
     lane = scenario_from_dict({**base, "run": {"kernel": "lanes"}})
-    assert plain.kernel == scalar.kernel == "scalar" and lane.kernel == "lanes"
-    assert plain.config_hash() == scalar.config_hash() != lane.config_hash()
-    assert "kernel" not in plain.resolved()["run"]
+    # the default is lanes in its scope (issue #20): the hash of an explicit lanes run
+    assert plain.kernel == lane.kernel == "lanes" and scalar.kernel == "scalar"
+    assert plain.kernel_default and not lane.kernel_default and not scalar.kernel_default
+    assert plain.config_hash() == lane.config_hash() != scalar.config_hash()
+    assert "kernel" not in scalar.resolved()["run"]
     assert lane.resolved()["run"]["kernel"] == "lanes"
     with pytest.raises(ConfigError, match="run.kernel = 'simd'"):
         scenario_from_dict({**base, "run": {"kernel": "simd"}})
     # what the lanes kernel does not compute is refused with the scenario, before any run
-    with pytest.raises(ConfigError, match=r"guidance\.chi = 0\.01"):
-        scenario_from_dict({**base, "run": {"kernel": "lanes"}, "guidance": {"chi": 0.01}})
-    assert scenario_from_dict({**base, "guidance": {"chi": 0.01}}).kernel == "scalar"
+    with pytest.raises(ConfigError, match=r"flight\.mode_rule = 'paper_text'"):
+        scenario_from_dict({**base, "run": {"kernel": "lanes"},
+                            "flight": {"mode_rule": "paper_text"}})
+    # ... and by default runs on the scalar kernel, with the reason
+    out = scenario_from_dict({**base, "flight": {"mode_rule": "paper_text"}})
+    assert out.kernel == "scalar" and out.kernel_default
+    assert "flight.mode_rule = 'paper_text'" in out.kernel_note
+    assert scenario_from_dict({**base, "guidance": {"chi": 0.01}}).kernel == "lanes"
 
 
 def test_identity_per_kernel() -> None:

@@ -106,8 +106,10 @@ def test_dry_run_writes_nothing_and_calibrates(tmp_path):
     assert len(sw.todo) == 3 and not (tmp_path / "out").exists()
     with pytest.raises(RuntimeError, match="dry-run"):
         next(sw.run())
-    cal = calibrate(sc, k=6)
+    cal = calibrate(sc, first=6, budget_s=0.0)  # one call of the first sample only
     assert cal["engagements"] == 6 and cal["mean_steps"] > 0 and cal["ns_per_step"] > 0
+    big = calibrate(sc, first=4, budget_s=60.0)  # grows to every engagement of the plan
+    assert big["engagements"] == sc.n and 0.0 < big["rel_error"] < 1.0
     assert not (tmp_path / "out").exists()
 
 

@@ -13,6 +13,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import CancelledError
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -22,7 +23,7 @@ from rich.table import Table
 
 from stoop.cli._app import app, console, console_err
 from stoop.cli._options import Kernel, OutOpt, Prey, StopSignal, ThreadsOpt
-from stoop.config import Scenario, baseline_scenario, load_scenario
+from stoop.config import Scenario, baseline_scenario, fast_scenario, load_scenario
 from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
 from stoop.model import readings_of
@@ -93,6 +94,12 @@ KernelOpt = Annotated[
                  "W engagements per thread at once, ~4x faster, same statistics, other last "
                  "bits (README, 'Kernels')."),
 ]
+FastOpt = Annotated[
+    bool,
+    typer.Option("--fast", help="The validated range-adaptive step: dt_far = 1e-3 s while "
+                 "the birds are at least 50 m apart, then the config's dt (enters the config "
+                 "hash; refused, with the reason, where it is not valid). README, 'Run times'."),
+]
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
 ]
@@ -106,6 +113,7 @@ def resolve_scenario(
     out: Path | None = None,
     chunk: int | None = None,
     kernel: Kernel | str | None = None,
+    fast: bool = False,
 ) -> Scenario:
     """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
     prey_value = prey.value if isinstance(prey, Prey) else prey
@@ -115,8 +123,10 @@ def resolve_scenario(
     if config is None:
         if prey_value is None:
             raise ConfigError("CONFIG", None, "give a scenario TOML file or --prey")
-        return baseline_scenario(prey_value, overrides)
-    return load_scenario(config, overrides)
+        scenario = baseline_scenario(prey_value, overrides)
+    else:
+        scenario = load_scenario(config, overrides)
+    return fast_scenario(scenario) if fast else scenario
 
 
 def _fmt_time(s: float) -> str:
@@ -182,28 +192,52 @@ class _Tally:
         }
 
 
-def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
+def _step_text(sc: Scenario) -> str:
+    it = sc.model.integration
+    if it.adaptive:
+        return (f"range-adaptive: dt_far {it.dt_far:g} s while the birds are at least "
+                f"{it.switch_distance:g} m apart, then dt {it.dt:g} s")
+    return f"fixed, dt {it.dt:g} s"
+
+
+def _threads_text(threads: int | None) -> str:
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    if threads is None:
+        return f"{most} (all this machine offers; --threads to change)"
+    if threads > most:
+        return f"{most} (--threads {threads}, but this machine offers {most})"
+    return f"{threads}"
+
+
+def _estimate_text(calib: dict[str, float], todo: int) -> str:
+    rate = calib["engagements_per_s"]
+    return (f"{_fmt_time(todo / rate)} wall for {todo:,} engagements "
+            f"({calib['engagements']:,} timed: {rate:,.1f} eng/s, {calib['ns_per_step']:.0f} "
+            f"ns/step, +-{calib['rel_error']:.0%} at 95 %; compilation not included)")
+
+
+def _print_plan(sw: Sweep, calib: dict[str, float] | None,
+                fast: dict[str, Any] | None = None) -> None:
     sc = sw.scenario
     t = Table(title=f"sweep plan: {sc.name}", show_header=False, box=None)
     todo = sw.todo_engagements
     rows = [
         ("output", str(sc.out / sc.partition)),
         ("config hash", sw.identity["config_hash"][:16]),
-        ("kernel", f"{sw.identity['kernel_id']} (identity by behaviour, stoop.fingerprint)"),
+        ("kernel", f"{sc.kernel}, {sw.identity['kernel_id']} (identity by behaviour)"),
+        ("step", _step_text(sc)),
+        ("threads", _threads_text(sw.threads)),
         ("engagements", f"{sc.n:,} (seed {sc.seed})"),
         ("chunks", f"{sc.n_chunks} of {sc.chunk:,}; shard {sw.shard}: {len(sw.chunks)}"),
         ("finished", f"{len(sw.done)} chunks ({ranges_text([c.id for c in sw.done])})"),
         ("to do", f"{len(sw.todo)} chunks, {todo:,} engagements"),
     ]
     if calib:
-        steps = calib["mean_steps"] * todo
-        rows += [
-            ("calibration", f"{calib['engagements']} engagements: {calib['mean_steps']:,.0f} "
-                            f"steps each, {calib['ns_per_step']:.0f} ns/step, "
-                            f"{calib['engagements_per_s']:.1f} eng/s"),
-            ("estimate", f"{steps:.3g} steps, {_fmt_time(todo / calib['engagements_per_s'])} "
-                         f"wall (+-50%: few engagements)"),
-        ]
+        rows.append(("estimate", _estimate_text(calib, todo)))
+    if fast is not None:
+        rows.append(("with --fast", fast["text"]))
     for k, v in rows:
         t.add_row(f"[bold]{k}[/]", v)
     console.print(t)
@@ -297,7 +331,8 @@ def _kernel_text(k: dict[str, Any]) -> str:
 
 
 def _print_notes(sw: Sweep) -> None:
-    for line in sw.store.notes:
+    lines = ([sw.kernel_note] if sw.kernel_note else []) + list(sw.store.notes)
+    for line in lines:
         console_err.print(f"note: {line}", highlight=False)
 
 
@@ -345,6 +380,7 @@ def sweep(
     target_ci: TargetCiOpt = 0.05,
     regret: RegretOpt = 0.01,
     kernel: KernelOpt = None,
+    fast: FastOpt = False,
     log_every: LogEveryOpt = 30.0,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
@@ -354,7 +390,7 @@ def sweep(
     `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
     _check_executor(scheduler, local_cluster, return_tables, shard)
-    scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel)
+    scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel, fast)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
@@ -366,21 +402,46 @@ def sweep(
             raise typer.Exit(code)
         return
     if dry_run:
+        _compiling_note(scenario.kernel)
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh, dry_run=True)
-        calib = calibrate(scenario, threads=threads) if sw.todo else None
+        calib = calibrate(sw.scenario, threads=threads) if sw.todo else None
         _print_notes(sw)
-        _print_plan(sw, calib)
+        _print_plan(sw, calib, _fast_estimate(sw, threads) if sw.todo else None)
         return
     if scheduler is not None or local_cluster is not None:
         code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
                              local_cluster, return_tables)
     else:
+        if not quiet:
+            _compiling_note(scenario.kernel)
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
         if not quiet:
             _print_plan(sw, None)
         code = _execute(sw, quiet, plain=False, log_every=log_every)
     if code:
         raise typer.Exit(code)
+
+
+def _compiling_note(kernel: str) -> None:
+    """Say so before a kernel compiles (minutes on two cores): a silent wait reads as a hang."""
+    from stoop.fingerprint import kernel_id
+
+    if kernel_id(kernel, compute=False) is None:
+        console_err.print(f"compiling the {kernel} kernel (first run only: it is cached) ...",
+                          highlight=False)
+
+
+def _fast_estimate(sw: Sweep, threads: int | None) -> dict[str, Any] | None:
+    """What `--fast` would take, timed like the plan's estimate; None when it is on."""
+    sc = sw.scenario
+    if sc.model.integration.adaptive:
+        return None
+    try:
+        fast = fast_scenario(sc)
+    except ConfigError as exc:
+        return {"text": f"not valid here ({exc.allowed})"}
+    calib = calibrate(replace(fast, kernel=sc.kernel), threads=threads)
+    return {"text": _estimate_text(calib, sw.todo_engagements), "calib": calib}
 
 
 def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,

@@ -141,8 +141,16 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def delay_rows(cfg: np.ndarray) -> int:
-    """Rows of the continuous delay line (at least one, so the buffer always exists)."""
-    return max(1, int(cfg[C_DELAY_STEPS]))
+    """Rows of the continuous delay line's ring (engagement.delayed_command), at least one
+    so that the buffer always exists. The samples from the one read (taken at most one
+    step before t - τ) to the newest span less than τ + dt_far at spacing ≥ dt."""
+    if cfg[C_DELAY_STEPS] == 0:
+        return 1
+    return int(cfg[C_DELAY_STEPS]) + math.ceil(cfg[C_DT_FAR] / cfg[C_DT] - 1e-9) + 1
+
+
+#: Columns of a delay-line row: the sample's time, λ, r̃, v_d.
+DELAY_COLUMNS = 10
 
 
 def species_tuple(p: np.ndarray) -> tuple[float, ...]:

@@ -18,16 +18,22 @@ lane, so a row does not depend on its lane, its neighbours, the refill order, th
 splits (tests/test_lanes.py). Against the scalar kernel (stoop.kernel) rows agree to
 rounding (lanemath's ≤ 2 ulp, fused multiply-adds in other places), not bit for bit.
 
-Scope (`check_model`): the baseline readings with sample-and-hold vision, code mode rule,
-χ = 0, full dynamics, prey target, straight, smooth or jinking prey (the smooth turn's
-sin and pow by libm, per lane in a scalar pass), fixed or range-adaptive
-step, constant friction coefficients. Anything else raises ConfigError; `trace` stays scalar.
+Scope (`check_model`): the code mode rule, full dynamics, prey target, constant friction
+coefficients; straight, smooth or jinking prey (the smooth turn's sin and pow by libm, per
+lane in a scalar pass); sample-and-hold or continuous vision (its delay line per lane, in
+the scalar pass), any χ (the falcon's step with the control error a lane loop of its own),
+fixed or range-adaptive step. Anything else raises ConfigError; `trace` stays scalar.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+import warnings
 
+import numba
 import numpy as np
 from numba import prange
 from numba.cpython.unsafe.tuple import tuple_setitem
@@ -47,7 +53,9 @@ from stoop.codes import (
 )
 from stoop.kernels import lanemath
 from stoop.kernels.contract import (
+    DELAY_COLUMNS,
     batch_threads,
+    delay_rows,
     prepare_batch,
     result_rows,
     settings,
@@ -60,18 +68,20 @@ from stoop.physics import prey, vision
 from stoop.physics.flight import bird_step, carry_frame
 from stoop.physics.prey import K_C1, K_C2, K_C3, K_C8, K_C9
 from stoop.physics.vec import cross, dot, norm, scale
+from stoop.rng import STREAM_CONTROL, stream_key
 from stoop.species import S_FRICTION
 
 #: Lanes per thread, a compile-time constant: one zmm register of float64.
 W = 8
-#: Compiled afresh in every process, never loaded from numba's cache: the cached lanes
-#: kernel gave other last bits than the freshly compiled one (measured, issue #19: the
-#: same rows, ~1e-14 apart in min_distance and speeds; the kernel before #19 did the
-#: same), while fresh compiles agree with each other. Determinism first; ~1-2 min of
-#: compilation per process that runs the lanes kernel.
-FRESH = dict(JIT, cache=False)
+#: The lanes kernel runs only as loaded from numba's on-disk cache: a fresh build, a
+#: build compiled with cache=True and the cached build each gave other last bits (~1e-14,
+#: the same outcomes and step counts; measured, issues #19-#20), while cached builds agree
+#: from process to process. So a process that finds no cached build has a subprocess
+#: compile and store it (`_ensure_cached`), then loads it: every process runs the same
+#: bits, and compilation is paid once per checkout and machine, not once per process.
+LANE_JIT = dict(JIT)
 #: numba IR-level inlining: a call left in a lane loop stops LLVM's vectoriser.
-LANE = dict(FRESH, inline="always")
+LANE = dict(LANE_JIT, inline="always")
 #: bird_step's control-error stream: unused at χ = 0
 _NO_STREAM = np.uint64(0)
 
@@ -87,19 +97,22 @@ _g = 2 * NB_ROWS
 # caught, armed, outcome (-1 running), t_end, N; the step (range-adaptive, MODEL §2):
 # its length h, t_base and n_base (time is t_base + (n - n_base) h), far, when it went
 # fine, and the time t at the end of this step; smooth prey: its side s and this step's
-# turn factor (prey.smooth_turn, by libm in a scalar pass)
+# turn factor (prey.smooth_turn, by libm in a scalar pass); the falcon's last c_l (the
+# control error's Δc_l, χ > 0)
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
     G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
-    G_TURN,
-) = range(_g + 9, _g + 30)
-NS = _g + 30
+    G_TURN, G_CL,
+) = range(_g + 9, _g + 31)
+NS = _g + 31
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
-# next jinking switch; uint64 rows: vision and prey-forcing streams.
-L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
-NL = 12
-U_VIS, U_PREY = 0, 1
+# next jinking switch, the continuous delay line's (written, read); uint64 rows: vision,
+# prey-forcing and control-error streams.
+L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW, L_WRITTEN, L_READ = 0, 3, 6, 9, 10, 11, 12, 13
+NL = 14
+U_VIS, U_PREY, U_CTL = 0, 1, 2
+NU = 3
 
 
 # --- vector stages: one lane per iteration, selects instead of branches ----------------
@@ -216,7 +229,28 @@ def _bird_step(p, S, b, fwd_on):
 
 
 @njit(**LANE)
-def _force_stage(fp, pp, S, fwd_on, coef, motion):
+def _falcon_step_chi(p, S, U, fwd_on, chi):
+    """`_bird_step` of the falcon with the control error (χ > 0, MODEL §4.5): its c_l
+    and the control stream carried per lane. A loop of its own, so that at χ = 0 the
+    falcon's step is the same code as before (its lane loop, its bits)."""
+    o = F0 + R_OUT
+    for i in range(W):
+        v, a, ez, omega, _, _, _, cl, st = bird_step(
+            p, _get3(S, F0 + R_ACMD, i), _get3(S, F0 + R_VH, i), S[F0 + R_SPEED, i],
+            _get3(S, F0 + R_EX, i), _get3(S, F0 + R_EZ, i), S[F0 + R_OMEGA, i], MODE_RULE_CODE,
+            fwd_on, S[G_HS, i], chi, S[G_CL, i], U[U_CTL, i], lanemath.atan2, lanemath.cbrt,
+            lanemath.sincos,
+        )
+        _put3(S, o, i, v)
+        _put3(S, o + 3, i, a)
+        _put3(S, o + 6, i, ez)
+        S[o + 9, i] = omega
+        S[G_CL, i] = cl
+        U[U_CTL, i] = st
+
+
+@njit(**LANE)
+def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi):
     """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω."""
     # the motion a constant in each loop: its other commands fold away
     if motion == MOTION_JINKING:
@@ -228,7 +262,10 @@ def _force_stage(fp, pp, S, fwd_on, coef, motion):
     else:
         for i in range(W):
             _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
-    _bird_step(fp, S, F0, fwd_on)
+    if chi > 0.0:
+        _falcon_step_chi(fp, S, U, fwd_on, chi)
+    else:
+        _bird_step(fp, S, F0, fwd_on)
     _bird_step(pp, S, P0, fwd_on)
     for i in range(W):
         for b in (F0, P0):
@@ -304,7 +341,7 @@ def _coefficients(c):
 # --- scalar stages: per lane, rare -----------------------------------------------------
 
 
-@njit(**FRESH)
+@njit(**LANE_JIT)
 def _sample(S, L, U, i, t, s, xi):
     """A vision sample and the guidance command held until the next (stage.held_command)."""
     sample = (_get3(L, L_RT, i), _get3(L, L_R, i), _get3(L, L_XF, i), L[L_TPREV, i])
@@ -319,7 +356,20 @@ def _sample(S, L, U, i, t, s, xi):
     L[L_TPREV, i] = sample[3]
 
 
-@njit(**FRESH)
+@njit(**LANE_JIT)
+def _delayed(S, L, U, D, i, t, s, xi):
+    """Continuous vision (stage.delayed_command): this step's sample into lane i's delay
+    line `D[i]`, the command from the one taken τ ago."""
+    acmd, line, U[U_VIS, i] = stage.delayed_command(
+        s, xi, S[G_NGAIN, i], t, _get3(S, G_R1, i), _get3(S, F0 + R_VH, i),
+        _get3(S, P0 + R_VH, i), _get3(S, F0 + R_ACMD, i), D[i],
+        (np.int64(L[L_WRITTEN, i]), np.int64(L[L_READ, i])), U[U_VIS, i],
+    )
+    _put3(S, F0 + R_ACMD, i, acmd)
+    L[L_WRITTEN, i], L[L_READ, i] = line
+
+
+@njit(**LANE_JIT)
 def _jink(S, L, U, i, t, rate, c8, c9):
     """prey.jink_step: the jinking direction q after the switches due by t (Eq 16)."""
     q = (S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i])
@@ -327,7 +377,7 @@ def _jink(S, L, U, i, t, rate, c8, c9):
     S[G_Q, i], S[G_Q + 1, i], S[G_Q + 2, i] = q
 
 
-@njit(**FRESH)
+@njit(**LANE_JIT)
 def _put_bird(S, b, i, x, v, a, ez):
     for k in range(3):
         S[b + B_X + k, i], S[b + B_V + k, i], S[b + B_A + k, i] = x[k], v[k], a[k]
@@ -336,13 +386,13 @@ def _put_bird(S, b, i, x, v, a, ez):
     S[b + R_OMEGA, i] = 0.0
 
 
-@njit(**FRESH)
+@njit(**LANE_JIT)
 def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     """Lane i starts engagement k of `strat`: the engagement's start state (MODEL §8)."""
     falcon, prey_, forcing, (sample, st_vis) = stage.start_state(
         fp, pp, s, xi, strat[k, 1], strat[k, 2], strat[k, 3], seed, np.int64(strat[k, 4])
     )
-    xf, vf, ezf, af, _, _, _ = falcon
+    xf, vf, ezf, af, _, _, cl_prev = falcon
     xp, vp, ezp, ap, _, _, _ = prey_
     heading, side, q_jink, t_switch, st_prey = forcing
     _put_bird(S, F0, i, xf, vf, af, ezf)
@@ -370,14 +420,18 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     S[G_TSWITCH, i] = math.nan
     S[G_SIDE, i] = side
     S[G_TURN, i] = 0.0
+    S[G_CL, i] = cl_prev
     L[L_TPREV, i] = sample[3]
     L[L_NEXT, i] = s.tau
     L[L_TSW, i] = t_switch
+    L[L_WRITTEN, i] = 0.0
+    L[L_READ, i] = 0.0
     U[U_VIS, i] = st_vis
     U[U_PREY, i] = st_prey
+    U[U_CTL, i] = stream_key(seed, np.int64(strat[k, 4]), STREAM_CONTROL)
 
 
-@njit(**FRESH)
+@njit(**LANE_JIT)
 def _finish(S, i, row, out_f, out_o, out_n):
     """Write lane i's engagement to its row (contract.write_outputs, as the scalar kernel)."""
     best = (S[G_MIND, i], S[G_TMIN, i], S[G_VFMIN, i], S[G_VPMIN, i])
@@ -387,14 +441,15 @@ def _finish(S, i, row, out_f, out_o, out_n):
     out_n[row] = int(S[G_N, i])
 
 
-@njit(**FRESH)
-def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
+@njit(**LANE_JIT)
+def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
     """Engagements first, first + stride, ... through the W lanes, each finished lane
     refilled at once with the share's next engagement."""
     fp, pp = _constant_friction(fp), _constant_friction(pp)
     S = np.zeros((NS, W))  # allocated here: constant shape and strides for the vectoriser
     L = np.zeros((NL, W))
-    U = np.zeros((2, W), np.uint64)
+    U = np.zeros((NU, W), np.uint64)
+    D = np.zeros((W, rows, DELAY_COLUMNS))  # continuous delay lines, per lane
     row = np.full(W, -1, np.int64)
     s = settings(cfg)
     xi = vision.error_bound(s.xi, s.tau, s.xi_time, s.noise)
@@ -417,13 +472,15 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
             if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
                 continue
             t = S[G_T, i]
-            if stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]):
+            if s.continuous:
+                _delayed(S, L, U, D, i, t, s, xi)
+            elif stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]):
                 _sample(S, L, U, i, t, s, xi)
             if jinking and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, s.switch_rate, coef[K_C8], coef[K_C9])
             if smooth:  # sin and pow by libm: scalar, once per lane and step
                 S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])
-        _force_stage(fp, pp, S, s.fwd, coef, s.motion)
+        _force_stage(fp, pp, S, U, s.fwd, coef, s.motion, s.chi)
         _end_stage(S, s)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
@@ -438,14 +495,46 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
                 live -= 1
 
 
-@njit(**dict(FRESH, parallel=True))
-def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares):
+@njit(**dict(LANE_JIT, parallel=True))
+def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares, rows):
     """Every call goes through here, serial runs as one share: `_share` has this one
     caller, so one compiled copy of the step (a second caller could be optimised into
     other last bits, with fastmath's arcp, as measured with a serial twin)."""
     for k in prange(shares):
         # an int64 share index: with prange's own index type numba compiled _share twice
-        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, np.int64(k), shares)
+        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, np.int64(k), shares, rows)
+
+
+def _ensure_cached() -> None:
+    """Make sure this process loads the lanes kernel from numba's cache (see LANE_JIT):
+    without a cached build, a subprocess compiles and stores one first."""
+    global _CACHED
+    if _CACHED or os.environ.get(_WARMING) or numba.config.DISABLE_JIT:
+        return
+    if not os.path.exists(_lanes_parallel._cache._cache_file._index_path):
+        # the child imports this very package, wherever it was imported from
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
+        env = dict(os.environ, **{_WARMING: "1", "PYTHONPATH": path})
+        code = "from stoop.kernels.lanes import warm; warm()"
+        done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True)
+        if done.returncode != 0:  # compiled here instead: the identity tells the bits apart
+            warnings.warn(f"the lanes kernel could not be compiled into the cache in a "
+                          f"subprocess ({done.stderr.strip()[-300:]}); compiling it here",
+                          stacklevel=3)
+    _CACHED = True
+
+
+_CACHED = False
+_WARMING = "STOOP_LANES_WARMING"
+
+
+def warm() -> None:
+    """Compile the lanes kernel for its one signature, storing it in numba's cache."""
+    from stoop.sampling import Ranges, draw_strategies
+
+    run_batch(Model(), draw_strategies(Ranges(), 0, 0, 1), 0)
 
 
 def run_batch(
@@ -467,11 +556,12 @@ def run_batch(
     n = strat.shape[0]
     if n == 0:  # no share to run: _share starts its lanes from engagement `first` < n
         return result_rows(strategies, out_f, out_o, out_n)
+    _ensure_cached()
     with batch_threads(threads) as n_threads:
         k = (shares or 4 * n_threads) if parallel else 1
         # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry
         k = max(1, min(k, -(-n // (W if shares else 4 * W))))
-        _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k)
+        _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k, delay_rows(cfg))
     return result_rows(strategies, out_f, out_o, out_n)
 
 

@@ -19,6 +19,7 @@ from stoop._jit import JIT, njit
 from stoop.codes import CATCH, ERROR, NEAR_MISS, TARGET_PREY, TIMEOUT
 from stoop.kernels.contract import (
     C_NSTEPS,
+    DELAY_COLUMNS,
     N_OUT,
     N_REC,
     NB,
@@ -83,7 +84,7 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     st_ctl = stream_key(seed, index, STREAM_CONTROL)
     wf = wp = accf = accp = 0.0
     acmd_f = (0.0, 0.0, 0.0)
-    next_sample, head = s.tau, 0
+    next_sample, line = s.tau, (0, 0)  # line: the delay line's (written, read)
     # the step h: dt_far until the birds first come closer than switch_d, then dt
     far, h, t_base, n_base = s.adaptive, s.dt_far, 0.0, 0
     best = (math.inf, math.nan, math.nan, math.nan)
@@ -123,8 +124,8 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
         speed_f = norm(vfh)
         exf = scale(vfh, 1.0 / speed_f)
         if s.continuous:
-            acmd_f, head, st_vis = stage.delayed_command(
-                s, xi, n_gain, n, r1, vfh, vph, acmd_f, delay_buf, head, st_vis
+            acmd_f, line, st_vis = stage.delayed_command(
+                s, xi, n_gain, t, r1, vfh, vph, acmd_f, delay_buf, line, st_vis
             )
         elif stage.sample_due(t, next_sample, h):
             acmd_f, sample, next_sample, st_vis = stage.held_command(
@@ -164,7 +165,7 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
 @njit(**JIT)
 def _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows):
     rec = np.empty((0, N_REC))
-    buf = np.empty((delay_rows, 9))
+    buf = np.empty((delay_rows, DELAY_COLUMNS))
     strategy = (strat[i, 0], strat[i, 1], strat[i, 2], strat[i, 3], strat[i, 4])
     oc, steps, _ = _engage(fp, pp, cfg, strategy, seed, out_f[i], rec, 0, buf)
     out_o[i] = oc
@@ -226,7 +227,7 @@ def trace(
     strategy = (float(N), float(altitude), float(distance), float(azimuth), float(index))
     oc, steps, rows = _engage(
         species_tuple(fp), species_tuple(pp), cfg, strategy, int(seed), out[0], rec,
-        int(every), np.empty((delay_rows(cfg), 9)),
+        int(every), np.empty((delay_rows(cfg), DELAY_COLUMNS)),
     )
     one = np.zeros(1, STRATEGY_DTYPE)
     one["index"], one["N"], one["altitude"] = index, N, altitude

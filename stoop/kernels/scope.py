@@ -21,11 +21,8 @@ def check_kernel(kernel: str) -> None:
 
 def check_lanes_model(model: Model) -> None:
     """Raise ConfigError, naming the key, for what the lanes kernel does not compute."""
-    g, f = model.guidance, model.flight
+    f = model.flight
     refuse = (
-        ("guidance.delay", g.delay, g.delay != "sample_hold", "sample_hold"),
-        ("guidance.tau", g.tau, not g.tau > 0.0, "> 0"),
-        ("guidance.chi", g.chi, g.chi != 0.0, "0 (the control error draws per step)"),
         ("flight.mode_rule", f.mode_rule, f.mode_rule != "code", "code"),
         ("dynamics", model.dynamics, model.dynamics != "full", "full"),
         ("target", model.target, model.target != "prey", "prey"),
@@ -39,10 +36,25 @@ def check_lanes_model(model: Model) -> None:
             raise ConfigError(f"species.{name}.friction", sp.friction, allowed)
 
 
-def in_lanes_scope(model: Model) -> bool:
-    """Whether the lanes kernel computes `model`."""
+def lanes_refusal(model: Model) -> str | None:
+    """Why the lanes kernel does not compute `model` (the refusal's message), or None."""
     try:
         check_lanes_model(model)
-    except ConfigError:
-        return False
-    return True
+    except ConfigError as exc:
+        return str(exc)
+    return None
+
+
+def in_lanes_scope(model: Model) -> bool:
+    """Whether the lanes kernel computes `model`."""
+    return lanes_refusal(model) is None
+
+
+def default_kernel(model: Model) -> tuple[str, str | None]:
+    """The kernel a scenario runs without `[run] kernel`: lanes where it computes the
+    model (the fast one, agreeing statistically, docs/kernels.md), else the scalar
+    reference, with the one line that says why."""
+    why = lanes_refusal(model)
+    if why is None:
+        return "lanes", None
+    return "scalar", f"scalar kernel (the lanes kernel does not compute this scenario: {why})"

@@ -152,28 +152,40 @@ def goes_fine(far, r1, switch_d):
 
 
 @njit(**INLINE)
-def delayed_command(s, xi, n_gain, n, r1, vfh, vph, acmd, buf, head, st_vis):
-    """Continuous vision with a delay line of n_delay steps (MODEL §6): the command from
-    the sample taken τ ago, once the line has filled; with n_delay = 0, no delay.
+def delayed_command(s, xi, n_gain, t, r1, vfh, vph, acmd, buf, line, st_vis):
+    """Continuous vision through a delay line (MODEL §6): a sample every step, and the
+    command from the newest sample taken at least τ ago: exactly τ ago at a fixed step; at
+    the range-adaptive step the last coarse sample at or before t - τ, until the fine ones
+    reach back τ. With no sample that old yet, a* is held (0 before the first); with
+    n_delay = 0, no delay.
 
-    Returns (a*, next head, vision stream).
+    `buf` rows are (t, λ, r̃, v_d), a ring; `line` is (samples written, index of the one
+    read). Returns (a*, line, vision stream).
     """
     rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
     vd = vfh if s.noise == NOISE_OWN_VELOCITY else sub(vfh, vph)
     lam = vision.line_of_sight_rate(rt, vd)
     if s.n_delay == 0:
-        return guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh), head, st_vis
-    slot = head % s.n_delay
-    if n + 1 > s.n_delay:
-        lam_d = (buf[slot, 0], buf[slot, 1], buf[slot, 2])
-        rt_d = (buf[slot, 3], buf[slot, 4], buf[slot, 5])
-        vd_d = (buf[slot, 6], buf[slot, 7], buf[slot, 8])
-        acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam_d, rt_d, vd_d, vfh)
+        return guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh), line, st_vis
+    written, read = line
+    size = buf.shape[0]
+    slot = written % size
+    buf[slot, 0] = t
     for k in range(3):
-        buf[slot, k] = lam[k]
-        buf[slot, 3 + k] = rt[k]
-        buf[slot, 6 + k] = vd[k]
-    return acmd, head + 1, st_vis
+        buf[slot, 1 + k] = lam[k]
+        buf[slot, 4 + k] = rt[k]
+        buf[slot, 7 + k] = vd[k]
+    written += 1
+    due = t - s.tau + 1e-6 * s.dt  # sample times are step ends: exact to rounding
+    while read + 1 < written and buf[(read + 1) % size, 0] <= due:
+        read += 1
+    old = read % size
+    if buf[old, 0] <= due:
+        lam_d = (buf[old, 1], buf[old, 2], buf[old, 3])
+        rt_d = (buf[old, 4], buf[old, 5], buf[old, 6])
+        vd_d = (buf[old, 7], buf[old, 8], buf[old, 9])
+        acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam_d, rt_d, vd_d, vfh)
+    return acmd, (written, read), st_vis
 
 
 @njit(**INLINE)

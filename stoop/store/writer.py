@@ -84,6 +84,28 @@ class Store(ABC):
         """Numbers of the chunks already committed."""
 
     @abstractmethod
+    def recorded(self) -> dict[str, Any] | None:
+        """The identity the store holds (written by an earlier run), or None; reads only."""
+
+    @abstractmethod
+    def has_chunks(self) -> bool:
+        """Whether any chunk file is there, readable or not (a plan with none may be
+        re-planned: nothing finished would be discarded)."""
+
+    def _replan(self, old: Mapping[str, Any] | None, new: Mapping[str, Any],
+                where: str) -> bool:
+        """True if `old` is another plan with no chunk of it there: `new` replaces it
+        (an interrupted first run re-planned with another kernel, step or config)."""
+        if old is None or old.get("config_hash") == new.get("config_hash") or self.has_chunks():
+            return False
+        line = (f"re-planned {where}: it held the plan of an interrupted run "
+                f"({compat.recorded_identity(old)}, config_hash {old.get('config_hash')}) "
+                "with no finished chunk, so nothing is discarded")
+        if line not in self.notes:
+            self.notes.append(line)
+        return True
+
+    @abstractmethod
     def write_chunk(self, c: int, table: pa.Table, provenance: Mapping[str, Any]) -> str:
         """Commit chunk `c` (all or nothing); return where it went."""
 
@@ -137,7 +159,16 @@ class MemoryStore(Store):
         self.chunks: dict[int, tuple[pa.Table, dict[str, Any]]] = {}
         self.manifest: dict[str, Any] | None = None
 
+    def recorded(self) -> dict[str, Any] | None:
+        return dict(self.identity) if self.identity else None
+
+    def has_chunks(self) -> bool:
+        return bool(self.chunks)
+
     def open(self, identity: Mapping[str, Any], fresh: bool = False) -> None:
+        if not fresh and self._replan(self.recorded(), identity, "the memory store"):
+            self.identity = dict(identity)
+            return
         if (self.identity and not fresh
                 and self._check_identity(self.identity, identity, "the memory store")):
             old = self.identity
@@ -152,6 +183,8 @@ class MemoryStore(Store):
         self.identity = dict(identity)
 
     def peek(self, identity: Mapping[str, Any]) -> set[int]:
+        if self._replan(self.recorded(), identity, "the memory store"):
+            return set()
         if self.identity:
             if self._check_identity(self.identity, identity, "the memory store"):
                 old = self.identity
@@ -245,8 +278,18 @@ class ParquetStore(Store):
         except (OSError, json.JSONDecodeError) as exc:
             raise DataError(f"{self.dir / SCENARIO_FILE}: unreadable ({exc})") from None
 
+    def recorded(self) -> dict[str, Any] | None:
+        return self.read_identity()
+
+    def has_chunks(self) -> bool:
+        return any(CHUNK_RE.match(n) for n in self._names())
+
     def open(self, identity: Mapping[str, Any], fresh: bool = False) -> None:
         old = self.read_identity()
+        if not fresh and self._replan(old, identity, str(self.dir)):
+            write_json_atomic(self.dir / SCENARIO_FILE, dict(identity))
+            self.identity = dict(identity)
+            return
         if fresh:
             self._wipe()
         elif old is None and any(CHUNK_RE.match(n) for n in self._names()):
@@ -267,7 +310,8 @@ class ParquetStore(Store):
 
     def peek(self, identity: Mapping[str, Any]) -> set[int]:
         old = self.read_identity()
-        if old is None:
+        if old is None or self._replan(old, identity, str(self.dir)):
+            self.identity = dict(identity)
             return set()
         extend = self._check_identity(old, identity, str(self.dir))
         self.identity = extended_identity(old, identity) if extend else old
