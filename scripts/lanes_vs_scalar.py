@@ -1,7 +1,9 @@
 """Whole engagements, lanes kernel vs scalar kernel: the issue #13 statistical check.
 
-For each prey motion, n strategies (seed 2018, the paper's full ranges, the baseline
-model) run through both kernels. Reported per prey, with the tests of
+For each case (a prey motion under the baseline model, or the jinking baseline under a
+variant the lanes kernel gained in issue #20: the continuous delay, χ = 0.01, the
+continuous delay at the range-adaptive step), n strategies (seed 2018, the paper's full
+ranges) run through both kernels, each with the same model. Reported per case, with the tests of
 tests/test_lanes.py (`compare`): catch rates by a two-proportion z-test, outcome
 distributions by a chi-square test, the mean intercept speed (falcon speed at the catch)
 by Welch's t-test; each passes at 99 % when its p-value is > 0.01. Also how many rows
@@ -10,7 +12,10 @@ the chaos of a pursuit amplifies over seconds), and the wall times. Writes
 benchmarks/results/lanes_vs_scalar.json.
 
 Usage: python scripts/lanes_vs_scalar.py [--n 10000] [--threads 2] [--t-max 40]
-       [--prey smooth ...] [--keep]
+       [--case jinking_continuous ...] [--keep]
+
+Each finished case is written at once (with --keep, the cases already in the file stay):
+an interrupted run is resumed by naming the cases still missing.
 """
 
 from __future__ import annotations
@@ -33,12 +38,23 @@ from stoop.kernel import (  # noqa: E402
     OUTCOMES,
     run_batch,  # noqa: E402
 )
-from stoop.model import Model, PreyMotion  # noqa: E402
+from stoop.model import Guidance, Integration, Model, PreyMotion  # noqa: E402
 from stoop.sampling import Ranges, draw_strategies  # noqa: E402
 from tests.test_lanes import compare  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "lanes_vs_scalar.json"
-#: the issue's check: 10^4 strategies per prey, the model's own t_max
+#: the issue's check: 10^4 strategies per case, the model's own t_max
+_JINKING = PreyMotion(motion="jinking")
+CASES = {
+    "straight": Model(prey_motion=PreyMotion(motion="straight")),
+    "smooth": Model(prey_motion=PreyMotion(motion="smooth")),
+    "jinking": Model(prey_motion=_JINKING),
+    "jinking_continuous": Model(prey_motion=_JINKING, guidance=Guidance(delay="continuous")),
+    "jinking_chi_0.01": Model(prey_motion=_JINKING, guidance=Guidance(chi=0.01)),
+    "jinking_continuous_adaptive": Model(
+        prey_motion=_JINKING, guidance=Guidance(delay="continuous"),
+        integration=Integration(dt_far=1e-3, switch_distance=50.0)),
+}
 
 
 def main() -> None:
@@ -46,24 +62,25 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=10_000, help="strategies per prey")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--t-max", type=float, default=None, help="s; default the model's 40 s")
-    ap.add_argument("--prey", nargs="*", default=["straight", "smooth", "jinking"])
+    ap.add_argument("--case", nargs="*", default=list(CASES), choices=list(CASES))
     ap.add_argument("--keep", action="store_true",
                     help="keep the other prey's rows already in the results file")
     args = ap.parse_args()
     seed = 2018
     s = draw_strategies(Ranges(), seed, 0, args.n)
-    doc = {"n_per_prey": args.n, "seed": seed, "threads": args.threads,
+    doc = {"n_per_case": args.n, "seed": seed, "threads": args.threads,
            "kernel_id": {"scalar": kernel_id(), "lanes": kernel_id("lanes")},
-           "test_level": 0.01, "per_prey": {}}
+           "test_level": 0.01, "per_case": {}}
     if args.keep and OUT.exists():
         old = json.loads(OUT.read_text())
-        for motion, row in old.get("per_prey", {}).items():
-            if motion not in args.prey:  # each row names the kernels it was measured with
+        rows = {**old.get("per_prey", {}), **old.get("per_case", {})}  # older files: per prey
+        for name, row in rows.items():
+            if name not in args.case:  # each row names the kernels it was measured with
                 row.setdefault("kernel_id", old.get("kernel_id", old.get("kernel_hash")))
-                row.setdefault("n", old["n_per_prey"])
-                doc["per_prey"][motion] = row
-    for motion in args.prey:
-        m = Model(prey_motion=PreyMotion(motion=motion))
+                row.setdefault("n", old.get("n_per_case", old.get("n_per_prey")))
+                doc["per_case"][name] = row
+    for motion in args.case:
+        m = CASES[motion]
         if args.t_max is not None:
             m = replace(m, integration=replace(m.integration, t_max=args.t_max))
         doc["t_max"] = m.integration.t_max
@@ -93,7 +110,9 @@ def main() -> None:
         row["n"] = args.n
         row["passes_99"] = all(row[k] > 0.01 for k in ("catch_p", "outcomes_p",
                                                        "intercept_speed_p"))
-        doc["per_prey"][motion] = row
+        row["model"] = m.to_dict()["guidance"] | {"integration": m.to_dict()["integration"],
+                                                  "prey": m.prey_motion.motion}
+        doc["per_case"][motion] = row
         print(motion, json.dumps(row), flush=True)
         OUT.parent.mkdir(parents=True, exist_ok=True)
         OUT.write_text(json.dumps(doc, indent=2) + "\n")

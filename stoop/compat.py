@@ -15,7 +15,8 @@ Two tables map other records onto identities; each entry comes with its evidence
   replaced the hash (scripts/legacy_identities.py), and is checked by that test.
 - `EQUIVALENT`: identity -> identity, for a kernel whose results changed on no engagement
   of the older set (say, the set grew a case for a new variant). The evidence is
-  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit. Empty so far.
+  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit
+  (tests/test_compat.py).
 """
 
 from __future__ import annotations
@@ -38,7 +39,11 @@ LEGACY: dict[str, str] = {
 }
 
 #: identity -> the identity it was proven equivalent to.
-EQUIVALENT: dict[str, str] = {}
+EQUIVALENT: dict[str, str] = {
+    # issue #20: the set grew the case "adaptive_continuous" (appended: the other cases keep
+    # their indices); the scalar kernel's rows of the older set are unchanged
+    "scalar-1213e2fe4d92aecd": "scalar-803dadabc6e97856",
+}
 
 
 def identity_of(value: str) -> str:

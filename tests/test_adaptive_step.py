@@ -75,8 +75,6 @@ def test_guidance_samples_stay_at_multiples_of_tau() -> None:
         ({"integration": {"dt_far": 3e-3}}, 3e-3, "divides guidance.tau"),
         ({"integration": {"dt_far": 1e-3}, "guidance": {"tau": 0.0125}}, 1e-3, "divides"),
         ({"integration": {"dt_far": 5e-5}}, 5e-5, "in [dt"),
-        ({"integration": {"dt_far": 1e-3}, "guidance": {"delay": "continuous"}}, 1e-3,
-         "continuous"),
         ({"integration": {"dt_far": 1e-3}, "prey": {"c5": 1.0}}, 1e-3, "c5 = 1"),
         ({"integration": {"dt_far": 1e-3, "switch_distance": -5.0}}, -5.0, "> 0"),
     ],

@@ -75,6 +75,26 @@ def test_extended_fixture_reproduced_by_the_parallel_driver(kind: str) -> None:
         assert rows.tobytes() == stored[k].tobytes(), k
 
 
+@pytest.mark.parametrize("new, old", sorted(compat.EQUIVALENT.items()))
+def test_equivalent_entry_reproduces_the_older_fixture(new: str, old: str) -> None:
+    """An EQUIVALENT entry's evidence: the older identity's fingerprint rows, every one of
+    them reproduced bit for bit by this kernel (while it is the newer identity)."""
+    from stoop import fingerprint
+
+    kind = new.split("-")[0]
+    assert old.startswith(f"{kind}-"), (new, old)
+    path = DATA / f"fingerprint-{old}.npz"
+    assert path.exists(), f"EQUIVALENT {new} -> {old} has no {path.name}"
+    if kernel_id(kind) != new:
+        pytest.skip(f"{new} is not this kernel {kernel_id(kind)}")
+    stored = np.load(path)
+    current = fingerprint.results(kind)
+    names = [k for k in stored.files if k != "identity"]
+    assert names and set(names) <= set(current)
+    for k in names:
+        assert stored[k].tobytes() == current[k].tobytes(), k
+
+
 def test_equivalence_is_symmetric_and_transitive(monkeypatch) -> None:
     a, b, c, d = "scalar-" + "a" * 16, "scalar-" + "b" * 16, "scalar-" + "c" * 16, "x-d"
     monkeypatch.setattr(compat, "EQUIVALENT", {a: b, b: c})

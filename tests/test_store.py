@@ -230,7 +230,8 @@ def test_prefix_rows_are_the_kernel_rows_of_the_first_n_engagements(tmp_path):
     for _ in Sweep(sc).run():
         pass
     rows, ident, wall = prefix_rows(tmp_path / "scenario=p", 25)
-    want = run_batch(sc.model, draw_strategies(sc.ranges, sc.seed, 0, 25), sc.seed)
+    want = run_batch(sc.model, draw_strategies(sc.ranges, sc.seed, 0, 25), sc.seed,
+                     kernel=sc.kernel)
     assert rows.tobytes() == want.tobytes()
     assert ident["name"] == "p" and wall > 0.0
     with pytest.raises(DataError, match="only 30 of engagements 0..30"):

@@ -53,6 +53,17 @@ NScaleOpt = Annotated[
 DtsOpt = Annotated[
     str | None, typer.Option(hidden=True, help="Convergence dts, comma-separated.")
 ]
+FastOpt = Annotated[
+    bool,
+    typer.Option("--fast", help="Every scenario on the validated range-adaptive step "
+                 "(stoop sweep --fast) where it is valid; the others on the fixed step, "
+                 "named."),
+]
+DryRunOpt = Annotated[
+    bool,
+    typer.Option("--dry-run", help="Print each scenario's kernel, step, rows to do and "
+                 "estimated wall time (timed on engagements of its own plan); run nothing."),
+]
 ReadingsOpt = Annotated[
     bool,
     typer.Option("--readings", help="Run the readings study instead (every reading of the "
@@ -94,6 +105,8 @@ def reproduce(
     n_scale: NScaleOpt = "log",
     readings: ReadingsOpt = False,
     readings_scale: ReadingsScaleOpt = 1.0,
+    fast: FastOpt = False,
+    dry_run: DryRunOpt = False,
 ) -> None:
     """Run the paper's studies through the sweep machinery and write a side-by-side report."""
     from stoop import reproduce as rp
@@ -115,13 +128,19 @@ def reproduce(
             conv_dts = tuple(float(x) for x in dts.split(","))
         except ValueError:
             raise ConfigError("--dts", dts, "comma-separated floats") from None
-    for s in {x for st in studies for x in rp.STUDY_SCENARIOS[st]}:
-        rp.resolve(s, scale, out, ov)  # every config error before anything is written
+    stems = sorted({x for st in studies for x in rp.STUDY_SCENARIOS[st]})
+    for s in stems:  # every config error before anything is written
+        sc = rp.resolve(s, scale, out, ov)
+        if fast and rp.fast_or_fixed(sc)[1]:
+            console_err.print(f"note: {rp.fast_or_fixed(sc)[1]}", highlight=False)
+    if dry_run:
+        _estimate([rp.resolve(s, scale, out, ov, fast) for s in stems], threads)
+        return
     with StopSignal() as stop:
         if not report_only:
             for p in rp.run_studies(
                 studies, scale, out, threads=threads, overrides=ov, should_stop=stop,
-                interleave=interleave,
+                interleave=interleave, fast=fast,
             ):
                 if p.interrupted:
                     break
@@ -141,6 +160,33 @@ def reproduce(
     console.print(f"wrote {path} and {len(pngs)} PNG(s)")
     if stop():
         raise typer.Exit(stop.exit_code)
+
+
+def _estimate(scenarios: list, threads: int | None) -> None:
+    """The plan of every scenario and its wall time, timed on its own engagements."""
+    from rich.table import Table
+
+    from stoop.cli.sweep import _compiling_note, _fmt_time, _step_text
+    from stoop.sweep import Sweep, calibrate
+
+    t = Table(title="stoop reproduce: plan")
+    for col in ("scenario", "kernel", "step", "to do", "estimate"):
+        t.add_column(col, justify="right" if col in ("to do", "estimate") else "left")
+    total = 0.0
+    for kernel in sorted({sc.kernel for sc in scenarios}):
+        _compiling_note(kernel)
+    for sc in scenarios:
+        sw = Sweep(sc, threads=threads, dry_run=True)
+        todo = sw.todo_engagements
+        secs = todo / calibrate(sw.scenario, threads=threads, budget_s=2.0)[
+            "engagements_per_s"] if todo else 0.0
+        total += secs
+        t.add_row(sc.name, sw.scenario.kernel, _step_text(sw.scenario), f"{todo:,}",
+                  _fmt_time(secs))
+    console.print(t)
+    console.print(f"total: {_fmt_time(total)} of sweeps on this machine (each scenario timed "
+                  "for ~2 s, so roughly +-30 %; the analysis and report come on top)",
+                  highlight=False)
 
 
 def _readings(out: Path, report: Path | None, scale: float, threads: int | None,

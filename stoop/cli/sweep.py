@@ -395,9 +395,9 @@ def sweep(
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
     if adaptive:
-        other = shard or scheduler or local_cluster or dry_run
+        other = shard or scheduler or local_cluster
         code = _execute_adaptive(scenario, threads, fresh, quiet, log_every, rounds, target_ci,
-                                 regret, other=other)
+                                 regret, other=other, dry_run=dry_run)
         if code:
             raise typer.Exit(code)
         return
@@ -446,14 +446,26 @@ def _fast_estimate(sw: Sweep, threads: int | None) -> dict[str, Any] | None:
 
 def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                       log_every: float, rounds: int, target_ci: float, regret: float,
-                      other: Any) -> int:
+                      other: Any, dry_run: bool = False) -> int:
     """Run the rounds of an adaptive sweep (`stoop.adaptive`), one ordinary sweep each."""
     from stoop import adaptive as ad
 
     if other:
-        raise ConfigError("--adaptive", True, "not with --shard, --scheduler, --local-cluster "
-                          "or --dry-run: rounds depend on the rounds before them")
+        raise ConfigError("--adaptive", True, "not with --shard, --scheduler or "
+                          "--local-cluster: rounds depend on the rounds before them")
     settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci, regret=regret)
+    if dry_run or not quiet:
+        _compiling_note(scenario.kernel)
+        calib = calibrate(scenario, threads=threads, budget_s=3.0 if dry_run else 1.0)
+        per = scenario.n / calib["engagements_per_s"]
+        console.print(
+            f"adaptive plan: {scenario.kernel} kernel, step {_step_text(scenario)}, threads "
+            f"{_threads_text(threads)}; up to {rounds} rounds of {scenario.n:,} engagements, "
+            f"about {_fmt_time(per)} each ({calib['engagements_per_s']:,.1f} eng/s timed on "
+            f"round 0's uniform plan; focused rounds differ), at most {_fmt_time(rounds * per)}"
+            " (it stops when converged)", highlight=False)
+        if dry_run:
+            return 0
     codes = []
 
     def run_round(sc: Scenario) -> bool:

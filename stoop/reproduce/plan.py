@@ -14,7 +14,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from stoop.config import CONFIG_DIR, Scenario
+from stoop.config import CONFIG_DIR, Scenario, fast_scenario
 from stoop.config import load_scenario as load_config
 from stoop.errors import ConfigError
 
@@ -126,13 +126,27 @@ def chunk_for(n: int) -> int:
 
 
 def resolve(
-    stem: str, scale: int, out: Path, overrides: Mapping[str, Any] | None = None
+    stem: str, scale: int, out: Path, overrides: Mapping[str, Any] | None = None,
+    fast: bool = False,
 ) -> Scenario:
-    """The scenario of ``configs/<stem>.toml`` at `scale` into `out` (plus test overrides)."""
+    """The scenario of ``configs/<stem>.toml`` at `scale` into `out` (plus test overrides);
+    with `fast`, on the validated range-adaptive step where it is valid (`fast_or_fixed`)."""
     n = n_for(stem, scale)
     ov: dict[str, Any] = {"n": n, "chunk": chunk_for(n), "out": str(out)}
     ov.update(overrides or {})
-    return load_config(configs_dir() / f"{stem}.toml", ov)
+    sc = load_config(configs_dir() / f"{stem}.toml", ov)
+    return fast_or_fixed(sc)[0] if fast else sc
+
+
+def fast_or_fixed(sc: Scenario) -> tuple[Scenario, str | None]:
+    """`sc` on the `--fast` step, or as it is with the reason where that step is not valid
+    (e.g. τ = 0.1 ms, not a multiple of dt_far): (scenario, None or the reason)."""
+    if sc.model.integration.adaptive:
+        return sc, None
+    try:
+        return fast_scenario(sc), None
+    except ConfigError as exc:
+        return sc, f"{sc.name}: the fixed step ({exc.allowed})"
 
 
 def check_scale(scale: int) -> None:

@@ -46,6 +46,7 @@ def run_studies(
     overrides: Mapping[str, Any] | None = None,
     should_stop: Callable[[], bool] | None = None,
     interleave: bool = False,
+    fast: bool = False,
 ) -> Iterable[RunProgress]:
     """Run the sweeps of `studies` through `Sweep`, chunk by chunk, round robin per phase.
 
@@ -63,7 +64,7 @@ def run_studies(
     """
     check_scale(scale)
     for phase in phases(studies, interleave):
-        scen = {s: resolve(s, scale, out, overrides) for s in phase}
+        scen = {s: resolve(s, scale, out, overrides, fast) for s in phase}
         for p in run_round_robin(scen, threads=threads, should_stop=should_stop):
             yield p
             if p.interrupted:

@@ -1,0 +1,217 @@
+"""The default path as a user meets it (issue #20): run times, estimates, stops, threads.
+
+Measured with the CLI in subprocesses (strategy draws, Parquet writes and all), on the
+machine named in the JSON, with its load average before and after each part:
+
+1. **Whole sweeps**: `stoop sweep --prey jinking --n N --quiet` on the default kernel
+   (lanes), at the fixed step and with `--fast`, and with `--kernel scalar` at the fixed
+   step (the reference path; skipped with --no-scalar), each projected to 10^6
+   engagements (wall x 10^6 / N: the strategies are a uniform sample of the same box).
+   An untimed 16-engagement sweep per kernel first, so no compilation is timed.
+2. **The dry-run estimate** of each path against the rate the whole sweep then achieved
+   (`stoop.sweep.calibrate`, as `--dry-run` calls it, in this process).
+3. **Work lost on a stop**: a default-path sweep gets SIGTERM at a random moment; the
+   engagements it computed but did not save (its summary's "computed but not saved"
+   line) in seconds of its own rate. Trials whose sweep finished before the signal are
+   reported apart.
+4. **Two-thread scaling** of the lanes kernel: `run_batch` on the same strategies with 1
+   and 2 threads, alternating, median of the repeats.
+5. **Compilation**: a cold process (empty cache) and a warm one, per kernel.
+
+Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py` turns it
+into README's run-time table.
+
+Usage: python benchmarks/bench_default_path.py [--n 20000] [--stops 4] [--no-scalar]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from bench_kernel import cpu_model  # this directory is sys.path[0]
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+RESULTS = HERE / "results"
+
+from stoop.config import baseline_scenario, fast_scenario  # noqa: E402
+from stoop.fingerprint import kernel_id  # noqa: E402
+from stoop.sweep import calibrate  # noqa: E402
+
+
+def _load() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
+def _stoop(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "stoop", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, check=True)
+
+
+def _vector_width() -> str:
+    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    return "AVX-512 (zmm, 8 doubles)" if "avx512f" in flags else (
+        "AVX2 (ymm, 4 doubles)" if "avx2" in flags else "no AVX2")
+
+
+PATHS = {  # name -> extra CLI flags
+    "lanes fixed step (default)": [],
+    "lanes --fast": ["--fast"],
+    "scalar fixed step (reference)": ["--kernel", "scalar"],
+}
+
+
+def whole_sweeps(n: int, threads: int, paths: list[str]) -> dict:
+    out = {}
+    for name in paths:
+        flags = PATHS[name]
+        with tempfile.TemporaryDirectory() as tmp:
+            _stoop("sweep", "--prey", "jinking", "--n", "16", "--out", tmp, "--quiet", *flags)
+        kernel = "scalar" if "scalar" in name else "lanes"
+        sc = baseline_scenario("jinking", {"n": n, "kernel": kernel})
+        sc = fast_scenario(sc) if "--fast" in flags else sc
+        t0 = time.perf_counter()
+        cal = calibrate(sc, threads=threads)
+        cal_wall = time.perf_counter() - t0
+        load0 = _load()
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            done = _stoop("sweep", "--prey", "jinking", "--n", str(n), "--out", tmp, "--quiet",
+                          "--threads", str(threads), *flags)
+            wall = time.perf_counter() - t0
+        rate = n / wall
+        m = re.search(r"([\d.e+]+) steps/s", done.stdout.replace(",", ""))
+        out[name] = {
+            "n": n, "threads": threads, "wall_s": round(wall, 1),
+            "engagements_per_s": round(rate, 2),
+            "projected_1e6_h": round(1e6 / rate / 3600, 2),
+            "steps_per_s": float(m.group(1)) if m else None,
+            "dry_run": {"engagements_per_s": round(cal["engagements_per_s"], 2),
+                        "engagements": cal["engagements"],
+                        "rel_error_95": round(cal["rel_error"], 3),
+                        "wall_s": round(cal_wall, 1),
+                        "estimate_over_live": round(rate / cal["engagements_per_s"], 3)},
+            "load": [load0, _load()],
+        }
+        print(name, json.dumps(out[name]), flush=True)
+    return out
+
+
+def stops(trials: int, threads: int) -> dict:
+    rng = random.Random(2020)
+    killed, finished = [], 0
+    for _ in range(trials):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "stoop", "sweep", "--prey", "jinking", "--n", "200000",
+                   "--out", tmp, "--quiet", "--threads", str(threads)]
+            t0 = time.perf_counter()
+            p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True)
+            time.sleep(rng.uniform(20.0, 90.0))
+            if p.poll() is not None:
+                finished += 1
+                continue
+            p.send_signal(signal.SIGTERM)
+            out, err = p.communicate(timeout=120)
+            wall = time.perf_counter() - t0
+            text = (out + err).replace(",", "")
+            saved = re.search(r"(\d+) engagements saved", text)
+            lost = re.search(r"(\d+) engagements of the unfinished chunk", text)
+            n_saved = int(saved.group(1)) if saved else 0
+            n_lost = int(lost.group(1)) if lost else 0
+            rate = (n_saved + n_lost) / wall if wall > 0 else float("nan")
+            killed.append({"after_s": round(wall, 1), "saved": n_saved, "lost": n_lost,
+                           "lost_s": round(n_lost / rate, 1) if rate else None,
+                           "exit": p.returncode})
+            print("stop", killed[-1], flush=True)
+    lost_s = [k["lost_s"] for k in killed if k["lost_s"] is not None]
+    return {"killed": killed, "finished_before_the_signal": finished,
+            "max_lost_s": max(lost_s) if lost_s else None,
+            "median_lost_s": statistics.median(lost_s) if lost_s else None}
+
+
+def scaling(repeat: int) -> dict:
+    from stoop.kernel import run_batch
+    from stoop.sampling import draw_strategies
+
+    sc = fast_scenario(baseline_scenario("jinking", {"n": 2000}))
+    s = draw_strategies(sc.ranges, sc.seed, 0, 256)
+    run_batch(sc.model, s[:8], sc.seed, kernel="lanes")
+    times: dict[int, list[float]] = {1: [], 2: []}
+    load0 = _load()
+    for _ in range(repeat):
+        for t in (1, 2):
+            t0 = time.perf_counter()
+            run_batch(sc.model, s, sc.seed, threads=t, kernel="lanes")
+            times[t].append(time.perf_counter() - t0)
+    med = {t: statistics.median(v) for t, v in times.items()}
+    return {"engagements": len(s), "repeat": repeat, "median_s": med,
+            "speedup_2_threads": round(med[1] / med[2], 3), "load": [load0, _load()]}
+
+
+def compile_times() -> dict:
+    out = {}
+    probe = ("import time; t0 = time.perf_counter(); from stoop.kernel import run_batch; "
+             "from stoop.model import Integration, Model; from stoop.sampling import Ranges, "
+             "draw_strategies; run_batch(Model(integration=Integration(t_max=0.05)), "
+             "draw_strategies(Ranges(), 1, 0, 2), 1, kernel={k!r}); "
+             "from stoop.fingerprint import kernel_id; kernel_id({k!r}); "
+             "print(time.perf_counter() - t0)")
+    for k in ("scalar", "lanes"):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, STOOP_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+            env.pop("NUMBA_CACHE_DIR", None)
+            env.pop("STOOP_NUMBA_BASE", None)
+            runs = []
+            for _ in range(2):  # cold, then warm
+                r = subprocess.run([sys.executable, "-c", probe.format(k=k)], env=env,
+                                   capture_output=True, text=True, check=True, cwd="/")
+                runs.append(round(float(r.stdout.split()[-1]), 1))
+        out[k] = {"cold_s": runs[0], "warm_s": runs[1], "load": _load()}
+        print(k, out[k], flush=True)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=20_000)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--stops", type=int, default=4)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--no-scalar", action="store_true")
+    ap.add_argument("--only", nargs="*", default=["sweeps", "stops", "scaling", "compile"])
+    args = ap.parse_args()
+    path = RESULTS / "default_path.json"
+    doc = json.loads(path.read_text()) if path.exists() else {}
+    doc.update({"machine": {"cpu": cpu_model(), "vector": _vector_width(),
+                            "cpus": os.cpu_count()},
+                "kernel_id": {"scalar": kernel_id("scalar"), "lanes": kernel_id("lanes")}})
+    paths = [p for p in PATHS if not (args.no_scalar and "scalar" in p)]
+    if "compile" in args.only:
+        doc["compile"] = compile_times()
+    if "sweeps" in args.only:
+        doc["sweeps"] = whole_sweeps(args.n, args.threads, paths)
+    if "scaling" in args.only:
+        doc["scaling"] = scaling(args.repeat)
+        print("scaling", doc["scaling"], flush=True)
+    if "stops" in args.only:
+        doc["stops"] = stops(args.stops, args.threads)
+    RESULTS.mkdir(exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""Write README's run-time table from benchmarks/results/default_path.json.
+
+    python benchmarks/bench_default_path.py     # measures (minutes), writes the JSON
+    python scripts/readme_runtimes.py           # rewrites the table between the markers
+
+The table is the only place README states run times; every figure in it comes from the
+JSON, with the machine the JSON names.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BEGIN, END = "<!-- runtimes:begin -->", "<!-- runtimes:end -->"
+
+
+def _hm(hours: float) -> str:
+    minutes = round(hours * 60)
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
+
+
+def table(doc: dict) -> str:
+    m = doc["machine"]
+    lines = [
+        f"Measured by `benchmarks/bench_default_path.py` on {m['cpu']}, {m['cpus']} vCPUs, "
+        f"{m['vector']}; kernels {doc['kernel_id']['lanes']} and {doc['kernel_id']['scalar']}."
+        " Whole `stoop sweep --prey jinking` runs (the CLI, Parquet writes and all) of "
+        f"{next(iter(doc['sweeps'].values()))['n']:,} engagements on "
+        f"{next(iter(doc['sweeps'].values()))['threads']} threads, projected to 10^6; "
+        "load average before / after each run in the last column.",
+        "",
+        "| path | command | engagements/s | 10^6 jinking | `--dry-run` estimate / live | load |",
+        "|---|---|---|---|---|---|",
+    ]
+    flags = {"lanes fixed step (default)": "`stoop sweep --prey jinking --n 1000000`",
+             "lanes --fast": "`... --fast`",
+             "scalar fixed step (reference)": "`... --kernel scalar`"}
+    for name, r in doc["sweeps"].items():
+        d = r["dry_run"]
+        lines.append(
+            f"| {name} | {flags.get(name, name)} | {r['engagements_per_s']:,.1f} | "
+            f"{_hm(r['projected_1e6_h'])} | {1 / d['estimate_over_live']:.2f} "
+            f"(±{d['rel_error_95']:.0%} stated) | {r['load'][0]} / {r['load'][1]} |")
+    c = doc.get("compile", {})
+    if c:
+        lines += ["", "First run of a checkout (compilation into numba's cache, once per "
+                  "checkout and machine) / later runs (loaded): " + "; ".join(
+                      f"{k} {v['cold_s']:.0f} s / {v['warm_s']:.1f} s" for k, v in c.items())
+                  + "."]
+    s = doc.get("scaling")
+    if s:
+        lines += ["", f"Two threads against one, lanes kernel, {s['engagements']} jinking "
+                  f"engagements with `--fast`, median of {s['repeat']}: "
+                  f"{s['speedup_2_threads']:.2f}x (load {s['load'][0]} / {s['load'][1]})."]
+    st = doc.get("stops")
+    if st and st.get("killed"):
+        lines += ["", f"A stop (SIGTERM at a random moment, {len(st['killed'])} trials that "
+                  f"really stopped a sweep, {st['finished_before_the_signal']} finished first) "
+                  f"lost at most {st['max_lost_s']:.0f} s of work (median "
+                  f"{st['median_lost_s']:.0f} s): the unfinished chunk."]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    doc = json.loads((ROOT / "benchmarks" / "results" / "default_path.json").read_text())
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    if BEGIN not in text or END not in text:
+        sys.exit(f"README.md has no {BEGIN} ... {END} markers")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    readme.write_text(f"{head}{BEGIN}\n{table(doc)}\n{END}{tail}")
+    print("README.md: run-time table rewritten")
+
+
+if __name__ == "__main__":
+    main()
