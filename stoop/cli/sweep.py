@@ -155,8 +155,13 @@ class _Tally:
         self.saved = [0] * len(OUTCOMES)  # of rows in chunk files written this session
         self._pending: dict[int, list[int]] = {}  # per chunk, until its file is written
         self.t0 = time.perf_counter()
+        # the ETA's clock starts after the first kernel call, which may load the kernel
+        # and runs a small batch: (time, engagements done) then
+        self._eta_from: tuple[float, int] | None = None
 
     def add(self, rep: Any) -> None:
+        if self._eta_from is None:
+            self._eta_from = (time.perf_counter(), self.done + rep.engagements)
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
@@ -184,10 +189,15 @@ class _Tally:
         rate = self.done / wall
         left = self.total - self.already - self.done
         catch = self.outcomes[0] / self.done if self.done else float("nan")
+        eta = "ETA: timing the first batch"
+        if self._eta_from is not None and self.done > self._eta_from[1]:
+            t1, n1 = self._eta_from
+            eta_rate = (self.done - n1) / max(time.perf_counter() - t1, 1e-9)
+            eta = f"ETA {_fmt_time(left / eta_rate)}"
         return {
             "rate": f"{rate:,.1f} eng/s",
             "steps": f"{self.steps / wall:.3g} steps/s",
-            "eta": f"ETA {_fmt_time(left / rate) if rate > 0 else '?'}",
+            "eta": eta,
             "catch": f"catch {catch:.1%}" if self.done else "catch -",
         }
 
