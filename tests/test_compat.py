@@ -133,12 +133,19 @@ def _old_copy(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_config_hashes_unchanged() -> None:
     import json
+    from dataclasses import replace
 
     from stoop.config import CONFIG_DIR, load_scenario
 
     want = json.loads(CONFIG_HASHES.read_text())
-    got = {p.stem: load_scenario(p).config_hash() for p in sorted(CONFIG_DIR.glob("*.toml"))}
+    scenarios = {p.stem: load_scenario(p) for p in sorted(CONFIG_DIR.glob("*.toml"))}
+    # the hash of each shipped config on the scalar kernel, which wrote the directories
+    # before lanes became the default (issue #20): they resume on it (stoop.sweep.settle_kernel)
+    got = {k: replace(sc, kernel="scalar").config_hash() for k, sc in scenarios.items()}
     assert {k: got[k] for k in want} == want
+    for sc in scenarios.values():  # the default is the hash of naming its kernel
+        assert sc.kernel_default
+        assert sc.config_hash() == replace(sc, kernel=sc.kernel).config_hash()
 
 
 def test_old_directory_resumes_with_a_note_and_bit_identical_rows(tmp_path: Path) -> None:
@@ -152,16 +159,17 @@ def test_old_directory_resumes_with_a_note_and_bit_identical_rows(tmp_path: Path
     ident = json.loads((part / "_scenario.json").read_text())
     assert ident["kernel_hash"] == OLD and "kernel_id" not in ident
     sc = load_scenario(OLD_CONFIG, {"out": str(root)})
-    assert ident["config_hash"] == sc.config_hash()  # same config, same hash
 
-    sw = Sweep(sc)
+    sw = Sweep(sc)  # the default kernel gives way to the directory's scalar one
+    assert sw.scenario.kernel == "scalar" and "written with it" in sw.kernel_note
+    assert ident["config_hash"] == sw.identity["config_hash"]  # same config, same hash
     assert [c.id for c in sw.done] == [0] and [c.id for c in sw.todo] == [1]
     (line,) = sw.store.notes
     assert OLD in line and kernel_id() in line and "before identities by behaviour" in line
     list(sw.run())
     assert sw.complete
 
-    fresh = Sweep(sc, MemoryStore())  # the same scenario, uninterrupted, with this kernel
+    fresh = Sweep(sw.scenario, MemoryStore())  # the same scenario, uninterrupted, this kernel
     list(fresh.run())
     assert sw.store.read().equals(fresh.store.read())  # old chunk 0 + new chunk 1 == new
 

@@ -101,9 +101,22 @@ def test_reopen_same_identity_resumes_and_other_config_is_refused(store):
 def test_kernel_change_is_refused(store):
     ident = identity(scenario())
     store.open(ident)
+    fill(store, ident, [0])  # with no chunk there, another plan would simply replace it
     changed = dict(ident, kernel_id="scalar-" + "0" * 16)
-    with pytest.raises(DataError, match=r"different kernel \(its results differ\): kernel s"):
+    with pytest.raises(DataError, match=r"different kernel \(its results differ\): kernel "
+                                        r"lanes-\w+ there, scalar-0{16} here"):
         store.open(changed)
+
+
+def test_a_plan_with_no_chunk_is_replanned_and_says_so(store):
+    """An interrupted first run (identity written, no chunk finished) may be re-planned
+    with another config or kernel without --fresh: nothing finished is discarded."""
+    ident = identity(scenario())
+    store.open(ident)
+    other = dict(ident, kernel_id="scalar-" + "0" * 16, config_hash="e" * 64)
+    store.open(other)
+    assert store.identity["config_hash"] == "e" * 64
+    assert any("re-planned" in n and "no finished chunk" in n for n in store.notes)
 
 
 def test_table_schema_units_outcome_and_catch():
@@ -209,6 +222,7 @@ def test_directory_of_the_old_baseline_is_refused_naming_the_reading(store):
     del cfg["guidance"]["xi_time"]
     old = dict(old, config=cfg, config_hash="f" * 64)
     store.open(old)
+    fill(store, old, [0])  # a directory with results of the old baseline
     msg = r"flight\.mode_rule: 'paper_text' \(before the key existed\) -> 'code'"
     with pytest.raises(DataError, match=msg) as exc:
         store.open(identity(scenario()))

@@ -63,7 +63,7 @@ def test_provenance_in_every_file(tmp_path):
         assert json.loads(meta[b"stoop.config"]) == sc.resolved()
         p = json.loads(meta[b"stoop.provenance"])
         assert p["config_hash"] == sc.config_hash()
-        assert p["kernel_id"] == kernel_id()
+        assert p["kernel_id"] == kernel_id(sc.kernel) and p["kernel"] == sc.kernel
         assert (p["seed"], p["chunk"], p["index_start"], p["index_stop"]) == (
             11, c, 20 * c, 20 * c + 20,
         )
@@ -141,7 +141,10 @@ def test_shard_plans_partition_the_chunks(tmp_path):
         (["--kernel", "gpu"], r"'gpu' is not one of 'scalar', 'lanes'", {}),
         # what the lanes kernel does not compute (stoop.kernels.scope.check_lanes_model)
         (["--kernel", "lanes", "--prey", "jinking"],
-         r"guidance.chi = 0.02: the lanes kernel supports only 0", {"guidance.chi": 0.02}),
+         r"flight.mode_rule = 'paper_text': the lanes kernel supports only code",
+         {"flight.mode_rule": "paper_text"}),
+        (["--fast"], r"--fast = True: not valid for this scenario: integration.dt_far",
+         {"guidance.tau": 0.0005}),
     ],
 )
 def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, tiny_scenario, args, message,
@@ -166,7 +169,7 @@ def test_cli_sweep_resume_refuse_fresh_and_info(tmp_path, tiny_scenario):
     tiny_scenario()
     dry = cli("sweep", "tiny.toml", "--dry-run", cwd=tmp_path)
     assert dry.returncode == 0, dry.stderr
-    assert "calibration" in dry.stdout and not (tmp_path / "res").exists()
+    assert "estimate" in dry.stdout and not (tmp_path / "res").exists()
     r = cli("sweep", "tiny.toml", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "dataset complete" in r.stdout and "catch" in r.stdout
@@ -204,11 +207,11 @@ def test_short_form_uses_the_baseline_of_the_prey():
 def test_kernel_flag_overrides_the_file_and_enters_the_hash():
     from stoop.cli.sweep import resolve_scenario
 
-    plain = resolve_scenario(None, n=1000, prey="jinking")
-    lanes = resolve_scenario(None, n=1000, prey="jinking", kernel="lanes")
-    assert (plain.kernel, lanes.kernel) == ("scalar", "lanes")
-    assert lanes.config_hash() != plain.config_hash()  # a lanes run never resumes a scalar one
-    assert resolve_scenario(None, n=1000, prey="jinking", kernel="scalar").config_hash() == (
+    plain = resolve_scenario(None, n=1000, prey="jinking")  # the default: lanes (issue #20)
+    scalar = resolve_scenario(None, n=1000, prey="jinking", kernel="scalar")
+    assert (plain.kernel, scalar.kernel) == ("lanes", "scalar")
+    assert scalar.config_hash() != plain.config_hash()  # a lanes run never resumes a scalar one
+    assert resolve_scenario(None, n=1000, prey="jinking", kernel="lanes").config_hash() == (
         plain.config_hash()
     )
 
