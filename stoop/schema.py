@@ -83,6 +83,8 @@ _TYPES = {"index": pa.int64(), "outcome": OUTCOME_TYPE, "catch": pa.bool_(), "n_
 FORMAT_KEY = b"stoop.format"
 CONFIG_KEY = b"stoop.config"
 PROVENANCE_KEY = b"stoop.provenance"
+#: The content checksum (stoop.store.checksum): rows, config and provenance.
+CHECKSUM_KEY = b"stoop.checksum"
 
 
 def _field(name: str, typ: pa.DataType) -> pa.Field:

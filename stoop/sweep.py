@@ -204,8 +204,9 @@ class Sweep:
         else:
             self.store.open(self.identity, fresh=fresh)
             self.removed = self.store.remove_temporaries(c.id for c in self.chunks)
-            # unreadable chunk files go to _quarantine/ (kept, never deleted) and are rerun
-            self.set_aside = self.store.set_aside_damaged()
+            # damaged chunk files (unreadable, or failing their checksum) go to _quarantine/
+            # (kept, never deleted) and are rerun
+            self.set_aside = self.store.set_aside_damaged(c.id for c in self.chunks)
             finished = self.store.finished()
         self.done = [c for c in self.chunks if c.id in finished]
         self.todo = [c for c in self.chunks if c.id not in finished]

@@ -529,9 +529,11 @@ def worker(
 def info(
     directory: Annotated[Path, typer.Argument(help="A results directory (any level).")],
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output.")] = False,
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Read the footers only; skip checking every chunk's checksum.")] = False,
 ) -> None:
     """What a results directory holds: scenarios, rows, finished and missing chunks, provenance."""
-    res = open_results(directory, require_files=False)
+    res = open_results(directory, require_files=False, verify=not quick)
     if not res.scenarios:
         raise DataError(f"{directory}: no stoop scenario directories (no _scenario.json) found")
     infos = [s.description for s in res.scenarios]
@@ -561,6 +563,8 @@ def info(
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
             ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
+            ("checked", "every chunk's contents against its checksum" if d["verified"]
+             else "footers only (--quick): contents not checked"),
         ]
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))

@@ -169,7 +169,8 @@ def _parse_labels(rel_dir: Path, where: Path) -> tuple[tuple[str, str], ...]:
     return tuple(labels)
 
 
-def open_results(root: str | os.PathLike, require_files: bool = True) -> Results:
+def open_results(root: str | os.PathLike, require_files: bool = True,
+                 verify: bool = True) -> Results:
     """Open a results directory: the one reader behind `analyze`, `info` and `reproduce`.
 
     Walks ``root`` for finished Parquet files (``key=value`` directory levels are labels;
@@ -187,6 +188,10 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     require_files : bool
         Refuse a tree without finished Parquet files (the analysis); False for `info`,
         which also describes scenario directories whose first chunk is still running.
+    verify : bool
+        Check every chunk's contents against its checksum (reads every page once); a
+        failing chunk is left out with a warning naming it and counts as missing. False
+        reads the footers only (`stoop info --quick`).
 
     Returns
     -------
@@ -213,7 +218,7 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
         dirnames[:] = sorted(d for d in dirnames if not (_is_temporary(d) or _is_metadata(d)))
         rel = Path(dirpath).relative_to(root)
         if SCENARIO_FILE in filenames:
-            sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))))
+            sd = _scenario_dir(Path(dirpath), dict(_parse_labels(rel, Path(dirpath))), verify)
             scenarios.append(sd)
             if sd.kernel["note"] and sd.kernel["note"] not in notes:
                 notes.append(sd.kernel["note"])
@@ -266,7 +271,7 @@ def open_results(root: str | os.PathLike, require_files: bool = True) -> Results
     return res
 
 
-def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
+def _scenario_dir(directory: Path, labels: dict[str, str], verify: bool = True) -> ScenarioDir:
     st = ParquetStore(directory)
     ident = st.read_identity()
     assert ident is not None
@@ -275,7 +280,7 @@ def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
             f"{directory / SCENARIO_FILE}: results format {ident.get('format')!r}, this stoop "
             f"reads format {FORMAT_VERSION}"
         )
-    desc = st.describe()  # checks every footer against the plan
+    desc = st.describe(verify)  # checks every footer against the plan (and the contents)
     done = desc["finished"]
     manifest = None
     if (directory / MANIFEST_FILE).is_file():

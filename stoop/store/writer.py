@@ -20,6 +20,7 @@ What may resume or extend a directory is decided in `stoop.store.identity`.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
@@ -38,7 +39,14 @@ import pyarrow.parquet as pq
 from stoop import compat
 from stoop.errors import DataError
 from stoop.plan import chunk_of, ranges_text
-from stoop.schema import FORMAT_VERSION, arrow_schema, decode_metadata, file_metadata
+from stoop.schema import (
+    CHECKSUM_KEY,
+    FORMAT_VERSION,
+    arrow_schema,
+    decode_metadata,
+    file_metadata,
+)
+from stoop.store import checksum
 from stoop.store.identity import check_identity, extended_identity, kernel_status, plan_hashes
 
 SCENARIO_FILE = "_scenario.json"
@@ -99,8 +107,8 @@ class Store(ABC):
     def finalize(self) -> bool:
         """If every chunk is committed, record the manifest; return whether complete."""
 
-    def set_aside_damaged(self) -> list[str]:
-        """Move chunk files that cannot be read out of the way; return lines saying which."""
+    def set_aside_damaged(self, chunks: Iterable[int] | None = None) -> list[str]:
+        """Move damaged chunk files (of `chunks`, default all) out of the way; say which."""
         return []
 
     def read(self) -> pa.Table:
@@ -225,6 +233,11 @@ class ParquetStore(Store):
         self.identity = {}
         self.notes = []
         self.damaged: dict[int, str] = {}
+        #: lines for damaged chunks `finalize` set aside
+        self.finalize_set_aside: list[str] = []
+        #: chunk -> (file stat key, recorded checksum, problem or None): content checks
+        #: done by this process, valid while the file is the same file
+        self._verdicts: dict[int, tuple[tuple[int, int, int], str | None, str | None]] = {}
 
     def chunk_path(self, c: int) -> Path:
         """Final path of chunk `c`."""
@@ -376,12 +389,69 @@ class ParquetStore(Store):
                 continue
             except FileNotFoundError:  # set aside by another process since the listing
                 continue
+            problem = self._known_problem(c)
+            if problem:
+                self.damaged[c] = problem
+                continue
             done.add(c)
         return done
 
-    def set_aside_damaged(self) -> list[str]:
-        """Move every damaged chunk file into ``_quarantine/`` (the sweep then reruns it)."""
+    def _stat_key(self, c: int) -> tuple[int, int, int] | None:
+        try:
+            st = os.stat(self.chunk_path(c))
+        except FileNotFoundError:
+            return None
+        return (st.st_ino, st.st_size, st.st_mtime_ns)
+
+    def _known_problem(self, c: int) -> str | None:
+        """The content problem this process found in chunk `c`'s current file, if any."""
+        v = self._verdicts.get(c)
+        return v[2] if v is not None and v[0] == self._stat_key(c) else None
+
+    def verify(self, chunks: Iterable[int] | None = None) -> dict[int, str]:
+        """Check the content checksum of these chunk files (default all finished ones).
+
+        Reads every page (`stoop.store.checksum.verify_file`); a file this process has
+        already checked or written, and that has not changed since, is not read again.
+        Returns chunk -> problem for the damaged ones (they then count as not finished).
+        """
+        done = self.finished()
+        want = done if chunks is None else done & set(chunks)
+        try:
+            manifest = self.read_manifest() if want else None
+        except DataError:  # an unreadable manifest pins nothing (finalize rewrites it)
+            manifest = None
+        pinned = {f["chunk"]: f.get("checksum") for f in (manifest or {}).get("files", [])}
+        for c in sorted(want):
+            key = self._stat_key(c)
+            v = self._verdicts.get(c)
+            if key is None or (v is not None and v[0] == key):
+                continue
+            try:
+                rec, problem = checksum.verify_file(self.chunk_path(c))
+            except FileNotFoundError:
+                continue
+            if problem is None and pinned.get(c) and pinned[c] != rec:
+                problem = f"checksum differs from {MANIFEST_FILE}'s ({pinned[c][:24]}...)"
+            self._verdicts[c] = (key, rec, problem)
         self.finished()
+        return {c: r for c, r in self.damaged.items() if chunks is None or c in set(want)}
+
+    def recorded_checksum(self, c: int) -> str | None:
+        """The content checksum in chunk `c`'s footer (None: written before checksums)."""
+        v = self._verdicts.get(c)
+        if v is not None and v[0] == self._stat_key(c):
+            return v[1]
+        return checksum.recorded(pq.read_metadata(self.chunk_path(c)).metadata)
+
+    def set_aside_damaged(self, chunks: Iterable[int] | None = None) -> list[str]:
+        """Move damaged chunk files into ``_quarantine/`` (the sweep then reruns them).
+
+        Damaged: an unreadable footer, or (for `chunks`, default every chunk) contents
+        that fail their checksum (`verify`), so a resume never takes a corrupt file for
+        finished.
+        """
+        self.verify(chunks)
         lines = []
         for c, reason in sorted(self.damaged.items()):
             dst = self.set_aside(c, f"damaged: {reason}")
@@ -417,17 +487,20 @@ class ParquetStore(Store):
 
     def write_chunk(self, c: int, table: pa.Table, provenance: Mapping[str, Any]) -> str:
         config_json = json.dumps(self.identity["config"], sort_keys=True)
-        table = table.replace_schema_metadata(file_metadata(config_json, provenance))
+        meta = file_metadata(config_json, provenance)
+        digest = checksum.content_digest(table, meta)
+        table = table.replace_schema_metadata({**meta, CHECKSUM_KEY: digest.encode()})
         final = self.chunk_path(c)
         # pid plus a random token: two hosts' workers with the same pid (Dask retrying a
         # chunk it wrongly thinks lost) never share a temporary
         tmp = self.dir / f".{final.stem}.{os.getpid()}-{secrets.token_hex(4)}.tmp"
         try:
             with open(tmp, "wb") as f:
-                pq.write_table(table, f, compression=self.compression)
+                pq.write_table(table, f, compression=self.compression,
+                               write_page_checksum=True)
                 f.flush()
                 os.fsync(f.fileno())
-            os.replace(tmp, final)
+            self._commit(c, tmp, final)
         except OSError as exc:  # pyarrow's write errors carry no file name: name the chunk
             tmp.unlink(missing_ok=True)
             if exc.filename or exc.errno is None:
@@ -437,7 +510,44 @@ class ParquetStore(Store):
             tmp.unlink(missing_ok=True)
             raise
         _fsync_dir(self.dir)
+        key = self._stat_key(c)
+        if key is not None and checksum.recorded(
+                pq.read_metadata(final).metadata) == digest:  # ours (or the same rows)
+            self._verdicts[c] = (key, digest, None)
         return str(final)
+
+    def _commit(self, c: int, tmp: Path, final: Path) -> None:
+        """Give `tmp` the chunk's name, never replacing a finished chunk file.
+
+        A hard link is an exclusive create: if another process finished the chunk first
+        its file stays as it is (same rows, bit for bit) and ours is dropped. A file there
+        that is not a finished chunk of this plan (damaged, an old plan's short chunk) is
+        set aside first. File systems without hard links fall back to a rename.
+        """
+        for _ in range(3):
+            try:
+                os.link(tmp, final)
+            except FileExistsError:
+                try:
+                    self._check_footer(c)
+                    if not self._known_problem(c):
+                        tmp.unlink(missing_ok=True)
+                        return  # finished by another process: kept, not rewritten
+                except FileNotFoundError:
+                    continue
+                except (DamagedChunk, DataError):
+                    pass
+                self.set_aside(c, "replaced: not a finished chunk of this plan")
+                continue
+            except OSError as exc:
+                if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP,
+                                     errno.EXDEV, errno.EMLINK, errno.ENOSYS):
+                    raise
+                os.replace(tmp, final)  # no hard links here
+                return
+            tmp.unlink()
+            return
+        os.replace(tmp, final)
 
     def remove_temporaries(self, chunks: Iterable[int]) -> list[str]:
         """Temporaries of these chunks, and JSON temporaries of killed writers.
@@ -471,6 +581,17 @@ class ParquetStore(Store):
         )
 
     def finalize(self) -> bool:
+        """Write the manifest if every chunk is there and passes its checksum.
+
+        Chunks this process has not checked or written are verified first (the Dask
+        client, the last SLURM shard); a damaged one is set aside and the dataset stays
+        incomplete (the next run recomputes it).
+        """
+        if len(self.finished()) != self.identity["n_chunks"]:
+            return False
+        if self.verify():
+            self.finalize_set_aside = self.set_aside_damaged()
+            return False
         done = self.finished()
         if len(done) != self.identity["n_chunks"]:
             return False
@@ -478,7 +599,8 @@ class ParquetStore(Store):
         for c in sorted(done):
             ch = chunk_of(c, self.identity["n"], self.identity["chunk"])
             files.append({"chunk": c, "path": self.chunk_path(c).name, "index_start": ch.start,
-                          "index_stop": ch.stop, "rows": ch.size})
+                          "index_stop": ch.stop, "rows": ch.size,
+                          "checksum": self.recorded_checksum(c)})
         manifest = {
             "format": FORMAT_VERSION, "complete": True, "rows": self.identity["n"],
             "config_hash": self.identity["config_hash"],
@@ -487,13 +609,30 @@ class ParquetStore(Store):
         write_json_atomic(self.dir / MANIFEST_FILE, manifest)
         return True
 
-    def describe(self) -> dict[str, Any]:
-        """What the directory holds (for `stoop info`)."""
+    def read_manifest(self) -> dict[str, Any] | None:
+        """The `_manifest.json` of the directory, or None."""
+        try:
+            return json.loads((self.dir / MANIFEST_FILE).read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise DataError(f"{self.dir / MANIFEST_FILE}: unreadable ({exc})") from None
+
+    def describe(self, verify: bool = True) -> dict[str, Any]:
+        """What the directory holds (for `stoop info`).
+
+        With `verify` every finished chunk's contents are checked against its checksum
+        (and the manifest's, when there is one); a failing chunk is listed as damaged and
+        counted missing. Without it only the footers are read.
+        """
         ident = self.read_identity()
         if ident is None:
             raise DataError(f"{self.dir}: no {SCENARIO_FILE}; not a stoop results directory")
         self.identity = ident
         done = self.finished()
+        if verify:
+            self.verify()
+            done = self.finished()
         hosts, versions, commits = set(), set(), set()
         rows = 0
         for c in sorted(done):
@@ -515,6 +654,7 @@ class ParquetStore(Store):
             "finished": sorted(done), "missing": missing,
             "finished_text": ranges_text(done), "missing_text": ranges_text(missing),
             "temporaries": self.temporaries(),
+            "verified": verify,
             "manifest": (self.dir / MANIFEST_FILE).is_file(),
             "hosts": sorted(h for h in hosts if h),
             "stoop_versions": sorted(v for v in versions if v),

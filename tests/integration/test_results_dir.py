@@ -10,6 +10,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 from stoop.cli import main
@@ -222,7 +223,59 @@ def _garbage(path: Path) -> None:
     path.write_bytes(np.random.default_rng(0).bytes(path.stat().st_size))
 
 
-@pytest.mark.parametrize("damage", [_truncate, _garbage], ids=["truncated", "garbage"])
+def _corrupt_pages(path: Path) -> None:
+    """The case that once passed for finished: 1000 bytes of the data pages, footer intact."""
+    import numpy as np
+
+    data = bytearray(path.read_bytes())
+    footer = len(data) - 8 - int.from_bytes(data[-8:-4], "little")
+    pos = np.random.default_rng(1).choice(np.arange(4, footer), 1000, replace=False)
+    for p in pos:
+        data[p] ^= 0xFF
+    path.write_bytes(bytes(data))
+    pq.read_metadata(path)  # the footer still reads
+
+
+def _rewrite(path: Path, column: str | None = None, meta_edit=None) -> None:
+    """Rewrite `path` as valid Parquet (fresh page CRCs) with one change nobody can decode
+    away: one bit of one value of `column`, or an edit of the key-value metadata."""
+    import numpy as np
+    import pyarrow as pa
+
+    t = pq.read_table(path)
+    meta = dict(t.schema.metadata)
+    if column is not None:
+        x = t[column].to_numpy().copy()
+        x.view(np.uint64)[7] ^= 1  # the last bit of the mantissa: still a fine float
+        t = t.set_column(t.column_names.index(column), column, pa.array(x))
+    if meta_edit is not None:
+        meta = meta_edit(meta)
+    pq.write_table(t.replace_schema_metadata(meta), path, compression="zstd",
+                   write_page_checksum=True)
+
+
+def _flip_value_bit(path: Path) -> None:
+    _rewrite(path, column="t_end")
+
+
+def _flip_provenance(path: Path) -> None:
+    def edit(meta):
+        prov = meta[b"stoop.provenance"]
+        i = prov.index(b'"seed": ') + len(b'"seed": ')
+        digit = prov[i:i + 1]
+        new = b"2" if digit != b"2" else b"3"
+        return {**meta, b"stoop.provenance": prov[:i] + new + prov[i + 1:]}
+
+    _rewrite(path, meta_edit=edit)
+
+
+DAMAGES = {_truncate: "unreadable Parquet footer", _garbage: "unreadable Parquet footer",
+           _corrupt_pages: "unreadable data", _flip_value_bit: "content checksum mismatch",
+           _flip_provenance: "content checksum mismatch"}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGES),
+                         ids=["truncated", "garbage", "pages", "value-bit", "provenance"])
 def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, monkeypatch,
                                                     capsys):
     import json
@@ -239,15 +292,21 @@ def test_damaged_chunk_is_listed_skipped_and_healed(damage, finished, tmp_path, 
     assert code == 0, err
     (d,) = json.loads(out)
     assert [x["chunk"] for x in d["damaged"]] == [2] and d["missing"] == [2]
-    assert "unreadable Parquet footer" in d["damaged"][0]["reason"] and d["rows"] == 200
+    assert DAMAGES[damage] in d["damaged"][0]["reason"] and d["rows"] == 200, d["damaged"]
     code, out, err = cli(monkeypatch, capsys, "info", "res")
     assert code == 0 and "damaged" in out and "chunk-000002.parquet" in " ".join(out.split())
+    if DAMAGES[damage] != "unreadable Parquet footer":  # --quick reads footers only
+        code, out, err = cli(monkeypatch, capsys, "info", "res", "--json", "--quick")
+        (d,) = json.loads(out)
+        assert d["damaged"] == [] and d["missing"] == [] and not d["verified"]
 
     code, out, err = cli(monkeypatch, capsys, "analyze", "res", "--json", *FAST)
     assert code == 0, err
-    assert json.loads(out)["scenarios"][0]["n_rows"] == 200
+    (s,) = json.loads(out)["scenarios"]
+    assert s["n_rows"] == 200 and not s["completeness"]["complete"]
     text = " ".join(err.split())
     assert "skipped damaged chunk" in text and "chunk-000002.parquet" in text, err
+    assert "INCOMPLETE" in text or "incomplete" in text, err
 
     code, out, err = cli(monkeypatch, capsys, "sweep", "cfg.toml", "--threads", "1", "--quiet")
     assert code == 0, err
