@@ -236,6 +236,7 @@ class DaskSweep:
         self.poll_s = poll_s
         self.workers: list[dict[str, Any]] = []
         self.removed: list[str] = []
+        self.claims = sweep.store.claims()
 
     def warm_up(self) -> list[dict[str, Any]]:
         """Load or compile the kernel on every worker: one first (it fills a cold numba
@@ -277,30 +278,57 @@ class DaskSweep:
         extra = {"shard": str(sw.shard), "executor": "dask",
                  "scheduler": self.client.scheduler.address}
         run = uuid.uuid4().hex[:8]
-        futures = {
-            self.client.submit(
-                chunk_task, sc, ch, identity, directory, self.threads, extra,
-                key=f"stoop-{sc.name}-chunk-{ch.id:06d}-{run}", pure=False,
-            ): ch
-            for ch in sw.todo
-        }
-        pending = set(futures)
+        # The client claims each chunk before submitting it (stoop.store.claims): a chunk
+        # another sweep of this directory holds is watched until it is finished there or
+        # its owner is gone, then claimed and submitted.
+        self.claims = claims = sw.store.claims()
+        futures: dict[Any, Chunk] = {}
+        pending: set[Any] = set()
+        others = list(sw.todo)
+
+        def submit_claimable() -> None:
+            for ch in list(others):
+                if sw.store.is_finished(ch.id):
+                    others.remove(ch)
+                    sw._done_elsewhere(ch)
+                elif claims.claim(ch.id):
+                    others.remove(ch)
+                    if sw.store.is_finished(ch.id):  # committed just before the claim
+                        claims.release(ch.id)
+                        sw._done_elsewhere(ch)
+                        continue
+                    fut = self.client.submit(
+                        chunk_task, sc, ch, identity, directory, self.threads, extra,
+                        key=f"stoop-{sc.name}-chunk-{ch.id:06d}-{run}", pure=False,
+                    )
+                    futures[fut] = ch
+                    pending.add(fut)
+
         try:
-            while pending:
+            submit_claimable()
+            while pending or others:
                 if should_stop is not None and should_stop():
                     sw.interrupted = True
                     return
+                claims.beat()
+                if others:
+                    submit_claimable()
+                if not pending:
+                    time.sleep(self.poll_s)
+                    continue
                 try:
-                    done, pending = wait(
+                    done, rest = wait(
                         pending, timeout=self.poll_s, return_when="FIRST_COMPLETED"
                     )
                 except TimeoutError:
                     continue
+                pending.intersection_update(rest)
                 for fut in sorted(done, key=lambda f: futures[f].id):
                     yield self._commit(futures.pop(fut), fut)
         finally:
             if pending:
                 self.client.cancel(list(pending))
+            claims.release_all()
         # Workers killed mid-write leave hidden temporaries; every task has ended now.
         self.removed = sw.store.remove_temporaries(c.id for c in sw.chunks)
         sw.complete = sw.store.finalize()
@@ -327,6 +355,7 @@ class DaskSweep:
             path, outcomes, steps, kernel_s = (res["path"], res["outcomes"], res["steps"],
                                                res["kernel_s"])
         fut.release()
+        self.claims.release(ch.id)
         sw.todo.remove(ch)
         sw.done.append(ch)
         sw.written.append(path)

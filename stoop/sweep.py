@@ -211,6 +211,8 @@ class Sweep:
         self.done = [c for c in self.chunks if c.id in finished]
         self.todo = [c for c in self.chunks if c.id not in finished]
         self.written: list[str] = []
+        #: Chunks of this run finished by another process sharing the directory (claims).
+        self.by_others: list[Chunk] = []
         self.kernel_s = 0.0
         self.interrupted = False
         self.complete = False
@@ -239,10 +241,13 @@ class Sweep:
         sc = self.scenario
         env = environment(sc.kernel)
         sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
-        for ch in list(self.todo):
+        claims = self.store.claims()  # a chunk another sweep here holds is come back to
+        for ch in claims.take(list(self.todo), lambda ch: ch.id, self.store.is_finished,
+                              should_stop, on_other=self._done_elsewhere):
             started, t0 = _now(), time.perf_counter()
             parts: list[tuple[np.ndarray, float]] = []
             for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop):
+                claims.beat()
                 parts.append((res, dk))
                 self.kernel_s += dk
                 stop = int(res["index"][-1]) + 1
@@ -253,6 +258,7 @@ class Sweep:
                         threads=self.threads, shard=str(self.shard),
                     )
                     path = self.store.write_chunk(ch.id, out.table, out.provenance)
+                    claims.release(ch.id)
                     self.written.append(path)
                     self.todo.remove(ch)
                     self.done.append(ch)
@@ -262,7 +268,16 @@ class Sweep:
             if ch in self.todo:  # chunk_batches returned early: should_stop fired
                 self.interrupted = True
                 return
+        if claims.stopped:  # should_stop fired while waiting for another sweep's chunk
+            self.interrupted = True
+            return
         self.complete = self.store.finalize()
+
+    def _done_elsewhere(self, ch: Chunk) -> None:
+        """Chunk `ch` was finished by another process sharing the directory."""
+        self.todo.remove(ch)
+        self.done.append(ch)
+        self.by_others.append(ch)
 
 
 def _first_batch(threads: int | None) -> int:

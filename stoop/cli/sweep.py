@@ -226,6 +226,11 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if sw.by_others:  # claims: another sweep of this directory computed these
+        console.print(
+            f"{len(sw.by_others)} chunks ({sum(c.size for c in sw.by_others):,} engagements) "
+            "were computed by other processes sharing this directory", highlight=False,
+        )
     if tally.unsaved_n:
         console.print(
             f"{tally.unsaved_n:,} engagements of the unfinished chunk were computed but not "

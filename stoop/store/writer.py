@@ -47,6 +47,7 @@ from stoop.schema import (
     file_metadata,
 )
 from stoop.store import checksum
+from stoop.store.claims import Claims, owner_gone
 from stoop.store.identity import check_identity, extended_identity, kernel_status, plan_hashes
 
 SCENARIO_FILE = "_scenario.json"
@@ -110,6 +111,14 @@ class Store(ABC):
     def set_aside_damaged(self, chunks: Iterable[int] | None = None) -> list[str]:
         """Move damaged chunk files (of `chunks`, default all) out of the way; say which."""
         return []
+
+    def claims(self) -> Claims:
+        """This process's claims on the store's chunks (`stoop.store.claims`)."""
+        return Claims(None)
+
+    def is_finished(self, c: int) -> bool:
+        """Whether chunk `c` is committed (another process may have done it meanwhile)."""
+        return c in self.finished()
 
     def read(self) -> pa.Table:
         """Every committed chunk, in index order, as one table."""
@@ -316,6 +325,18 @@ class ParquetStore(Store):
             return decode_metadata(meta.metadata, str(self.chunk_path(c))).get("index_stop")
         except Exception:  # missing or damaged: nothing to supersede
             return None
+
+    def claims(self) -> Claims:
+        return Claims(self.dir)
+
+    def is_finished(self, c: int) -> bool:
+        if not self.chunk_path(c).exists():
+            return False
+        try:
+            self._check_footer(c)
+        except (DamagedChunk, FileNotFoundError):
+            return False
+        return not self._known_problem(c)
 
     def set_aside(self, c: int, reason: str) -> str:
         """Move chunk `c`'s file into ``_quarantine/`` (never deleted); return its new path.
@@ -552,17 +573,21 @@ class ParquetStore(Store):
     def remove_temporaries(self, chunks: Iterable[int]) -> list[str]:
         """Temporaries of these chunks, and JSON temporaries of killed writers.
 
-        A ``_manifest.json`` / ``_scenario.json`` temporary is removed when its writer is
-        dead: a pid of this host that no longer runs, or any host's after an hour (a JSON
-        write takes milliseconds); a live writer's is left alone.
+        A chunk's temporary is left alone while another live process holds the chunk's
+        claim (a concurrent sweep writing it, `stoop.store.claims`). A ``_manifest.json``
+        / ``_scenario.json`` temporary is removed when its writer is dead: a pid of this
+        host that no longer runs, or any host's after an hour (a JSON write takes
+        milliseconds); a live writer's is left alone.
         """
         mine = set(chunks)
         removed = []
         host = socket.gethostname()
+        claims = self.claims()
         for name in self._names():
             m = TMP_RE.match(name)
             j = JSON_TMP_RE.match(name)
-            ours = bool(m) and int(m.group(1)) in mine
+            ours = (bool(m) and int(m.group(1)) in mine
+                    and not claims.live_elsewhere(int(m.group(1))))
             dead = bool(j) and _dead_writer(self.dir / name, j.group(2), int(j.group(3)), host)
             if ours or dead:
                 (self.dir / name).unlink(missing_ok=True)
@@ -654,6 +679,7 @@ class ParquetStore(Store):
             "finished": sorted(done), "missing": missing,
             "finished_text": ranges_text(done), "missing_text": ranges_text(missing),
             "temporaries": self.temporaries(),
+            "claims": self.claims().active(),
             "verified": verify,
             "manifest": (self.dir / MANIFEST_FILE).is_file(),
             "hosts": sorted(h for h in hosts if h),
@@ -668,16 +694,4 @@ def _dead_writer(path: Path, host: str | None, pid: int, this_host: str) -> bool
         age = time.time() - path.stat().st_mtime
     except FileNotFoundError:
         return False
-    if age > STALE_JSON_TMP_S:
-        return True
-    if host != this_host and host is not None:
-        return False
-    if pid == os.getpid():
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:  # alive, another user's
-        return False
-    return False
+    return owner_gone(host, pid, age, STALE_JSON_TMP_S, this_host)
