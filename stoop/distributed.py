@@ -28,6 +28,7 @@ already on workqueue is refused.
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import os
 import socket
 import time
@@ -101,13 +102,80 @@ def _restore_environ(before: dict[str, str]) -> None:
             os.environ[k] = v
 
 
-def connect(scheduler: str, timeout: float = 10.0) -> Client:
-    """A client of the running Dask scheduler at `scheduler` (``tcp://HOST:PORT``)."""
+def is_loopback(address: str) -> bool:
+    """Whether a scheduler address (``tcp://HOST:PORT``) names this machine's loopback only."""
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
     try:
-        return Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError, ValueError) as exc:
+        infos = socket.getaddrinfo(host, None)
+    except (OSError, UnicodeError):
+        return False
+    return bool(infos) and all(ipaddress.ip_address(i[4][0]).is_loopback for i in infos)
+
+
+def plain_tcp_warning(address: str) -> str | None:
+    """The one-line warning for an unencrypted, unauthenticated scheduler off this machine."""
+    if not address.startswith("tcp://") or is_loopback(address):
+        return None
+    return (f"{address} is plain TCP: anyone who can reach this scheduler can run code on "
+            "its workers as the user who started them; use tls:// with certificates "
+            "(docs/cluster.md, 'Security')")
+
+
+def tls_security(scheduler: str | None, ca_file: str | None = None, cert: str | None = None,
+             key: str | None = None) -> Any:
+    """The `distributed.Security` of a connection to `scheduler`, or None (plain tcp://).
+
+    For ``tls://`` the CA, certificate and key come from the flags (``--tls-ca-file``,
+    ``--tls-cert``, ``--tls-key``; the key may sit in the certificate file) or, without
+    flags, from the Dask configuration (``distributed.comm.tls.ca-file``,
+    ``...tls.client.cert``, ``...tls.client.key``, e.g. in ~/.config/dask/*.yaml).
+
+    Raises
+    ------
+    ConfigError
+        TLS flags without a tls:// scheduler, a missing file, or a tls:// scheduler with
+        neither flags nor a configured CA and certificate.
+    """
+    from distributed.security import Security
+
+    flags = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    given = {k: v for k, v in flags.items() if v is not None}
+    if scheduler is None or not scheduler.startswith("tls://"):
+        if given:
+            flag, value = next(iter(given.items()))
+            raise ConfigError(flag, value, "only with --scheduler tls://HOST:PORT")
+        return None
+    for flag, value in given.items():
+        if not Path(value).is_file():
+            raise ConfigError(flag, value, "an existing PEM file")
+    if given:
+        if ca_file is None or cert is None:
+            missing = "--tls-ca-file" if ca_file is None else "--tls-cert"
+            raise ConfigError(missing, None, "a PEM file: TLS needs the CA and this "
+                              "client's certificate (--tls-key if the key is separate)")
+        return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key,
+                        require_encryption=True)
+    sec = Security(require_encryption=True)  # from the Dask configuration
+    if not (sec.tls_ca_file and sec.tls_client_cert):
         raise ConfigError(
-            "--scheduler", scheduler, f"the address of a running Dask scheduler ({exc})"
+            "--scheduler", scheduler, "with tls://, --tls-ca-file and --tls-cert (and "
+            "--tls-key), or distributed.comm.tls.ca-file and .client.cert in the Dask config"
+        )
+    return sec
+
+
+def connect(scheduler: str, timeout: float = 10.0, security: Any = None) -> Client:
+    """A client of the running Dask scheduler at `scheduler` (``tcp://`` or ``tls://``).
+
+    `security` is a `distributed.Security` (see `tls_security`); a ``tls://`` scheduler that
+    refuses this client (no or a wrong certificate) is a ConfigError naming it.
+    """
+    try:
+        return Client(scheduler, timeout=timeout, security=security)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise ConfigError(
+            "--scheduler", scheduler, f"the address of a running Dask scheduler that "
+            f"accepts this client ({type(exc).__name__}: {exc})"
         ) from None
 
 
@@ -365,7 +433,7 @@ class DaskSweep:
 
 __all__ = [
     "DaskSweep", "available_cores", "chunk_task", "configure_worker", "connect",
-    "local_cluster", "warm_up", "worker_env",
+    "is_loopback", "local_cluster", "plain_tcp_warning", "tls_security", "warm_up", "worker_env",
 ]
 
 
@@ -378,6 +446,7 @@ def cluster_sweep(
     scheduler: str | None = None,
     local_cluster_workers: int | None = None,
     return_tables: bool = False,
+    security: Any = None,
 ) -> Iterator[DaskSweep]:
     """A prepared `DaskSweep` of `scenario`: on a running scheduler, or a LocalCluster.
 
@@ -397,12 +466,14 @@ def cluster_sweep(
         Worker processes of a LocalCluster.
     return_tables : bool
         Workers send tables back and the client writes them.
+    security : distributed.Security, optional
+        TLS settings for a ``tls://`` scheduler (`tls_security`).
     """
     with contextlib.ExitStack() as stack:
         if scheduler is None:
             cluster = stack.enter_context(local_cluster(local_cluster_workers or 1, threads))
             client = stack.enter_context(Client(cluster))
         else:
-            client = stack.enter_context(connect(scheduler))
+            client = stack.enter_context(connect(scheduler, security=security))
         sw = Sweep(scenario, threads=threads, fresh=fresh)
         yield DaskSweep(sw, client, threads=threads, return_tables=return_tables)

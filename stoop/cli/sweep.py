@@ -56,8 +56,19 @@ FreshOpt = Annotated[
 ]
 SchedulerOpt = Annotated[
     str | None,
-    typer.Option(help="Run the chunks on this running Dask scheduler, tcp://HOST:PORT "
-                 "(output directory on a file system the workers share)."),
+    typer.Option(help="Run the chunks on this running Dask scheduler, tls://HOST:PORT or "
+                 "tcp://HOST:PORT (output directory on a file system the workers share)."),
+]
+TlsCaOpt = Annotated[
+    str | None, typer.Option("--tls-ca-file", help="With --scheduler tls://: the CA (PEM).")
+]
+TlsCertOpt = Annotated[
+    str | None, typer.Option("--tls-cert", help="With --scheduler tls://: this client's "
+                             "certificate (PEM; default from the Dask config).")
+]
+TlsKeyOpt = Annotated[
+    str | None, typer.Option("--tls-key", help="With --scheduler tls://: the certificate's "
+                             "key, unless it is in the --tls-cert file.")
 ]
 LocalClusterOpt = Annotated[
     int | None,
@@ -351,6 +362,9 @@ def sweep(
     regret: RegretOpt = 0.01,
     kernel: KernelOpt = None,
     log_every: LogEveryOpt = 30.0,
+    tls_ca_file: TlsCaOpt = None,
+    tls_cert: TlsCertOpt = None,
+    tls_key: TlsKeyOpt = None,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
 
@@ -359,6 +373,11 @@ def sweep(
     `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
     _check_executor(scheduler, local_cluster, return_tables, shard)
+    tls = {"ca_file": tls_ca_file, "cert": tls_cert, "key": tls_key}
+    if scheduler is None and any(tls.values()):
+        flag = next(f"--tls-{k.replace('_', '-')}" for k, v in tls.items() if v)
+        raise ConfigError(flag, next(v for v in tls.values() if v),
+                          "only with --scheduler tls://HOST:PORT")
     scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
@@ -378,7 +397,7 @@ def sweep(
         return
     if scheduler is not None or local_cluster is not None:
         code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
-                             local_cluster, return_tables)
+                             local_cluster, return_tables, tls)
     else:
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
         if not quiet:
@@ -452,11 +471,11 @@ def _check_executor(scheduler: str | None, local_cluster: int | None, return_tab
 
 def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                   log_every: float, scheduler: str | None, local_cluster: int | None,
-                  return_tables: bool) -> int:
+                  return_tables: bool, tls: dict[str, str | None] | None = None) -> int:
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
     try:
         return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
-                         return_tables)
+                         return_tables, tls or {})
     except StoopError:
         raise
     except (Exception, CancelledError) as exc:  # the cluster went away under the run
@@ -473,12 +492,16 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
 
 def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
               log_every: float, scheduler: str | None, local_cluster: int | None,
-              return_tables: bool) -> int:
+              return_tables: bool, tls: dict[str, str | None]) -> int:
     from stoop import distributed as sd
 
+    security = sd.tls_security(scheduler, **tls)
+    warning = sd.plain_tcp_warning(scheduler) if scheduler else None
+    if warning:
+        console_err.print(f"[yellow]warning:[/] {warning}", highlight=False)
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
-                          local_cluster_workers=local_cluster,
-                          return_tables=return_tables) as dsw:
+                          local_cluster_workers=local_cluster, return_tables=return_tables,
+                          security=security) as dsw:
         sw = dsw.sweep
         if not quiet:
             _print_plan(sw, None)

@@ -196,6 +196,7 @@ def test_cli_on_a_running_scheduler(client, tmp_path, tiny_scenario, reference):
     assert r.returncode == 0, r.stderr
     text = " ".join((r.stdout + r.stderr).split())
     assert "2 Dask workers" in text and "dataset complete" in text
+    assert "plain TCP" not in text  # a loopback scheduler: no warning
     assert f"{N // CHUNK} chunk files written" in text
     check_identical(tmp_path / "res", reference)
     bad = cli("sweep", "cfg.toml", "--scheduler", addr, "--shard", "0/2", cwd=tmp_path / "res")
@@ -218,3 +219,62 @@ def test_cli_refuses_contradicting_executor_flags(kwargs, message):
     args = {"scheduler": None, "local_cluster": None, "return_tables": False, "shard": None}
     with pytest.raises(ConfigError, match=message):
         _check_executor(**{**args, **kwargs})
+
+
+# ------------------------------------------------------------------------------ TLS
+
+
+def _pem_files(sec, where: Path) -> list[str]:
+    """A `Security.temporary()`'s CA, certificate and key as the files the flags take."""
+    where.mkdir()
+    files = []
+    for name, pem in (("ca", sec.tls_ca_file), ("cert", sec.tls_client_cert),
+                      ("key", sec.tls_client_key)):
+        (where / f"{name}.pem").write_text(pem)
+        files.append(str(where / f"{name}.pem"))
+    return files
+
+
+def test_tls_cluster_gives_the_local_dataset_and_refuses_others(tmp_path, tiny_scenario,
+                                                                reference):
+    from distributed.security import Security
+
+    from stoop.distributed import connect, tls_security
+
+    sec = Security.temporary()
+    ca, cert, key = _pem_files(sec, tmp_path / "pki")
+    tiny_scenario(path=tmp_path / "cfg.toml", **DASK)
+    with local_cluster(2, threads=1, security=sec) as cluster:
+        addr = cluster.scheduler_address
+        assert addr.startswith("tls://")
+        r = cli("sweep", "cfg.toml", "--scheduler", addr, "--threads", "1", "--tls-ca-file",
+                ca, "--tls-cert", cert, "--tls-key", key, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        text = " ".join((r.stdout + r.stderr).split())
+        assert "dataset complete" in text and "plain TCP" not in text
+        check_identical(tmp_path / "res", reference)
+        # a client with another CA and certificate, or none, or plain TCP, is refused
+        other = tls_security(addr, *_pem_files(Security.temporary(), tmp_path / "other"))
+        for bad_addr, bad_sec in ((addr, other), (addr, None),
+                                  (addr.replace("tls://", "tcp://"), None)):
+            with pytest.raises(ConfigError, match="--scheduler = "):
+                connect(bad_addr, timeout=3, security=bad_sec).close()
+        with connect(addr, security=tls_security(addr, ca, cert, key)) as c:  # the right one
+            assert len(c.scheduler_info(n_workers=-1)["workers"]) == 2
+    r = cli("sweep", "cfg.toml", "--scheduler", "tls://127.0.0.1:1", cwd=tmp_path)
+    assert r.returncode == 2 and "--tls-ca-file and --tls-cert" in " ".join(r.stderr.split())
+    r = cli("sweep", "cfg.toml", "--tls-cert", cert, cwd=tmp_path)
+    assert r.returncode == 2 and "only with --scheduler tls://" in r.stderr
+
+
+@pytest.mark.parametrize(("address", "warned"), [
+    ("tcp://127.0.0.1:8786", False), ("tcp://localhost:8786", False), ("tcp://[::1]:8786", False),
+    ("tcp://192.0.2.10:8786", True), ("tls://192.0.2.10:8786", False),
+])
+def test_plain_tcp_off_this_machine_is_warned(address, warned):
+    from stoop.distributed import plain_tcp_warning
+
+    w = plain_tcp_warning(address)
+    assert (w is not None) == warned
+    if warned:
+        assert "\n" not in w and "plain TCP" in w and "tls://" in w
