@@ -1,8 +1,11 @@
 #!/bin/bash
 # The merge/verify step after a job array: check that every scenario under OUT is
 # complete (every chunk present, each footer matching the plan: config hash, index range,
-# rows; an unreadable chunk is named and counted as missing; no leftover temporaries), write the manifest where the shards left none, and name
-# the array tasks to resubmit otherwise. Exit 0: complete; 1: chunks missing; 2: not a
+# rows; each chunk's contents matching its content checksum, the one `stoop info` and a
+# resumed sweep check; an unreadable or failing chunk is named as damaged and counted as
+# missing; no leftover temporaries), write the manifest where the shards left none, and
+# name the array tasks to resubmit otherwise (a resubmitted task sets the damaged chunk
+# aside in _quarantine/ and recomputes it). Exit 0: complete; 1: chunks missing; 2: not a
 # stoop results directory.
 #
 #   scripts/slurm/verify.sh results 32                  # by hand, M = 32 shards
@@ -27,7 +30,7 @@ if [[ -n "${STOOP_VENV:-}" ]]; then
   source "$STOOP_VENV/bin/activate"
 fi
 
-stoop info "$OUT"
+stoop info --quick "$OUT"   # for the log; the check below reads every chunk once
 
 python - "$OUT" "$M" <<'PY'
 import sys
@@ -38,7 +41,7 @@ from stoop.store import find_scenarios
 out, shards = sys.argv[1], int(sys.argv[2]) if sys.argv[2] else None
 try:
     stores = find_scenarios(out)
-    infos = [s.describe() for s in stores]  # checks every footer against the plan
+    infos = [s.describe() for s in stores]  # every footer against the plan, every checksum
 except StoopError as exc:
     print(f"verify: {exc}", file=sys.stderr)
     sys.exit(2)

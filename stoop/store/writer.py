@@ -244,6 +244,8 @@ class ParquetStore(Store):
         self.damaged: dict[int, str] = {}
         #: lines for damaged chunks `finalize` set aside
         self.finalize_set_aside: list[str] = []
+        #: chunk -> (file stat key, provenance, rows): footers read, valid while unchanged
+        self._footers: dict[int, tuple[tuple[int, int, int], dict[str, Any], int]] = {}
         #: chunk -> (file stat key, recorded checksum, problem or None): content checks
         #: done by this process, valid while the file is the same file
         self._verdicts: dict[int, tuple[tuple[int, int, int], str | None, str | None]] = {}
@@ -485,8 +487,15 @@ class ParquetStore(Store):
         """The provenance in chunk `c`'s footer, checked against the plan (no row data)."""
         return self._check_footer(c)
 
-    def _check_footer(self, c: int) -> dict[str, Any]:
+    def _read_footer(self, c: int) -> tuple[dict[str, Any], int]:
+        """Provenance and row count in chunk `c`'s footer, read once per file version."""
         path = self.chunk_path(c)
+        key = self._stat_key(c)
+        if key is None:
+            raise FileNotFoundError(path)
+        hit = self._footers.get(c)
+        if hit is not None and hit[0] == key:
+            return dict(hit[1]), hit[2]
         try:
             meta = pq.read_metadata(path)
         except FileNotFoundError:
@@ -494,9 +503,15 @@ class ParquetStore(Store):
         except (OSError, pa.ArrowException) as exc:
             raise DamagedChunk(f"{path}: unreadable Parquet footer ({exc})", str(exc)) from None
         prov = decode_metadata(meta.metadata, str(path))
+        self._footers[c] = (key, prov, meta.num_rows)
+        return dict(prov), meta.num_rows
+
+    def _check_footer(self, c: int) -> dict[str, Any]:
+        path = self.chunk_path(c)
+        prov, num_rows = self._read_footer(c)
         want = chunk_of(c, self.identity["n"], self.identity["chunk"])
         got = (prov.get("config_hash"), prov.get("index_start"), prov.get("index_stop"),
-               meta.num_rows)
+               num_rows)
         plan = (want.start, want.stop, want.size)
         if got[0] not in plan_hashes(self.identity) or got[1:] != plan:
             raise DataError(

@@ -348,3 +348,22 @@ def test_pandas_and_pyarrow_read_typed_labels(finished):
     t = ds.dataset(finished, format="parquet", partitioning=partitioning()).to_table()
     assert t.schema.field("tau").type == "double" and t.num_rows == 240
     assert t.schema.field("scenario").type == "string"
+
+
+def test_slurm_verify_checks_the_same_checksum(copy, tmp_path):
+    """scripts/slurm/verify.sh (by hand, no SLURM needed) names a chunk that fails it."""
+    import os
+    import subprocess
+
+    repo = Path(__file__).resolve().parents[2]
+    part = next(copy.rglob("_scenario.json")).parent
+    env = dict(os.environ, PYTHONPATH=str(repo), COLUMNS="200")
+    verify = [str(repo / "scripts/slurm/verify.sh"), str(copy), "3"]
+    r = subprocess.run(verify, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    _flip_value_bit(part / "chunk-000002.parquet")
+    r = subprocess.run(verify, env=env, capture_output=True, text=True, timeout=120)
+    text = " ".join(r.stdout.split())
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "damaged chunk 2" in text and "content checksum mismatch" in text, text
+    assert "shards with work left: 2 of 3" in text, text
