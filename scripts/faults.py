@@ -1,7 +1,8 @@
-"""Faults, measured: SIGKILL at random moments of a sweep, and the Dask path with a worker
-and then the scheduler killed. Writes benchmarks/results/faults.json.
+"""Faults, measured: SIGKILL at random moments of a sweep, corrupted chunks, sweeps sharing
+a directory (one of them SIGKILLed), and the Dask path with a worker and then the scheduler
+killed. Writes benchmarks/results/faults.json.
 
-    python scripts/faults.py                    # 20 kills + Dask, ~5 min on 2 cores
+    python scripts/faults.py                    # all of it, ~8 min on 2 cores
     python scripts/faults.py --trials 5 --skip-dask
 
 Every kill is followed by the checks a reader relies on (every visible chunk file whole,
@@ -11,7 +12,20 @@ column's bytes). The moments: a random wall-clock time in the run, a random byte
 inside a chunk's Parquet write, between a chunk's fsync and its rename, and inside or
 just after the manifest's write. The last three are placed by the child process itself
 (`--child`), which wraps pyarrow/os/stoop functions and SIGKILLs itself at that moment;
-the product code has no fault hooks. The disk-full case is a test:
+the product code has no fault hooks. A kill trial counts as killed only when the process
+died of the SIGKILL (a "time" kill drawn after the run had exited finished first), and as
+killed mid-run when the dataset was then incomplete; the three are reported apart.
+
+Corruption: a finished dataset with one chunk damaged (bytes of its data pages flipped
+with the footer intact, one bit of one value in a file that still decodes, truncation)
+must be listed as damaged by `stoop info`, skipped with a warning by `stoop analyze`
+(exit 0, INCOMPLETE), and healed by a resume: the damaged file kept byte for byte in
+_quarantine/, the dataset equal to the reference bit for bit.
+
+Concurrent writers: two sweeps started together on one directory (in half the trials one
+SIGKILLed at a random moment) must leave the reference dataset with every chunk written
+once, the engagements computed adding up to about n (not 2n), and the survivor finishing
+alone by taking the dead one's claim over. The disk-full case is a test:
 tests/integration/test_disk_full.py.
 """
 
@@ -76,16 +90,19 @@ def child(mode: str, k: int, frac: float, argv: list[str]) -> None:
 
         st.pq.write_table = write_table
     elif mode == "chunk-rename":  # die with the k-th chunk whole in its temporary
-        real_replace, calls = os.replace, [0]
+        real_replace, real_link, calls = os.replace, os.link, [0]
 
-        def replace(src: Any, dst: Any) -> None:
-            if Path(dst).name.startswith("chunk-"):
-                calls[0] += 1
-                if calls[0] == k:
-                    _die()
-            real_replace(src, dst)
+        def commit(real: Any) -> Any:
+            def wrapped(src: Any, dst: Any) -> None:
+                if Path(dst).name.startswith("chunk-"):
+                    calls[0] += 1
+                    if calls[0] == k:
+                        _die()
+                real(src, dst)
+            return wrapped
 
-        st.os.replace = replace
+        # the commit is a hard link (a rename where the file system has none)
+        st.os.replace, st.os.link = commit(real_replace), commit(real_link)
     elif mode == "manifest":  # die inside the manifest's temporary, or just before its rename
         real_json = st.write_json_atomic
 
@@ -197,24 +214,148 @@ def kill_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
         proc.communicate(timeout=300)
         killed = proc.returncode == -signal.SIGKILL
         seen = _inspect(out) if out.exists() else {"chunks_visible": 0, "ok": True}
+        outcome = ("finished first" if not killed else
+                   "killed after the last chunk" if seen.get("manifest") or
+                   seen.get("chunks_visible") == CHUNKS else "killed mid-run")
         r = _run(work, _sweep_args(out))
         same = r.returncode == 0 and _table_bits(out) == ref
         left = [p.name for p in out.rglob(".*") if p.is_file()]
         rows.append({"trial": i, "mode": mode, "k": k if mode.startswith("chunk") else None,
                      "frac": round(frac, 3) if mode != "time" else None,
                      "kill_at_s": round(delay, 2) if mode == "time" else None,
-                     "killed": killed, "after_kill": seen, "resume_rc": r.returncode,
+                     "killed": killed, "outcome": outcome, "after_kill": seen,
+                     "resume_rc": r.returncode,
                      "identical": same, "temporaries_after_resume": left,
                      "seconds": round(time.perf_counter() - ts, 1)})
-        print(f"trial {i:2d} {mode:12s} killed={killed!s:5} visible={seen['chunks_visible']:2d}"
+        print(f"trial {i:2d} {mode:12s} {outcome:27s} visible={seen['chunks_visible']:2d}"
               f" reader-ok={seen['ok']!s:5} resume={r.returncode} identical={same}",
               flush=True)
     good = [x for x in rows if x["identical"] and x["after_kill"]["ok"]
             and not x["temporaries_after_resume"]]
+    by_outcome = {}
+    for name in ("killed mid-run", "killed after the last chunk", "finished first"):
+        these = [x for x in rows if x["outcome"] == name]
+        by_outcome[name] = {"trials": len(these), "passed": sum(x in good for x in these)}
     return {"reference_s": round(t_ref, 1), "first_chunk_s": round(t_first, 2),
             "kill_window_s": [round(0.8 * t_first, 2), round(t_ref, 2)],
-            "trials": rows, "passed": len(good),
-            "killed_mid_run": sum(x["killed"] for x in rows), "of": len(rows)}
+            "trials": rows, "passed": len(good), "by_outcome": by_outcome,
+            "killed": sum(x["killed"] for x in rows),
+            "killed_mid_run": by_outcome["killed mid-run"]["trials"], "of": len(rows)}
+
+
+# ----------------------------------------------------------------- corruption, sharing
+
+
+def _flip_pages(path: Path, rng: random.Random) -> None:
+    data = bytearray(path.read_bytes())
+    footer = len(data) - 8 - int.from_bytes(data[-8:-4], "little")
+    for p in rng.sample(range(4, footer), min(1000, footer - 4)):
+        data[p] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def _flip_value(path: Path, rng: random.Random) -> None:
+    import pyarrow as pa
+
+    t = pq.read_table(path)
+    meta = t.schema.metadata
+    col = rng.choice(["t_end", "min_distance", "falcon_max_speed", "N"])
+    x = t[col].to_numpy().copy()
+    x.view(np.uint64)[rng.randrange(len(x))] ^= 1 << rng.randrange(52)  # a mantissa bit
+    t = t.set_column(t.column_names.index(col), col, pa.array(x))
+    pq.write_table(t.replace_schema_metadata(meta), path, compression="zstd",
+                   write_page_checksum=True)
+
+
+def _truncate(path: Path, rng: random.Random) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: rng.randrange(len(data) // 4, len(data) - 1)])
+
+
+DAMAGES = {"data pages": _flip_pages, "one value bit": _flip_value, "truncated": _truncate}
+
+
+def corruption_trials(work: Path, trials: int, rng: random.Random) -> dict[str, Any]:
+    """Damage one chunk of a finished dataset; info lists it, analyze skips it, a resume heals."""
+    ref = _table_bits(work / "ref")
+    rows = []
+    kinds = (list(DAMAGES) * trials)[:trials]
+    for i, kind in enumerate(kinds):
+        out = work / f"c{i:02d}"
+        shutil.copytree(work / "ref", out)
+        c = rng.randrange(CHUNKS)
+        victim = next(out.rglob(f"chunk-{c:06d}.parquet"))
+        DAMAGES[kind](victim, rng)
+        broken = victim.read_bytes()
+        r = _run(work, ["info", str(out), "--json"])
+        (d,) = json.loads(r.stdout)
+        listed = [x["chunk"] for x in d["damaged"]] == [c] and c in d["missing"]
+        a = _run(work, ["analyze", str(out), "--bins", "10", "--splines", "4"])
+        err = " ".join(a.stderr.split())
+        skipped = (a.returncode == 0 and f"chunk-{c:06d}.parquet" in err
+                   and "skipped damaged chunk" in err and "incomplete" in err.lower())
+        r = _run(work, _sweep_args(out))
+        quarantined = [p.read_bytes() == broken for p in out.rglob("_quarantine/*.parquet")]
+        same = r.returncode == 0 and _table_bits(out) == ref
+        rows.append({"trial": i, "damage": kind, "chunk": c, "info_lists_it": listed,
+                     "info_reason": (d["damaged"] or [{}])[0].get("reason"),
+                     "analyze_rc": a.returncode, "analyze_skips_it": skipped,
+                     "resume_rc": r.returncode, "kept_in_quarantine": quarantined == [True],
+                     "identical": same})
+        print(f"corrupt {i:2d} {kind:14s} listed={listed!s:5} analyze-skips={skipped!s:5} "
+              f"quarantined={quarantined == [True]!s:5} identical={same}", flush=True)
+    good = [x for x in rows if x["info_lists_it"] and x["analyze_skips_it"]
+            and x["kept_in_quarantine"] and x["identical"]]
+    return {"trials": rows, "passed": len(good), "of": len(rows)}
+
+
+def _saved(stdout: str) -> int | None:
+    import re
+
+    m = re.search(r"([\d,]+) engagements saved", stdout)
+    return int(m.group(1).replace(",", "")) if m else None
+
+
+def concurrent_trials(work: Path, trials: int, rng: random.Random,
+                      t_ref: float) -> dict[str, Any]:
+    """Two sweeps on one directory at once; in odd trials one is SIGKILLed mid-run."""
+    ref = _table_bits(work / "ref")
+    rows = []
+    for i in range(trials):
+        out = work / f"w{i:02d}"
+        kill = i % 2 == 1
+        procs = [subprocess.Popen([sys.executable, "-c", "from stoop.cli import main; main()",
+                                   *_sweep_args(out)], cwd=work, env=_env(),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for _ in range(2)]
+        killed = False
+        if kill:
+            try:
+                procs[1].wait(timeout=rng.uniform(0.3, 0.8) * t_ref)
+            except subprocess.TimeoutExpired:
+                procs[1].send_signal(signal.SIGKILL)
+        outs = [None, procs[1].communicate(timeout=300)]  # the killed one first: reaped
+        outs[0] = procs[0].communicate(timeout=300)
+        killed = procs[1].returncode == -signal.SIGKILL
+        finished = [p.returncode == 0 and "dataset complete" in o
+                    for p, (o, _) in zip(procs, outs, strict=True)]
+        counts = [_saved(o) for o, _ in outs]
+        files = sorted(out.rglob("chunk-*.parquet"))
+        pids = [json.loads(pq.read_schema(f).metadata[b"stoop.provenance"])["pid"]
+                for f in files]
+        per_pid = {str(p.pid): pids.count(p.pid) for p in procs}
+        claims = [p.name for p in out.rglob("_claims/*")]
+        temps = [p.name for p in out.rglob(".*") if p.is_file()]
+        same = _table_bits(out) == ref if files else False
+        ok = (same and finished[0] and (finished[1] or killed) and not claims and not temps
+              and len(files) == CHUNKS)
+        rows.append({"trial": i, "killed_one": killed, "finished": finished,
+                     "engagements_saved": counts, "chunk_files_by_pid": per_pid,
+                     "claims_left": claims, "temporaries_left": temps,
+                     "identical": same, "ok": ok})
+        print(f"concurrent {i:2d} kill={kill!s:5} killed={killed!s:5} saved={counts} "
+              f"files-by-pid={list(per_pid.values())} identical={same} ok={ok}", flush=True)
+    return {"trials": rows, "passed": sum(x["ok"] for x in rows), "of": len(rows)}
 
 
 def _free_port() -> int:
@@ -310,6 +451,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--corruptions", type=int, default=6)
+    ap.add_argument("--concurrent", type=int, default=6)
     ap.add_argument("--skip-dask", action="store_true")
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks/results/faults.json")
     a = ap.parse_args()
@@ -322,6 +465,9 @@ def main() -> None:
                 "load_avg_start": os.getloadavg()},
             "kills": kill_trials(work, a.trials, random.Random(a.seed)),
         }
+        doc["corruption"] = corruption_trials(work, a.corruptions, random.Random(a.seed + 1))
+        doc["concurrent"] = concurrent_trials(work, a.concurrent, random.Random(a.seed + 2),
+                                              doc["kills"]["reference_s"])
         if not a.skip_dask:
             doc["dask"] = dask_trial(work)
         doc["wall_s"] = round(time.perf_counter() - t0, 1)
@@ -330,8 +476,11 @@ def main() -> None:
         shutil.rmtree(work, ignore_errors=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
     k = doc["kills"]
-    print(f"kills: {k['passed']}/{k['of']} identical after resume "
-          f"({k['killed_mid_run']} killed mid-run)")
+    print(f"kills: {k['passed']}/{k['of']} identical after resume; "
+          + ", ".join(f"{name}: {v['passed']}/{v['trials']}"
+                      for name, v in k["by_outcome"].items()))
+    for key in ("corruption", "concurrent"):
+        print(f"{key}: {doc[key]['passed']}/{doc[key]['of']}")
     if "dask" in doc:
         d = doc["dask"]
         print(f"dask: identical={d['identical']}, client after scheduler kill: "

@@ -59,7 +59,16 @@ def owner_gone(host: str | None, pid: int, age_s: float, stale_s: float,
         return True
     except PermissionError:  # alive, another user's
         return False
-    return False
+    return _zombie(pid)
+
+
+def _zombie(pid: int) -> bool:
+    """A killed process its parent has not reaped yet: it still has a pid, but is dead."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:  # no procfs (macOS) or gone meanwhile
+        return False
+    return stat.rsplit(")", 1)[-1].split()[0] == "Z"
 
 
 class Claims:
@@ -71,8 +80,12 @@ class Claims:
         The scenario directory; None gives claims that always succeed (a `MemoryStore`).
     """
 
-    def __init__(self, directory: str | Path | None) -> None:
+    def __init__(self, directory: str | Path | None,
+                 on_claim: Callable[[int], object] | None = None) -> None:
         self.dir = None if directory is None else Path(directory) / CLAIMS_DIR
+        #: Called with a chunk once claimed: the store removes the chunk's leftover
+        #: temporaries (a dead owner's), which nobody else can be writing now.
+        self.on_claim = on_claim
         self.token = secrets.token_hex(8)
         self.host = socket.gethostname()
         self.held: dict[int, float] = {}  # chunk -> monotonic time of the last heartbeat
@@ -143,6 +156,8 @@ class Claims:
                 f.flush()
                 os.fsync(f.fileno())
             self.held[c] = time.monotonic()
+            if self.on_claim is not None:
+                self.on_claim(c)
             return True
         return False
 

@@ -329,7 +329,7 @@ class ParquetStore(Store):
             return None
 
     def claims(self) -> Claims:
-        return Claims(self.dir)
+        return Claims(self.dir, on_claim=lambda c: self.remove_temporaries([c]))
 
     def is_finished(self, c: int) -> bool:
         if not self.chunk_path(c).exists():

@@ -190,3 +190,18 @@ def test_a_finished_chunk_is_never_rewritten(tmp_path, reference):
     st.write_chunk(0, table, dict(prov, host="another"))
     assert (os.stat(path).st_ino, path.read_bytes()) == before
     assert not list(path.parent.glob(".chunk-*.tmp"))
+
+
+def test_an_unreaped_killed_owner_is_dead(tmp_path):
+    """A SIGKILLed process whose parent has not waited for it yet (a zombie) holds nothing."""
+    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        p.send_signal(signal.SIGKILL)
+        deadline = time.monotonic() + 10
+        while Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[-1].split()[0] != "Z":
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        _foreign(tmp_path, 0, age_s=1.0, host=socket.gethostname(), pid=p.pid)
+        assert Claims(tmp_path).claim(0)
+    finally:
+        p.wait()
