@@ -148,13 +148,16 @@ class Claims:
                 if info is not None:
                     self._break(c, info)
                 continue
-            with os.fdopen(fd, "w") as f:
-                json.dump({"chunk": c, "host": self.host, "pid": os.getpid(),
-                           "token": self.token,
-                           "time": datetime.now(timezone.utc).isoformat(timespec="seconds")},
-                          f)
-                f.flush()
-                os.fsync(f.fileno())
+            try:
+                with os.fdopen(fd, "w") as f:
+                    json.dump({"chunk": c, "host": self.host, "pid": os.getpid(),
+                               "token": self.token, "time": datetime.now(
+                                   timezone.utc).isoformat(timespec="seconds")}, f)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except BaseException:  # e.g. a full disk: leave no half-written claim
+                self.path(c).unlink(missing_ok=True)
+                raise
             self.held[c] = time.monotonic()
             if self.on_claim is not None:
                 self.on_claim(c)
