@@ -358,12 +358,12 @@ class DaskSweep:
             for ch in list(others):
                 if sw.store.is_finished(ch.id):
                     others.remove(ch)
-                    sw._done_elsewhere(ch)
+                    sw.done_elsewhere(ch)
                 elif claims.claim(ch.id):
                     others.remove(ch)
                     if sw.store.is_finished(ch.id):  # committed just before the claim
                         claims.release(ch.id)
-                        sw._done_elsewhere(ch)
+                        sw.done_elsewhere(ch)
                         continue
                     fut = self.client.submit(
                         chunk_task, sc, ch, identity, directory, self.threads, extra,

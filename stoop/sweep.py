@@ -243,7 +243,7 @@ class Sweep:
         sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
         claims = self.store.claims()  # a chunk another sweep here holds is come back to
         for ch in claims.take(list(self.todo), lambda ch: ch.id, self.store.is_finished,
-                              should_stop, on_other=self._done_elsewhere):
+                              should_stop, on_other=self.done_elsewhere):
             started, t0 = _now(), time.perf_counter()
             parts: list[tuple[np.ndarray, float]] = []
             for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop):
@@ -273,7 +273,7 @@ class Sweep:
             return
         self.complete = self.store.finalize()
 
-    def _done_elsewhere(self, ch: Chunk) -> None:
+    def done_elsewhere(self, ch: Chunk) -> None:
         """Chunk `ch` was finished by another process sharing the directory."""
         self.todo.remove(ch)
         self.done.append(ch)

@@ -602,6 +602,11 @@ def info(
         if d["quarantined"]:
             rows.append(("quarantined", f"{len(d['quarantined'])} file(s) set aside in "
                                         "_quarantine/ (see its log.jsonl)"))
+        for cl in d.get("claims", []):
+            rows.append(("claimed", f"chunk {cl['chunk']} by {cl.get('host')} pid "
+                                    f"{cl.get('pid')}, {cl['age_s']:.0f} s since its last "
+                                    "heartbeat" + (" (owner gone: the next sweep takes it "
+                                                   "over)" if cl["gone"] else "")))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:

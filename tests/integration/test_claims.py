@@ -104,6 +104,8 @@ def test_claim_of_a_sigkilled_owner_is_taken_over(tmp_path, reference):
     owner = json.loads(left[0].read_text())
     assert owner["pid"] == proc.pid and owner["host"] == socket.gethostname()
     assert not (part / f"chunk-{c:06d}.parquet").exists()
+    (cl,) = ParquetStore(part).describe(verify=False)["claims"]  # what `stoop info` shows
+    assert cl["chunk"] == c and cl["gone"]
 
     sc = load_scenario(tmp_path / "cfg.toml", {"out": str(tmp_path / "res")})
     sw = Sweep(sc, threads=1)
