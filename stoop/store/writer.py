@@ -343,9 +343,13 @@ class ParquetStore(Store):
     def set_aside(self, c: int, reason: str) -> str:
         """Move chunk `c`'s file into ``_quarantine/`` (never deleted); return its new path.
 
-        Readers skip ``_*`` directories; ``_quarantine/log.jsonl`` records why.
+        Readers skip ``_*`` directories; ``_quarantine/log.jsonl`` records why. The
+        manifest is removed first.
         """
         src = self.chunk_path(c)
+        # the dataset is no longer complete: the manifest goes first (it also pins the
+        # old file's checksum, which the recomputed chunk's provenance will not match)
+        (self.dir / MANIFEST_FILE).unlink(missing_ok=True)
         qdir = self.dir / QUARANTINE_DIR
         qdir.mkdir(exist_ok=True)
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")

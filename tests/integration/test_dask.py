@@ -164,6 +164,26 @@ def test_resume_submits_only_unfinished_chunks(client, tmp_path, reference):
     assert not again.todo and run(DaskSweep(again, client)) == [] and again.complete
 
 
+def test_a_corrupt_chunk_is_found_and_recomputed_on_dask(client, tmp_path, reference):
+    """The client checks the same checksum as `stoop info`: one flipped bit, then a rerun."""
+    import numpy as np
+
+    run(DaskSweep(Sweep(scenario(tmp_path)), client, threads=1))
+    victim = next(tmp_path.rglob("chunk-000003.parquet"))
+    t = pq.read_table(victim)
+    x = t["t_end"].to_numpy().copy()
+    x.view(np.uint64)[5] ^= 1  # a value one bit off, in a file that reads cleanly
+    t = t.set_column(t.column_names.index("t_end"), "t_end", pa.array(x))
+    pq.write_table(t.replace_schema_metadata(pq.read_schema(victim).metadata), victim,
+                   write_page_checksum=True)
+    sw = Sweep(scenario(tmp_path))
+    assert [c.id for c in sw.todo] == [3] and "content checksum mismatch" in sw.set_aside[0]
+    reports = run(DaskSweep(sw, client, threads=1))
+    assert [r.chunk for r in reports] == [3] and sw.complete
+    check_identical(tmp_path, reference)
+    assert len(list(tmp_path.rglob("_quarantine/chunk-000003.*.parquet"))) == 1
+
+
 def test_two_dask_threads_per_worker_use_a_threadsafe_layer(tmp_path, reference):
     # Both threads of the worker call parallel kernels at once (2 numba threads each).
     with local_cluster(1, threads=2, threads_per_worker=2) as cluster, Client(cluster) as c:
