@@ -454,33 +454,50 @@ def main() -> None:
     ap.add_argument("--corruptions", type=int, default=6)
     ap.add_argument("--concurrent", type=int, default=6)
     ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--parts", default="kills,corruption,concurrent,dask",
+                    help="comma-separated parts to run; the others are kept from --out")
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks/results/faults.json")
     a = ap.parse_args()
+    parts = set(a.parts.split(","))
+    if a.skip_dask:
+        parts.discard("dask")
     work = Path(tempfile.mkdtemp(prefix="stoop-faults-"))
     t0 = time.perf_counter()
     try:
-        doc: dict[str, Any] = {
-            "script": "scripts/faults.py", "machine": {
-                "platform": platform.platform(), "cpus": os.cpu_count(),
-                "load_avg_start": os.getloadavg()},
-            "kills": kill_trials(work, a.trials, random.Random(a.seed)),
-        }
-        doc["corruption"] = corruption_trials(work, a.corruptions, random.Random(a.seed + 1))
-        doc["concurrent"] = concurrent_trials(work, a.concurrent, random.Random(a.seed + 2),
-                                              doc["kills"]["reference_s"])
-        if not a.skip_dask:
+        doc: dict[str, Any] = json.loads(a.out.read_text()) if a.out.exists() else {}
+        doc.update({"script": "scripts/faults.py"})
+        machine = {"platform": platform.platform(), "cpus": os.cpu_count(),
+                   "load_avg_start": os.getloadavg()}
+        # the reference run (work/ref) is made by the kill trials' first step
+        kills = kill_trials(work, a.trials if "kills" in parts else 0, random.Random(a.seed))
+        if "kills" in parts:
+            doc["kills"] = kills
+        if "corruption" in parts:
+            doc["corruption"] = corruption_trials(work, a.corruptions,
+                                                  random.Random(a.seed + 1))
+        if "concurrent" in parts:
+            doc["concurrent"] = concurrent_trials(work, a.concurrent,
+                                                  random.Random(a.seed + 2),
+                                                  kills["reference_s"])
+        if "dask" in parts:
             doc["dask"] = dask_trial(work)
-        doc["wall_s"] = round(time.perf_counter() - t0, 1)
-        doc["machine"]["load_avg_end"] = os.getloadavg()
+        machine["load_avg_end"] = os.getloadavg()
+        for part in parts:
+            doc.setdefault("runs", {})[part] = dict(machine, wall_s=round(
+                time.perf_counter() - t0, 1))
+        if parts == {"kills", "corruption", "concurrent", "dask"}:
+            doc["machine"], doc["wall_s"] = machine, round(time.perf_counter() - t0, 1)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
-    k = doc["kills"]
-    print(f"kills: {k['passed']}/{k['of']} identical after resume; "
-          + ", ".join(f"{name}: {v['passed']}/{v['trials']}"
-                      for name, v in k["by_outcome"].items()))
+    k = doc.get("kills", {})
+    if "by_outcome" in k:
+        print(f"kills: {k['passed']}/{k['of']} identical after resume; "
+              + ", ".join(f"{name}: {v['passed']}/{v['trials']}"
+                          for name, v in k["by_outcome"].items()))
     for key in ("corruption", "concurrent"):
-        print(f"{key}: {doc[key]['passed']}/{doc[key]['of']}")
+        if key in doc:
+            print(f"{key}: {doc[key]['passed']}/{doc[key]['of']}")
     if "dask" in doc:
         d = doc["dask"]
         print(f"dask: identical={d['identical']}, client after scheduler kill: "

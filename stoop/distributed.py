@@ -411,6 +411,8 @@ class DaskSweep:
                 "running it (memory? signals?); finished chunks are kept, rerun to resume."
             ) from None
         except OSError as exc:
+            if type(exc).__module__.startswith(("distributed", "tornado")):
+                raise  # the cluster went away (CommClosedError): a RunError, exit 1
             raise DataError(
                 f"chunk {ch.id}: a worker could not write it ({exc}). The output directory "
                 "must be on a file system every worker sees at the same path; otherwise use "
