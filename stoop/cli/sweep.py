@@ -336,6 +336,9 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
                 highlight=False,
             )
             return 130
+    for line in getattr(sw.store, "finalize_set_aside", []):  # found before the manifest
+        console_err.print(f"[yellow]damaged chunk set aside before the manifest:[/] {line}; "
+                          "rerun the same command to recompute it", highlight=False)
     _print_summary(sw, tally, stop)
     return stop.exit_code if sw.interrupted else 0
 

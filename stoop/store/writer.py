@@ -6,15 +6,20 @@ On disk one scenario lives in its Hive partition directory::
         _scenario.json          identity: config, hashes, n, chunking (written first)
         chunk-000000.parquet    one file per finished chunk (the commit record)
         .chunk-000001.<pid>-<token>.tmp a chunk being written (never read; removed on resume)
-        _manifest.json          every file, rows and index range (written last, once the
-                                dataset is complete; removed first when n is extended)
-        _quarantine/            chunk files set aside, never deleted: unreadable ones
-                                (`damaged`), an extension's superseded short chunk
+        _manifest.json          every file, rows, index range and checksum (written last,
+                                once every chunk is there and verified; removed first
+                                when n is extended or a chunk is set aside)
+        _claims/chunk-000003.claim  the live process computing chunk 3 (`stoop.store.claims`)
+        _quarantine/            chunk files set aside, never deleted: damaged ones
+                                (unreadable, or failing their checksum), an extension's
+                                superseded short chunk
 
-A chunk is written under a temporary name, fsynced and atomically renamed, so a chunk
-file exists only complete. Files starting with "." or "_" are skipped by
-`pyarrow.dataset`. Which chunks are finished is read from the file names and checked
-against each footer (config hash, index range, rows), never from modification times.
+A chunk is written under a temporary name, fsynced and given its name by a hard link (an
+exclusive create, so a finished chunk file is never replaced), so a chunk file exists only
+complete. Each records a content checksum (`stoop.store.checksum`) that `verify` checks.
+Files starting with "." or "_" are skipped by `pyarrow.dataset`. Which chunks are
+finished is read from the file names and checked against each footer (config hash, index
+range, rows), never from modification times.
 What may resume or extend a directory is decided in `stoop.store.identity`.
 """
 
