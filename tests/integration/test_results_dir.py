@@ -367,3 +367,28 @@ def test_slurm_verify_checks_the_same_checksum(copy, tmp_path):
     assert r.returncode == 1, r.stdout + r.stderr
     assert "damaged chunk 2" in text and "content checksum mismatch" in text, text
     assert "shards with work left: 2 of 3" in text, text
+
+
+def test_last_shard_checks_the_other_shards_chunks_before_the_manifest(finished, tmp_path):
+    """Shard 1/2 checks shard 0's chunks only at the end: a corrupt one is set aside."""
+    from stoop.plan import Shard
+
+    write_tiny(tmp_path / "cfg.toml", **CONFIG)
+    sc = load_scenario(tmp_path / "cfg.toml", {"out": str(tmp_path / "res")})
+    for _ in Sweep(sc, threads=1, shard=Shard(0, 2)).run():
+        pass
+    part = next((tmp_path / "res").rglob("_scenario.json")).parent
+    _flip_value_bit(part / "chunk-000002.parquet")  # a chunk of shard 0
+    sw = Sweep(sc, threads=1, shard=Shard(1, 2))
+    assert sw.set_aside == []  # its own chunks only, at the start
+    for _ in sw.run():
+        pass
+    assert not sw.complete and not (part / "_manifest.json").exists()
+    assert "content checksum mismatch" in sw.store.finalize_set_aside[0]
+    assert len(list(part.glob("_quarantine/chunk-000002.*.parquet"))) == 1
+    sw = Sweep(sc, threads=1, shard=Shard(0, 2))
+    assert [c.id for c in sw.todo] == [2]
+    for _ in sw.run():
+        pass
+    assert sw.complete
+    assert bits(read_all(tmp_path / "res")) == bits(read_all(finished))
