@@ -398,7 +398,7 @@ class DaskSweep:
                 self.client.cancel(list(pending))
             claims.release_all()
         # Workers killed mid-write leave hidden temporaries; every task has ended now.
-        self.removed = sw.store.remove_temporaries(c.id for c in sw.chunks)
+        self.removed = claims.removed + sw.store.remove_temporaries(c.id for c in sw.chunks)
         sw.complete = sw.store.finalize()
 
     def _commit(self, ch: Chunk, fut: Any) -> BatchReport:

@@ -81,11 +81,13 @@ class Claims:
     """
 
     def __init__(self, directory: str | Path | None,
-                 on_claim: Callable[[int], object] | None = None) -> None:
+                 on_claim: Callable[[int], list[str]] | None = None) -> None:
         self.dir = None if directory is None else Path(directory) / CLAIMS_DIR
         #: Called with a chunk once claimed: the store removes the chunk's leftover
         #: temporaries (a dead owner's), which nobody else can be writing now.
         self.on_claim = on_claim
+        #: What `on_claim` removed (the paths it returned).
+        self.removed: list[str] = []
         self.token = secrets.token_hex(8)
         self.host = socket.gethostname()
         self.held: dict[int, float] = {}  # chunk -> monotonic time of the last heartbeat
@@ -160,7 +162,7 @@ class Claims:
                 raise
             self.held[c] = time.monotonic()
             if self.on_claim is not None:
-                self.on_claim(c)
+                self.removed.extend(self.on_claim(c))
             return True
         return False
 
