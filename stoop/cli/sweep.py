@@ -57,8 +57,19 @@ FreshOpt = Annotated[
 ]
 SchedulerOpt = Annotated[
     str | None,
-    typer.Option(help="Run the chunks on this running Dask scheduler, tcp://HOST:PORT "
-                 "(output directory on a file system the workers share)."),
+    typer.Option(help="Run the chunks on this running Dask scheduler, tls://HOST:PORT or "
+                 "tcp://HOST:PORT (output directory on a file system the workers share)."),
+]
+TlsCaOpt = Annotated[
+    str | None, typer.Option("--tls-ca-file", help="With --scheduler tls://: the CA (PEM).")
+]
+TlsCertOpt = Annotated[
+    str | None, typer.Option("--tls-cert", help="With --scheduler tls://: this client's "
+                             "certificate (PEM; default from the Dask config).")
+]
+TlsKeyOpt = Annotated[
+    str | None, typer.Option("--tls-key", help="With --scheduler tls://: the certificate's "
+                             "key, unless it is in the --tls-cert file.")
 ]
 LocalClusterOpt = Annotated[
     int | None,
@@ -270,6 +281,11 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if sw.by_others:  # claims: another sweep of this directory computed these
+        console.print(
+            f"{len(sw.by_others)} chunks ({sum(c.size for c in sw.by_others):,} engagements) "
+            "were computed by other processes sharing this directory", highlight=False,
+        )
     if tally.unsaved_n:
         console.print(
             f"{tally.unsaved_n:,} engagements of the unfinished chunk were computed but not "
@@ -365,6 +381,9 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
                 highlight=False,
             )
             return 130
+    for line in getattr(sw.store, "finalize_set_aside", []):  # found before the manifest
+        console_err.print(f"[yellow]damaged chunk set aside before the manifest:[/] {line}; "
+                          "rerun the same command to recompute it", highlight=False)
     _print_summary(sw, tally, stop)
     return stop.exit_code if sw.interrupted else 0
 
@@ -392,6 +411,9 @@ def sweep(
     kernel: KernelOpt = None,
     fast: FastOpt = False,
     log_every: LogEveryOpt = 30.0,
+    tls_ca_file: TlsCaOpt = None,
+    tls_cert: TlsCertOpt = None,
+    tls_key: TlsKeyOpt = None,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
 
@@ -400,6 +422,11 @@ def sweep(
     `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
     _check_executor(scheduler, local_cluster, return_tables, shard)
+    tls = {"ca_file": tls_ca_file, "cert": tls_cert, "key": tls_key}
+    if scheduler is None and any(tls.values()):
+        flag = next(f"--tls-{k.replace('_', '-')}" for k, v in tls.items() if v)
+        raise ConfigError(flag, next(v for v in tls.values() if v),
+                          "only with --scheduler tls://HOST:PORT")
     scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel, fast)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
@@ -420,7 +447,7 @@ def sweep(
         return
     if scheduler is not None or local_cluster is not None:
         code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
-                             local_cluster, return_tables)
+                             local_cluster, return_tables, tls)
     else:
         if not quiet:
             _compiling_note(scenario.kernel)
@@ -530,11 +557,11 @@ def _check_executor(scheduler: str | None, local_cluster: int | None, return_tab
 
 def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                   log_every: float, scheduler: str | None, local_cluster: int | None,
-                  return_tables: bool) -> int:
+                  return_tables: bool, tls: dict[str, str | None] | None = None) -> int:
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
     try:
         return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
-                         return_tables)
+                         return_tables, tls or {})
     except StoopError:
         raise
     except (Exception, CancelledError) as exc:  # the cluster went away under the run
@@ -551,12 +578,16 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
 
 def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
               log_every: float, scheduler: str | None, local_cluster: int | None,
-              return_tables: bool) -> int:
+              return_tables: bool, tls: dict[str, str | None]) -> int:
     from stoop import distributed as sd
 
+    security = sd.tls_security(scheduler, **tls)
+    warning = sd.plain_tcp_warning(scheduler) if scheduler else None
+    if warning:
+        console_err.print(f"[yellow]warning:[/] {warning}", highlight=False)
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
-                          local_cluster_workers=local_cluster,
-                          return_tables=return_tables) as dsw:
+                          local_cluster_workers=local_cluster, return_tables=return_tables,
+                          security=security) as dsw:
         sw = dsw.sweep
         if not quiet:
             _print_plan(sw, None)
@@ -612,9 +643,11 @@ def worker(
 def info(
     directory: Annotated[Path, typer.Argument(help="A results directory (any level).")],
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output.")] = False,
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Read the footers only; skip checking every chunk's checksum.")] = False,
 ) -> None:
     """What a results directory holds: scenarios, rows, finished and missing chunks, provenance."""
-    res = open_results(directory, require_files=False)
+    res = open_results(directory, require_files=False, verify=not quick)
     if not res.scenarios:
         raise DataError(f"{directory}: no stoop scenario directories (no _scenario.json) found")
     infos = [s.description for s in res.scenarios]
@@ -644,6 +677,8 @@ def info(
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
             ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
+            ("checked", "every chunk's contents against its checksum" if d["verified"]
+             else "footers only (--quick): contents not checked"),
         ]
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
@@ -653,6 +688,11 @@ def info(
         if d["quarantined"]:
             rows.append(("quarantined", f"{len(d['quarantined'])} file(s) set aside in "
                                         "_quarantine/ (see its log.jsonl)"))
+        for cl in d.get("claims", []):
+            rows.append(("claimed", f"chunk {cl['chunk']} by {cl.get('host')} pid "
+                                    f"{cl.get('pid')}, {cl['age_s']:.0f} s since its last "
+                                    "heartbeat" + (" (owner gone: the next sweep takes it "
+                                                   "over)" if cl["gone"] else "")))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:
