@@ -519,6 +519,36 @@ def baseline_path(prey: str) -> Path | None:
     return None
 
 
+#: What a scenario may change and still be the paper's baseline of its prey (Table 1):
+#: the run keys, the step (`--fast`, the -fast presets) and values derived from the rest.
+_NOT_A_READING = (("run",), ("derived",), ("integration", "dt_far"),
+                  ("integration", "switch_distance"))
+
+
+def paper_baseline_prey(resolved: Mapping[str, Any]) -> str | None:
+    """The prey motion whose Table 1 baseline a resolved config is, or None: the same
+    ranges, model, readings and species as configs/baseline-<prey>.toml, whatever its
+    name, run keys or step (so `-fast` presets and `--fast` runs are baselines too)."""
+    prey = resolved.get("prey", {}).get("motion")
+    if prey not in PREY_MOTIONS:
+        return None
+
+    def strip(d: Mapping[str, Any]) -> dict[str, Any]:
+        d = json.loads(json.dumps(d))
+        for path in _NOT_A_READING:
+            where = d
+            for key in path[:-1]:
+                where = where.get(key, {})
+            where.pop(path[-1], None)
+        return d
+
+    try:
+        base = baseline_scenario(prey).resolved()
+    except ConfigError:
+        return None
+    return prey if strip(resolved) == strip(base) else None
+
+
 def baseline_scenario(prey: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """The paper's baseline optimisation for a prey motion (the `--prey` short form).
 

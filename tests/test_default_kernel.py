@@ -172,3 +172,22 @@ def test_cli_dry_run_names_kernel_step_threads_and_the_fast_estimate(monkeypatch
     assert "--threads 99, but this machine offers" in text
     assert "estimate" in text and "with --fast" in text and "compilation not included" in text
     assert not (tmp_path / "o").exists()
+
+
+def test_table1_column_matches_on_prey_and_readings_not_the_name() -> None:
+    """stoop analyze gives the paper's Table 1 row to any scenario that is a baseline in
+    its model and ranges: the -fast presets and --fast runs too, whatever their name."""
+    from dataclasses import replace as dc_replace
+
+    from stoop.config import CONFIG_DIR, load_scenario, paper_baseline_prey
+
+    for prey in ("straight", "smooth", "jinking"):
+        for stem in (f"baseline-{prey}", f"baseline-{prey}-fast"):
+            sc = load_scenario(CONFIG_DIR / f"{stem}.toml", {"name": "renamed", "n": 10})
+            assert paper_baseline_prey(sc.resolved()) == prey, stem
+            assert paper_baseline_prey(fast_scenario(sc).resolved()) == prey
+    sc = load_scenario(CONFIG_DIR / "baseline-jinking.toml")
+    for stem in ("robust-tau-0.1", "robust-chi-0.01", "mech-cap-roll"):
+        assert paper_baseline_prey(load_scenario(CONFIG_DIR / f"{stem}.toml").resolved()) is None
+    model = dc_replace(sc.model, flight=dc_replace(sc.model.flight, mode_rule="paper_text"))
+    assert paper_baseline_prey(dc_replace(sc, model=model, kernel="scalar").resolved()) is None
