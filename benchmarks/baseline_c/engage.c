@@ -1,28 +1,34 @@
 /*
  * engage.c -- hand-written C99 baseline of one stoop engagement (benchmark only).
  *
- * A straight transcription of the Numba kernel stoop.kernel._engage (with
- * the stoop/physics modules, stoop/species.py, stoop/rng.py) for the baseline
- * stoop.model.Model(): falcon and starling of Table 4, dt = 1e-4 s, t_max = 40 s,
- * tau = 0.05 s, xi = 0.007 rad, chi = 0, PPN, sample-and-hold guidance, cone
- * near-miss rule, full dynamics, prey target. Same step order, same SplitMix64
- * streams and draw order, same Poisson jinking switches. Variants of the model
- * (other laws, continuous delay, control error, ideal dynamics, fixed targets,
- * Blasius friction, caps) are NOT implemented.
+ * A straight transcription of the scalar kernel stoop.kernels.scalar._engage (with
+ * the stages of stoop/physics/engagement.py, the stoop/physics modules, stoop/species.py,
+ * stoop/rng.py) for the baseline stoop.model.Model(): falcon and starling of Table 4,
+ * dt = 1e-4 s, t_max = 40 s, tau = 0.05 s, xi = 0.007 rad, chi = 0, PPN, sample-and-hold
+ * guidance, cone near-miss rule, full dynamics, prey target, and the baseline readings
+ * (docs/model.md): mode_rule "code" (one lift for both modes, the larger forward force
+ * wins) and vision_noise "rate_bounded" (|eps| ~ U(0, xi tau/tau0)). Same step order,
+ * same SplitMix64 streams and draw order, same Poisson jinking switches. Variants of
+ * the model (other laws, continuous delay, control error, ideal dynamics, fixed targets,
+ * Blasius friction, caps) are NOT implemented, except the old mode rule "paper_text"
+ * (an argument, for the physics ablation of bench_kernel.py).
  *
  * It exists only so benchmarks/bench_kernel.py can report numba's ns/step as a
  * ratio to C measured in the same job. stoop itself never uses it.
  *
  * Build:  cc -O3 -march=native -o engage engage.c -lm
- * Run:    ./engage MOTION SEED STRATEGY_FILE [REPEAT]
+ * Run:    ./engage MOTION SEED STRATEGY_FILE [REPEAT [MODE_RULE [T_MAX]]]
  *   MOTION         straight | smooth | jinking
  *   SEED           scenario seed (as passed to stoop.kernel.run_batch)
  *   STRATEGY_FILE  one strategy a line: "index N altitude distance azimuth"
  *   REPEAT         timed passes over all strategies, median kept (default 3)
- * Prints one JSON object on stdout: ns_per_step (wall time of the simulation
- * loop over all strategies / total steps, single thread, file parsing excluded),
- * steps, catch_rate, outcomes (counts per code 0 catch, 1 near_miss, 2 timeout,
- * 3 error), and per-engagement index / outcome / n_steps / t_end / min_distance.
+ *   MODE_RULE      code (default) | paper_text
+ *   T_MAX          horizon in seconds (default 40)
+ * Prints one JSON object on stdout: ns_per_step (wall time of the simulation loop over
+ * all strategies / total steps, single thread, file parsing excluded), cpu_ns_per_step
+ * (the same with the process's CPU time), steps, catch_rate, outcomes (counts per code
+ * 0 catch, 1 near_miss, 2 timeout, 3 error), and per-engagement index / outcome /
+ * n_steps / t_end / min_distance.
  */
 
 #define _POSIX_C_SOURCE 199309L
@@ -199,9 +205,26 @@ static inline double glide_forward_force(const species *p, double q, double lift
     return -q * p->c_body * p->S_b - q * c_fric * area - induced;
 }
 
-/* flap or glide for a desired lift: returns lift, sets forward force */
-static inline double lift_controller(const species *p, double v, double lift_desired,
-                                     double *forward) {
+enum { RULE_CODE = 0, RULE_PAPER_TEXT = 1 };
+
+/* mode_rule = "code" (the baseline): one lift L = min(L*, L_max) for both modes, the
+ * larger forward force wins, ties flap (docs/model.md 4.2-4.4). Returns L, sets D. */
+static inline double lift_controller_code(const species *p, double v, double lift_desired,
+                                          double *forward) {
+    double q = dynamic_pressure(p, v);
+    double l_max = glide_lift_limit(p, q);
+    double lift = min2(lift_desired, l_max);
+    double df = flap_forward_force(p, v, q, lift);
+    double bg = glide_span(p, v, q, lift);
+    double dg = glide_forward_force(p, q, lift, bg);
+    *forward = dg > df ? dg : df;
+    return lift;
+}
+
+/* mode_rule = "paper_text" (the baseline until Dec 2026): flapping capped at L0, the lift
+ * closer to L* wins, ties the larger forward force. Kept for the physics ablation. */
+static inline double lift_controller_paper_text(const species *p, double v,
+                                                double lift_desired, double *forward) {
     double q = dynamic_pressure(p, v);
     double lf_max = flap_lift_limit(p, q);
     double lg_max = glide_lift_limit(p, q);
@@ -220,9 +243,17 @@ static inline double lift_controller(const species *p, double v, double lift_des
     return lf;
 }
 
-static inline double max_lift(const species *p, double v) {
+static inline double lift_controller(const species *p, int rule, double v,
+                                     double lift_desired, double *forward) {
+    if (rule == RULE_PAPER_TEXT) return lift_controller_paper_text(p, v, lift_desired, forward);
+    return lift_controller_code(p, v, lift_desired, forward);
+}
+
+/* L_max of the mode rule: glide's under "code", the larger of the two under "paper_text" */
+static inline double max_lift(const species *p, int rule, double v) {
     double q = dynamic_pressure(p, v);
-    return max2(flap_lift_limit(p, q), glide_lift_limit(p, q));
+    if (rule == RULE_PAPER_TEXT) return max2(flap_lift_limit(p, q), glide_lift_limit(p, q));
+    return glide_lift_limit(p, q);
 }
 
 /* weight support: L* = m |a_p|, direction *u; a_p normal to ex of a* + g e_z */
@@ -284,7 +315,7 @@ static inline vec3 carry_frame(vec3 ez, vec3 ex) {
 
 /* ------------------------------------------------------------------- vision */
 
-/* r_d + eps |r_d|, eps normal to r_d, |eps| ~ U(0, xi); always two draws */
+/* r_d + eps |r_d|, eps normal to r_d, |eps| ~ U(0, xi) (xi: the bound); always two draws */
 static inline vec3 noisy_line_of_sight(vec3 r_d, double xi, uint64_t *state) {
     double u1 = next_uniform(state);
     double u2 = next_uniform(state);
@@ -309,8 +340,8 @@ static inline vec3 line_of_sight_rate(vec3 r_d, vec3 v_d) {
 
 typedef struct { double c1, c2, c3, c4, c5, c6, c7, c8, c9; } prey_params;
 
-static inline double max_normal_acceleration(const species *p, double v) {
-    double a = max_lift(p, v) / p->m;
+static inline double max_normal_acceleration(const species *p, int rule, double v) {
+    double a = max_lift(p, rule, v) / p->m;
     double g = p->g;
     return sqrt(max2(0.0, a * a - g * g));
 }
@@ -324,10 +355,10 @@ static inline vec3 random_direction(uint64_t *state, double elev_max_deg) {
     return v3(ce * cos(az), ce * sin(az), sin(el));
 }
 
-static inline vec3 prey_forcing(const species *pp, const prey_params *c, int motion, double t,
-                                double z, vec3 ex, vec3 ey, double speed, vec3 heading,
-                                double side, vec3 q) {
-    double a_max = max_normal_acceleration(pp, speed);
+static inline vec3 prey_forcing(const species *pp, const prey_params *c, int motion, int rule,
+                                double t, double z, vec3 ex, vec3 ey, double speed,
+                                vec3 heading, double side, vec3 q) {
+    double a_max = max_normal_acceleration(pp, rule, speed);
     if (motion == MOTION_STRAIGHT) {
         vec3 w = axpy(-dot(heading, ex), ex, heading);
         if (dot(heading, ex) < 0.0) {
@@ -370,9 +401,9 @@ static inline vec3 jink_update(vec3 q, uint64_t *state, double t, double *t_swit
 /* --------------------------------------------------------------- engagement */
 
 typedef struct {
-    double dt, tau, xi, catch_r, nm_r, nm_cos, vf0, vp0, switch_rate;
+    double dt, tau, xi, xi_time, catch_r, nm_r, nm_cos, vf0, vp0, switch_rate;
     long n_steps;
-    int motion;
+    int motion, rule;
     prey_params c;
 } config;
 
@@ -384,7 +415,10 @@ typedef struct {
 
 static result engage(const species *fp, const species *pp, const config *cfg, double n_gain,
                      double h, double dist, double psi, uint64_t seed, uint64_t index) {
-    const double dt = cfg->dt, tau = cfg->tau, xi = cfg->xi;
+    const double dt = cfg->dt, tau = cfg->tau;
+    /* vision_noise = "rate_bounded" (the baseline): |eps| ~ U(0, xi tau/tau0) (model.md 6) */
+    const double xi = cfg->xi * (tau / cfg->xi_time);
+    const int rule = cfg->rule;
     const double catch_r = cfg->catch_r, nm_r = cfg->nm_r, nm_cos = cfg->nm_cos;
     const double switch_rate = cfg->switch_rate, c8 = cfg->c.c8, c9 = cfg->c.c9;
     const double v_f0 = cfg->vf0;
@@ -448,13 +482,13 @@ static result engage(const species *fp, const species *pp, const config *cfg, do
     exf = unit(vf);
     vec3 exp_ = norm(vp) > 0.0 ? unit(vp) : v3(1.0, 0.0, 0.0);
     ls = lift_demand(fp, acmd_f, exf, ezf, &u);
-    lf = lift_controller(fp, v_f0, ls, &df);
+    lf = lift_controller(fp, rule, v_f0, ls, &df);
     af = flight_acceleration(fp, lf, df, exf, ezf);
     {
-        vec3 acmd_p = prey_forcing(pp, &cfg->c, motion, 0.0, 0.0, exp_, cross(ezp, exp_),
-                                   norm(vp), heading, side, q_jink);
+        vec3 acmd_p = prey_forcing(pp, &cfg->c, motion, rule, 0.0, 0.0, exp_,
+                                   cross(ezp, exp_), norm(vp), heading, side, q_jink);
         ls = lift_demand(pp, acmd_p, exp_, ezp, &u);
-        lp = lift_controller(pp, norm(vp), ls, &dp);
+        lp = lift_controller(pp, rule, norm(vp), ls, &dp);
         ap = flight_acceleration(pp, lp, dp, exp_, ezp);
     }
 
@@ -514,7 +548,7 @@ static result engage(const species *fp, const species *pp, const config *cfg, do
 
         /* falcon forces, roll, kick */
         ls = lift_demand(fp, acmd_f, exf, ezf, &u);
-        lf = lift_controller(fp, speed_f, ls, &df);
+        lf = lift_controller(fp, rule, speed_f, ls, &df);
         ezf = roll_step(fp, speed_f, exf, ezf, u, &wf, dt);
         af = flight_acceleration(fp, lf, df, exf, ezf);
         vf = axpy(0.5 * dt, af, vfh);
@@ -525,10 +559,10 @@ static result engage(const species *fp, const species *pp, const config *cfg, do
         ezp = carry_frame(ezp, exp_);
         if (motion == MOTION_JINKING)
             q_jink = jink_update(q_jink, &st_prey, t, &t_switch, switch_rate, c8, c9);
-        vec3 acmd_p = prey_forcing(pp, &cfg->c, motion, t, xp.z, exp_, cross(ezp, exp_),
-                                   speed_p, heading, side, q_jink);
+        vec3 acmd_p = prey_forcing(pp, &cfg->c, motion, rule, t, xp.z, exp_,
+                                   cross(ezp, exp_), speed_p, heading, side, q_jink);
         ls = lift_demand(pp, acmd_p, exp_, ezp, &u);
-        lp = lift_controller(pp, speed_p, ls, &dp);
+        lp = lift_controller(pp, rule, speed_p, ls, &dp);
         ezp = roll_step(pp, speed_p, exp_, ezp, u, &wp, dt);
         ap = flight_acceleration(pp, lp, dp, exp_, ezp);
         vp = axpy(0.5 * dt, ap, vph);
@@ -567,15 +601,29 @@ static result engage(const species *fp, const species *pp, const config *cfg, do
 
 /* --------------------------------------------------------------------- main */
 
-static double now_s(void) {
+static double clock_s(clockid_t clock) {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(clock, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
+
+/* wall time, and the CPU time of this (single-threaded) process: on a loaded machine the
+ * CPU time leaves out the time spent waiting for a core */
+static double now_s(void) { return clock_s(CLOCK_MONOTONIC); }
+static double cpu_s(void) { return clock_s(CLOCK_PROCESS_CPUTIME_ID); }
 
 static int cmp_double(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
+}
+
+static double median(const double *x, int n) {
+    double *sorted = malloc((size_t)n * sizeof *sorted);
+    memcpy(sorted, x, (size_t)n * sizeof *sorted);
+    qsort(sorted, (size_t)n, sizeof *sorted, cmp_double);
+    double med = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+    free(sorted);
+    return med;
 }
 
 typedef struct { long long index; double N, h, d, psi; } strategy;
@@ -607,8 +655,10 @@ static int parse_strategy(const char *line, strategy *s) {
 }
 
 int main(int argc, char **argv) {
-    if (argc < 4 || argc > 5) {
-        fprintf(stderr, "usage: %s straight|smooth|jinking SEED STRATEGY_FILE [REPEAT]\n",
+    if (argc < 4 || argc > 7) {
+        fprintf(stderr,
+                "usage: %s straight|smooth|jinking SEED STRATEGY_FILE [REPEAT [MODE_RULE "
+                "[T_MAX]]]\n  MODE_RULE code (default) | paper_text; T_MAX seconds (40)\n",
                 argv[0]);
         return 2;
     }
@@ -621,8 +671,22 @@ int main(int argc, char **argv) {
         return 2;
     }
     uint64_t seed = strtoull(argv[2], NULL, 10);
-    int repeat = argc == 5 ? atoi(argv[4]) : 3;
+    int repeat = argc >= 5 ? atoi(argv[4]) : 3;
     if (repeat < 1) repeat = 1;
+    int rule = RULE_CODE;
+    if (argc >= 6) {
+        if (strcmp(argv[5], "code") == 0) rule = RULE_CODE;
+        else if (strcmp(argv[5], "paper_text") == 0) rule = RULE_PAPER_TEXT;
+        else {
+            fprintf(stderr, "unknown mode rule %s (code | paper_text)\n", argv[5]);
+            return 2;
+        }
+    }
+    double t_max = argc >= 7 ? strtod(argv[6], NULL) : 40.0;
+    if (!(t_max > 0.0)) {
+        fprintf(stderr, "T_MAX %s: must be a number > 0\n", argv[6]);
+        return 2;
+    }
 
     FILE *f = fopen(argv[3], "r");
     if (!f) {
@@ -641,6 +705,7 @@ int main(int argc, char **argv) {
     fclose(f);
     result *res = malloc((n ? n : 1) * sizeof *res);
     double *runs = malloc((size_t)repeat * sizeof *runs);
+    double *cpu_runs = malloc((size_t)repeat * sizeof *cpu_runs);
 
     /* Model() baseline: Table 4 falcon and starling, Table 3 prey constants */
     species fp = pack_species(5.1, 0.284, 0.873, 0.528, 0.032, 448.0e-6, 296.6e-6, 2501.3e-6,
@@ -649,9 +714,11 @@ int main(int argc, char **argv) {
                               24.14e-3, 6.40, 0.47 * PI, 2.1e-3, 0.24, 9.35e-3, 11.62, 1.6);
     config cfg;
     cfg.dt = 1e-4;
-    cfg.n_steps = (long)ceil(40.0 / cfg.dt - 1e-9);
+    cfg.n_steps = (long)ceil(t_max / cfg.dt - 1e-9);
     cfg.tau = 0.05;
     cfg.xi = 0.007;
+    cfg.xi_time = 0.05;
+    cfg.rule = rule;
     cfg.catch_r = 0.2;
     cfg.nm_r = 5.0;
     cfg.nm_cos = cos(45.0 * (PI / 180.0));
@@ -664,28 +731,30 @@ int main(int argc, char **argv) {
 
     long total = 0;
     for (int r = 0; r < repeat; r++) {
-        double t0 = now_s();
+        double t0 = now_s(), c0 = cpu_s();
         for (size_t i = 0; i < n; i++)
             res[i] = engage(&fp, &pp, &cfg, strat[i].N, strat[i].h, strat[i].d, strat[i].psi,
                             seed, (uint64_t)strat[i].index);
         runs[r] = now_s() - t0;
+        cpu_runs[r] = cpu_s() - c0;
     }
     long counts[4] = {0, 0, 0, 0};
     for (size_t i = 0; i < n; i++) {
         total += res[i].steps;
         counts[res[i].outcome]++;
     }
-    double *sorted = malloc((size_t)repeat * sizeof *sorted);
-    memcpy(sorted, runs, (size_t)repeat * sizeof *sorted);
-    qsort(sorted, (size_t)repeat, sizeof *sorted, cmp_double);
-    double med = repeat % 2 ? sorted[repeat / 2]
-                            : 0.5 * (sorted[repeat / 2 - 1] + sorted[repeat / 2]);
+    double med = median(runs, repeat), cpu_med = median(cpu_runs, repeat);
     double denom = total > 0 ? (double)total : 1.0;
 
-    printf("{\"motion\": \"%s\", \"seed\": %llu, \"strategies\": %zu, \"steps\": %ld, ",
-           argv[1], (unsigned long long)seed, n, total);
+    printf("{\"motion\": \"%s\", \"mode_rule\": \"%s\", \"t_max\": %.17g, ", argv[1],
+           rule == RULE_CODE ? "code" : "paper_text", t_max);
+    printf("\"seed\": %llu, \"strategies\": %zu, \"steps\": %ld, ",
+           (unsigned long long)seed, n, total);
     printf("\"ns_per_step\": %.6g, \"ns_per_step_runs\": [", 1e9 * med / denom);
     for (int r = 0; r < repeat; r++) printf("%s%.6g", r ? ", " : "", 1e9 * runs[r] / denom);
+    printf("], \"cpu_ns_per_step\": %.6g, \"cpu_ns_per_step_runs\": [", 1e9 * cpu_med / denom);
+    for (int r = 0; r < repeat; r++)
+        printf("%s%.6g", r ? ", " : "", 1e9 * cpu_runs[r] / denom);
     printf("], \"catch_rate\": %.17g, ", n ? (double)counts[CATCH] / (double)n : 0.0);
     printf("\"outcomes\": [%ld, %ld, %ld, %ld], ", counts[0], counts[1], counts[2], counts[3]);
     printf("\"outcome_names\": [\"catch\", \"near_miss\", \"timeout\", \"error\"],\n");
@@ -704,7 +773,7 @@ int main(int argc, char **argv) {
     }
     printf("]}}\n");
 
-    free(sorted);
+    free(cpu_runs);
     free(runs);
     free(res);
     free(strat);

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from stoop._jit import PHYS, njit
+from stoop._jit import INLINE, PHYS, njit
 from stoop.codes import MODE_RULE_PAPER_TEXT
 from stoop.species import (
     S_AR,
@@ -125,11 +125,14 @@ def glide_forward_force(p, v, q, lift, span):
     return -q * p[S_CBODY] * p[S_SB] - q * c_fric * area - induced
 
 
-@njit(**PHYS)
+@njit(**INLINE)
 def lift_controller(p, v, lift_desired, rule, cbrt):
     """Choose flap or glide for a desired lift (MODEL §4.2-4.4).
 
-    Returns (lift, forward force, mode, lift limit of the chosen mode, span).
+    Returns (lift, forward force, mode, lift limit of the chosen mode, span). Only a
+    dispatch on the rule, so inlined at numba IR level everywhere: in the scalar kernel a
+    call of its own cost a second copy of the species tuple (23 floats) on the stack per
+    call, twice a step, and no arithmetic moves across a function boundary (same bits).
     """
     if rule == MODE_RULE_PAPER_TEXT:
         return lift_controller_paper_text(p, v, lift_desired, cbrt)
