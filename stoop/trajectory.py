@@ -56,8 +56,14 @@ def plot_trajectory(rec: np.ndarray, path: Path, title: str = "") -> None:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("altitude z (m)")
-    ax.legend()
-    ax.set_title(title)
+    from matplotlib.lines import Line2D
+
+    # the start/end markers are per bird in its colour: grey proxies say what they mean
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], color="0.4", marker="o", ls="", label="start"),
+                Line2D([], [], color="0.4", marker="x", ls="", label="end")]
+    ax.legend(handles=handles)
+    ax.set_title(title, wrap=True)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -10,7 +10,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stoop.analysis.dataset import ROUND_KEY, Dataset, group_files, load_scenario, scan_dataset
+from stoop.analysis.dataset import (
+    ROUND_KEY,
+    Dataset,
+    group_files,
+    load_scenario,
+    scan_dataset,
+    scenario_name,
+)
 from stoop.analysis.gam import single_threaded_blas
 from stoop.analysis.optima import ScenarioResult, Settings, analyze_scenario
 from stoop.errors import DataError
@@ -78,8 +85,20 @@ def analyze_path(
     if not results:
         raise DataError("; ".join(skipped))
     warnings.extend(f"skipped {s}" for s in skipped)
+    warnings.extend(_empty_scenarios(ds))
     keys = list(by) if by else [k for k in ds.label_keys if k != ROUND_KEY]
     return AnalysisRun(Path(root), keys, settings, results, warnings, list(ds.notes))
+
+
+def _empty_scenarios(ds: Dataset) -> list[str]:
+    """Name each scenario directory that has no finished rows: it has no file to group, so
+    without this it would vanish from the output without a word."""
+    with_files = {f.path.parent for f in ds.files}
+    return [
+        f"skipped scenario {scenario_name(sd.labels)}: 0 of {int(sd.identity['n']):,} planned "
+        f"engagements finished ({sd.directory}); rerun its sweep to fill it"
+        for sd in ds.scenarios if sd.directory not in with_files and not sd.finished
+    ]
 
 
 def completeness(ds: Dataset, files: Sequence[DataFile]) -> dict | None:
@@ -106,7 +125,7 @@ def completeness(ds: Dataset, files: Sequence[DataFile]) -> dict | None:
 
 def incomplete_text(labels: dict[str, str], c: dict) -> str:
     """The warning for a scenario whose sweep has not finished."""
-    name = ", ".join(f"{k}={v}" for k, v in labels.items()) or "(all rows)"
+    name = scenario_name(labels)
     return (
         f"scenario {name}: incomplete dataset: {c['rows_finished']:,} of "
         f"{c['rows_planned']:,} planned engagements ({c['chunks_missing']} of "

@@ -30,6 +30,15 @@ ROUND_KEY = "round"
 Dataset = Results
 
 
+def scenario_name(labels: dict[str, str]) -> str:
+    """How messages name a scenario: ``quick (prey=smooth, tau=0.05)``, the `scenario` label
+    once and the other labels after it; ``prey=smooth, tau=0.05`` without one."""
+    rest = ", ".join(f"{k}={v}" for k, v in labels.items() if k != "scenario")
+    if "scenario" in labels:
+        return f"{labels['scenario']}" + (f" ({rest})" if rest else "")
+    return rest or "(all rows)"
+
+
 @dataclass
 class ScenarioData:
     """The rows of one scenario that the analysis needs, as float arrays."""
@@ -173,17 +182,18 @@ def load_scenario(labels: dict[str, str], files: Sequence[DataFile]) -> Scenario
     X = np.concatenate(cols_x)
     catch = np.concatenate(cols_c)
     speed = np.concatenate(cols_s) if have_speed else None
-    name = ", ".join(f"{k}={v}" for k, v in labels.items()) or "(all rows)"
+    name = scenario_name(labels)
     if n_error:
-        warnings.append(f"{name}: dropped {n_error} row(s) with outcome 'error'")
+        warnings.append(f"scenario {name}: dropped {n_error} row(s) with outcome 'error'")
     finite = np.isfinite(X).all(axis=1)
     if not finite.all():
-        warnings.append(f"{name}: dropped {int((~finite).sum())} row(s) with non-finite N/h/d")
+        warnings.append(
+            f"scenario {name}: dropped {int((~finite).sum())} row(s) with non-finite N/h/d")
         X, catch = X[finite], catch[finite]
         speed = None if speed is None else speed[finite]
     if not have_speed:
         warnings.append(
-            f"{name}: no column {SPEED_COLUMN!r}; intercept speed and Fig 5 are skipped"
+            f"scenario {name}: no column {SPEED_COLUMN!r}; intercept speed and Fig 5 are skipped"
         )
     if len(catch) == 0:
         raise DataError(f"scenario {name}: no usable rows")

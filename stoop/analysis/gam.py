@@ -77,6 +77,11 @@ class TensorBasis:
         self.term.compile(np.array(self.ranges, dtype=float).T)
         self.n_coefs = int(np.prod(ns))
         self.penalties = self._marginal_penalties()
+        # S_λ = Σ λ_i (I ⊗ P_i ⊗ I) is diagonal in the Kronecker product of the marginal
+        # eigenbases, so its eigenvalues are the sums λ_1 e_1a + λ_2 e_2b + λ_3 e_3c: log|S|₊
+        # (REML) costs nothing at any λ.
+        self.penalty_eigs = [np.clip(np.linalg.eigvalsh(m.build_penalties().toarray()), 0, None)
+                             for m in self.term._terms]
 
     def _marginal_penalties(self) -> list[sps.csr_matrix]:
         out = []
@@ -99,6 +104,18 @@ class TensorBasis:
         S = sum(float(l_) * P for l_, P in zip(lam, self.penalties, strict=True))
         return S.toarray() + RIDGE * np.eye(self.n_coefs)
 
+    def log_det_penalty(self, lam: Sequence[float]) -> float:
+        """``log|S_λ|₊``: the log product of the penalty's non-zero eigenvalues (no ridge).
+
+        A direction is unpenalized only when it lies in every margin's null space (the
+        tensor-linear functions, 2³ of them for second-order differences).
+        """
+        e, in_null = np.zeros(()), np.ones((), dtype=bool)
+        for l_, ev in zip(lam, self.penalty_eigs, strict=True):
+            e = np.add.outer(e, float(l_) * ev)
+            in_null = np.logical_and.outer(in_null, ev <= 1e-9 * ev.max())
+        return float(np.sum(np.log(e[~in_null])))
+
     def matrix(self, X: np.ndarray) -> sps.csr_matrix:
         """Sparse model matrix for points ``X`` (n, d), built in chunks."""
         X = np.asarray(X, dtype=float)
@@ -120,6 +137,21 @@ class TensorBasis:
         Bs = [self.marginal(i, a) for i, a in enumerate(axes)]
         coef = beta.reshape(self.n_splines)
         return np.einsum("ia,jb,kc,abc->ijk", *Bs, coef, optimize=True)
+
+
+    def grid_se(self, cov: np.ndarray, axes: Sequence[np.ndarray]) -> np.ndarray:
+        """Pointwise standard error of the linear predictor on a full grid.
+
+        ``diag(X V X')`` with ``X = A ⊗ B ⊗ C``: one margin at a time, so a 61³ grid of
+        a 512-coefficient fit costs ~50 M multiply-adds, not 61³ × 512².
+        """
+        A, B, C = (self.marginal(i, a) for i, a in enumerate(axes))
+        na, nb, nc = self.n_splines
+        V = cov.reshape(na, nb, nc, na, nb, nc)
+        t = np.einsum("ia,ix,abcxyz->ibcyz", A, A, V, optimize=True)
+        t = np.einsum("jb,jy,ibcyz->ijcz", B, B, t, optimize=True)
+        var = np.einsum("kc,kz,ijcz->ijk", C, C, t, optimize=True)
+        return np.sqrt(np.clip(var, 0.0, None))
 
 
 class RowDesign:
@@ -195,6 +227,8 @@ class PenalizedFit:
     cov: np.ndarray = field(repr=False)
     iterations: int
     converged: bool
+    #: Both scores of a binomial fit, whichever ``criterion`` holds: {"ubre", "reml"}.
+    scores: dict = field(default_factory=dict)
 
 
 def saturated_offset(k: np.ndarray, m: np.ndarray) -> float:
@@ -228,6 +262,7 @@ def fit_binomial(
     beta0: np.ndarray | None = None,
     tol: float = 1e-10,
     max_iter: int = 100,
+    criterion: str = "reml",
 ) -> PenalizedFit:
     """Penalized IRLS for a logit-link binomial GAM on cells (k successes of m).
 
@@ -249,11 +284,14 @@ def fit_binomial(
     tol : float
         Convergence: relative change of the penalized deviance.
     max_iter : int
+    criterion : {"reml", "ubre"}
+        Which score goes into ``criterion`` (both are in ``scores``): the Laplace
+        approximate REML of the fit (``reml_score``) or the row-level UBRE
+        ``D_rows/n + 2 edf/n − 1``.
 
     Returns
     -------
     PenalizedFit
-        ``criterion`` is the row-level UBRE ``D_rows/n + 2 edf/n − 1``.
 
     Notes
     -----
@@ -304,9 +342,31 @@ def fit_binomial(
     cf = sla.cho_factor(XtWX + S, check_finite=False)
     cov = sla.cho_solve(cf, np.eye(len(S)), check_finite=False)
     edf = float(np.sum(cov * XtWX))  # tr((X'WX+S)⁻¹ X'WX), both symmetric
-    dev_rows = _binomial_cell_deviance(k, m, mu) + saturated_offset(k, m)
+    dev_cells = _binomial_cell_deviance(k, m, mu)
+    dev_rows = dev_cells + saturated_offset(k, m)
     ubre = dev_rows / n + 2.0 * edf / n - 1.0
-    return PenalizedFit(beta, lam, edf, dev_rows, ubre, cov, it, converged)
+    # ½ log|X'WX + S| from the Cholesky factor already at hand
+    half_logdet_h = float(np.sum(np.log(np.diag(cf[0]))))
+    reml = reml_score(dev_rows, float(beta @ (S - RIDGE * np.eye(len(S))) @ beta),
+                      half_logdet_h, basis.log_det_penalty(lam))
+    scores = {"ubre": ubre, "reml": reml}
+    if criterion not in scores:
+        raise ValueError(f"criterion {criterion!r}: one of reml, ubre")
+    return PenalizedFit(beta, lam, edf, dev_rows, scores[criterion], cov, it, converged, scores)
+
+
+def reml_score(dev_rows: float, pen: float, half_logdet_h: float, logdet_s: float) -> float:
+    """Laplace approximate restricted likelihood of a known-scale GAM, as mgcv's REML.
+
+    ``V = ½ D + ½ β'S_λβ + ½ log|X'WX + S_λ| − ½ log|S_λ|₊`` (Wood 2011, eq. 4 with
+    φ = 1; constants dropped). It is minus the log of the penalized likelihood integrated
+    over β under the prior β ~ N(0, S_λ⁻), so it weighs how well λ predicts the data
+    rather than the fit's own residuals: unlike UBRE it has no flat direction towards
+    over-smoothing an axis whose effect is weak next to one that needs little smoothing.
+    ``D`` is the row-level deviance, so, like the UBRE here, the score is the same whether
+    the fit sees rows or cells (the cell constant is independent of λ anyway).
+    """
+    return 0.5 * (dev_rows + pen) + half_logdet_h - 0.5 * logdet_s
 
 
 def fit_gaussian(

@@ -15,7 +15,7 @@ from scipy.special import expit
 from scipy.stats import binom
 
 from stoop.analysis.axes import AxisScales, check_scale
-from stoop.analysis.dataset import AXES, Cells, ScenarioData, bin_rows
+from stoop.analysis.dataset import AXES, Cells, ScenarioData, bin_rows, scenario_name
 from stoop.analysis.gam import (
     GridDesign,
     PenalizedFit,
@@ -25,6 +25,7 @@ from stoop.analysis.gam import (
     predict_interval,
     select_lambda,
 )
+from stoop.analysis.region import Region, near_optimal, paper_box
 from stoop.analysis.support import MIN_ROWS, Support, covered_box, neighbourhood
 from stoop.errors import DataError
 from stoop.paper import TABLE1
@@ -32,11 +33,10 @@ from stoop.paper import TABLE1
 BASELINE = {"tau": 0.05, "xi": 0.007, "chi": 0.0}
 #: Fewer catches than this and the optimum is mostly noise: warn.
 FEW_CATCHES = 50
-#: Fewer rows than this and the optimum's location is not resolved: the jinking baseline's
-#: first 5 000 engagements put altitude* at 1088 m, its 20 000 at 284 m, and only N* and
-#: max P agreed between two 20 000-row fits (README, Validation and Table 1 gaps;
-#: docs/analysis.md, "How many engagements an optimum needs").
-MIN_ROWS_OPTIMUM = 20_000
+#: The optimum is resolved when the 95 % interval of max P is at most this wide (and the
+#: raw catch rate around it checks the fit): max P is then known to about ±0.05, the
+#: precision at which strategies are told apart (docs/analysis.md, "Resolution").
+MAX_P_WIDTH = 0.10
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,7 @@ class Settings:
     near: float = 0.05
     level: float = 0.95
     N_scale: str = "log"
+    smoothing: str = "reml"
 
     def __post_init__(self) -> None:
         check_scale(self.N_scale)
@@ -78,6 +79,7 @@ class Optimum:
     near_speed_mean: float | None = None
     near_speed_n: int = 0
     support: Support | None = None  # raw catch rate around it (stoop.analysis.support)
+    region: Region | None = None  # strategies that cannot be told from it (analysis.region)
 
 
 @dataclass
@@ -98,7 +100,8 @@ class ScenarioResult:
     warnings: list[str] = field(default_factory=list)
     #: Planned vs finished engagements of the sweep(s) behind the rows (None: not stoop's).
     completeness: dict | None = None
-    #: ``{"n_rows", "min_rows", "resolved"}``: whether there are rows enough for the optimum.
+    #: What the fit achieved: the width of the interval of max P, the raw support, the
+    #: region's ridges, and ``resolved`` (docs/analysis.md, "Resolution").
     resolution: dict = field(default_factory=dict)
 
 
@@ -117,11 +120,12 @@ def baseline_prey(labels: dict[str, str]) -> str | None:
     return None
 
 
-def _fit_catch(cells: Cells, basis: TensorBasis):
+def _fit_catch(cells: Cells, basis: TensorBasis, criterion: str = "reml"):
     X = GridDesign(basis, cells.centres)
 
     def fit_at(lam, beta0):
-        return fit_binomial(X, cells.k, cells.m, basis, lam, n_rows=cells.n_rows, beta0=beta0)
+        return fit_binomial(X, cells.k, cells.m, basis, lam, n_rows=cells.n_rows, beta0=beta0,
+                            criterion=criterion)
 
     best, trace = select_lambda(fit_at, 3)
     return best, trace
@@ -302,14 +306,14 @@ class SurfaceFit:
 
 def fit_surface(data: ScenarioData, settings: Settings) -> SurfaceFit:
     """Bin the rows in model coordinates and fit the catch GAM (λ by UBRE)."""
-    name = ", ".join(f"{k}={v}" for k, v in data.labels.items()) or "(all rows)"
+    name = scenario_name(data.labels)
     scales = AxisScales(settings.N_scale)
     scales.check_ranges(data.ranges, name)
     # Fit in model coordinates (log N by default); report in N (stoop.analysis.axes).
     mdata = replace(data, X=scales.forward(data.X), ranges=scales.forward_ranges(data.ranges))
     cells = bin_rows(mdata, settings.bins)
     basis = TensorBasis(mdata.ranges, settings.n_splines)
-    fit, trace = _fit_catch(cells, basis)
+    fit, trace = _fit_catch(cells, basis, settings.smoothing)
     # Every argmax stays inside what the rows reach: no extrapolation along any axis.
     return SurfaceFit(scales, mdata, cells, basis, fit, trace, covered_box(mdata.X, mdata.ranges))
 
@@ -332,9 +336,9 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         If the scenario has no catches or only catches (no surface to maximise).
     """
     settings = Settings() if settings is None else settings
-    name = ", ".join(f"{k}={v}" for k, v in data.labels.items()) or "(all rows)"
+    name = scenario_name(data.labels)
     warnings = list(data.warnings)  # every step below appends to it, in report order
-    resolution = _check_rows(data, name, warnings)
+    _check_rows(data, name, warnings)
     fs = fit_surface(data, settings)
     if not fs.fit.converged:
         warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
@@ -345,11 +349,13 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
     eta = fs.basis.grid_eta(fs.fit.beta, axes)
     P = expit(eta)
     opt, x, Xopt = _global_optimum(fs, data, settings, axes, eta, name, warnings)
+    opt.region = near_optimal(P, opt.p_lo, axes_real, AXES)
+    resolution = _resolution(data, opt, name, warnings)
     speed_fit, fig5 = None, None
     if data.speed is not None:
         speed_fit, fig5 = _speed_optima(fs, data, settings, axes, P, opt, x, Xopt, name,
                                         warnings)
-    fig4 = _fig4(fs, data, settings, axes, box_real, name, warnings)
+    fig4 = _fig4(fs, data, settings, axes, box_real, name, warnings, opt)
     fig6 = _fig6(fs, settings, axes, P, name, warnings)
     warnings.extend(_unsupported_warning(
         name, "Fig 4 local optima", [f["support"].supported for f in fig4], settings.level))
@@ -365,15 +371,14 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         fig4=fig4,
         fig5=fig5,
         fig6=fig6,
-        table1=None if prey is None else {"prey": prey, **TABLE1[prey]},
+        table1=None if prey is None else _paper_row(fs, prey, opt),
         warnings=warnings,
         resolution=resolution,
     )
 
 
-def _check_rows(data: ScenarioData, name: str, warnings: list[str]) -> dict:
-    """Refuse a scenario without both outcomes; warn when the rows are too few to resolve
-    the optimum. Returns the ``resolution`` record."""
+def _check_rows(data: ScenarioData, name: str, warnings: list[str]) -> None:
+    """Refuse a scenario without both outcomes; warn when the rarer outcome is scarce."""
     if data.n_catch == 0:
         raise DataError(
             f"scenario {name}: no catches in {data.n_rows} rows; "
@@ -384,20 +389,73 @@ def _check_rows(data: ScenarioData, name: str, warnings: list[str]) -> dict:
             f"scenario {name}: all {data.n_rows} rows are catches; "
             "the catch probability has no optimum"
         )
-    resolution = {"n_rows": data.n_rows, "min_rows": MIN_ROWS_OPTIMUM,
-                  "resolved": data.n_rows >= MIN_ROWS_OPTIMUM}
-    if not resolution["resolved"]:
-        warnings.append(
-            f"scenario {name}: only {data.n_rows:,} rows, fewer than the {MIN_ROWS_OPTIMUM:,} "
-            "an optimum needs (docs/analysis.md): the optimum below is not resolved; "
-            "read P(catch) and its interval, not N*/altitude*/distance*"
-        )
     if min(data.n_catch, data.n_rows - data.n_catch) < FEW_CATCHES:
         warnings.append(
             f"scenario {name}: only {min(data.n_catch, data.n_rows - data.n_catch)}"
             f" rows of the rarer outcome (< {FEW_CATCHES}); the optimum is unreliable"
         )
-    return resolution
+
+
+def _resolution(data: ScenarioData, opt: Optimum, name: str, warnings: list[str]) -> dict:
+    """Judge the optimum by what the fit achieved, not by a row count.
+
+    Resolved: the 95 % interval of max P is at most `MAX_P_WIDTH` wide and the raw catch
+    rate around the optimum checks the fit (enough rows there, and its interval holds the
+    fitted P). Separately, axes along which the near-optimal region spans most of the
+    range are named: there the location is not a statistic of the data, the region is.
+    """
+    width = opt.p_hi - opt.p_lo
+    sup = opt.support
+    reasons = []
+    if width > MAX_P_WIDTH:
+        reasons.append(f"the 95 % interval of max P is {width:.2f} wide (> {MAX_P_WIDTH:.2f})")
+    if sup is not None and not sup.supported:
+        reasons.append("the raw catch rate around the optimum excludes the fit")
+    elif sup is not None and not sup.checkable:
+        reasons.append("too few rows around the optimum to check the fit")
+    region = opt.region
+    ridges = [] if region is None else region.ridge_axes
+    out = {"n_rows": data.n_rows, "resolved": not reasons, "reasons": reasons,
+           "p_interval_width": width, "max_p_interval_width": MAX_P_WIDTH,
+           "supported": None if sup is None else sup.supported,
+           "checkable": None if sup is None else sup.checkable,
+           "region_connected": None if region is None else region.connected,
+           "ridge_axes": ridges}
+    if reasons:
+        warnings.append(f"scenario {name}: the optimum is not resolved: {'; '.join(reasons)}."
+                        " Read max P and its interval, not N*/altitude*/distance*")
+    elif ridges:
+        warnings.append(
+            f"scenario {name}: the near-optimal region spans most of the range of "
+            f"{' and '.join(ridges)}: a ridge, so the optimum's {' and '.join(ridges)} is not "
+            "a property of the data; report the region (Table 1 output, --json "
+            "optimum.region)")
+    return out
+
+
+def _paper_row(fs: SurfaceFit, prey: str, opt: Optimum) -> dict:
+    """The paper's Table 1 row, and whether its strategy is in the near-optimal region.
+
+    The paper's box (ranges such as N 1–6) is inside when some point of it, within the
+    searched box, has fitted P ≥ the region's threshold.
+    """
+    row: dict = {"prey": prey, **TABLE1[prey], "in_region": None, "p_fit_max": None}
+    pb = paper_box(TABLE1[prey])
+    if pb is None or opt.region is None:
+        return row
+    box_real = fs.scales.inverse(np.array(fs.box).T).T
+    cut = [(max(a, lo), min(b, hi)) for (a, b), (lo, hi) in zip(pb, box_real, strict=True)]
+    if any(a > b for a, b in cut):
+        row["in_region"] = False
+        row["note"] = "outside the sampled box"
+        return row
+    grids = [np.geomspace(*cut[0], 9) if fs.scales.log_N else np.linspace(*cut[0], 9),
+             np.linspace(*cut[1], 9), np.linspace(*cut[2], 9)]
+    pts = np.column_stack([g.ravel() for g in np.meshgrid(*grids, indexing="ij")])
+    p = expit(fs.basis.matrix(fs.scales.forward(pts)) @ fs.fit.beta)
+    row["p_fit_max"] = float(p.max())
+    row["in_region"] = bool(p.max() >= opt.region.threshold)
+    return row
 
 
 def _support(fs: SurfaceFit, settings: Settings, u: np.ndarray, p_fit: float) -> Support:
@@ -491,8 +549,9 @@ def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, 
 
 
 def _fig4(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, box_real: np.ndarray,
-          name: str, warnings: list[str]) -> list[dict]:
-    """The Fig 4 maps: P over (altitude, distance) at each of `settings.fig4_N`."""
+          name: str, warnings: list[str], opt: Optimum) -> list[dict]:
+    """The Fig 4 maps: P over (altitude, distance) at each of `settings.fig4_N`, each with
+    its local optimum's near-optimal region and the global region's slice at that N."""
     fig4 = []
     for Nv in settings.fig4_N:
         nlo, nhi = box_real[0]
@@ -507,8 +566,13 @@ def _fig4(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, box_real
         e = fs.basis.grid_eta(fs.fit.beta, [np.array([uN]), axes[1], axes[2]])[0]
         a, b = np.unravel_index(np.argmax(e), e.shape)
         local = (float(axes[1][a]), float(axes[2][b]), float(expit(e[a, b])))
-        sup = _support(fs, settings, np.array([uN, local[0], local[1]]), local[2])
-        fig4.append({"N": Nv, "p": expit(e), "local_optimum": local, "support": sup})
+        u = np.array([uN, local[0], local[1]])
+        sup = _support(fs, settings, u, local[2])
+        _, plo, _ = predict_interval(fs.basis.matrix(u[None, :]), fs.fit, logit=True,
+                                     level=settings.level)
+        region = near_optimal(expit(e), float(plo[0]), [axes[1], axes[2]], AXES[1:])
+        fig4.append({"N": Nv, "p": expit(e), "local_optimum": local, "support": sup,
+                     "region": region, "global_threshold": opt.p_lo})
     return fig4
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -11,8 +12,8 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 
 from stoop.analysis import AnalysisRun  # noqa: E402
+from stoop.analysis.dataset import scenario_name  # noqa: E402
 from stoop.analysis.optima import ScenarioResult  # noqa: E402
-from stoop.analysis.report import label_text  # noqa: E402
 from stoop.errors import DataError  # noqa: E402
 
 CMAP = "viridis"  # perceptually uniform and colour-blind safe
@@ -21,6 +22,13 @@ CMAP = "viridis"  # perceptually uniform and colour-blind safe
 def _slug(labels: dict[str, str]) -> str:
     s = "_".join(f"{k}-{v}" for k, v in labels.items()) or "all"
     return re.sub(r"[^A-Za-z0-9._-]+", "_", s)
+
+
+def _title(fig_name: str, r: ScenarioResult, width_in: float) -> str:
+    """The figure's title, wrapped to the figure's width (a long scenario name was cut
+    at both ends: "ig 5 · scenario=…")."""
+    chars = max(int(width_in * 11), 30)  # ~11 characters of 10-pt text per inch
+    return "\n".join(textwrap.wrap(f"{fig_name} · {scenario_name(r.labels)}", chars))
 
 
 def _N_axis(r: ScenarioResult, set_scale) -> None:
@@ -41,6 +49,14 @@ def fig4(r: ScenarioResult, path: Path) -> None:
     for ax, f in zip(axs[0], r.fig4, strict=False):
         mesh = ax.pcolormesh(dist, alt, f["p"], cmap=CMAP, vmin=0, vmax=vmax, shading="auto")
         a, d, _ = f["local_optimum"]
+        # near-optimal regions (stoop.analysis.region): at this N (its local optimum's
+        # interval), and the global region's slice through this N
+        if f["p"].max() > f["region"].threshold > f["p"].min():
+            ax.contour(dist, alt, f["p"], levels=[f["region"].threshold], colors="w",
+                       linewidths=1.2)
+        if f["p"].max() >= f["global_threshold"] > f["p"].min():
+            ax.contour(dist, alt, f["p"], levels=[f["global_threshold"]], colors="gold",
+                       linewidths=1.5, linestyles="--")
         ax.plot(d, a, "x", color="gold", ms=9, mew=2, label="optimum at this N")
         o = r.optimum
         ax.plot(
@@ -55,10 +71,15 @@ def fig4(r: ScenarioResult, path: Path) -> None:
         ax.set_title(f"N = {f['N']:g}")
         ax.set_xlabel("horizontal distance (m)")
     axs[0][0].set_ylabel("initial altitude above prey (m)")
-    axs[0][0].legend(loc="lower right", fontsize=7)
+    from matplotlib.lines import Line2D
+
+    handles, _ = axs[0][0].get_legend_handles_labels()
+    handles += [Line2D([], [], color="w", lw=1.2, label="near-optimal at this N"),
+                Line2D([], [], color="gold", lw=1.5, ls="--", label="global near-optimal region")]
+    axs[0][0].legend(handles=handles, loc="lower right", fontsize=6, facecolor="0.6")
     if mesh is not None:
         fig.colorbar(mesh, ax=axs[0].tolist(), label="P(catch)")
-    fig.suptitle(f"Fig 4 · {label_text(r.labels)}", fontsize=10)
+    fig.suptitle(_title("Fig 4", r, 3.6 * n + 1), fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -83,7 +104,7 @@ def fig5(r: ScenarioResult, path: Path) -> None:
     ax.set_ylabel("navigation constant N")
     _N_axis(r, ax.set_yscale)
     ax.legend(fontsize=7, loc="upper right")
-    ax.set_title(f"Fig 5 · {label_text(r.labels)}", fontsize=10)
+    ax.set_title(_title("Fig 5", r, 5.0), fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -107,7 +128,7 @@ def fig6(r: ScenarioResult, path: Path) -> None:
         ax.legend(fontsize=7)
         if key == "N":
             _N_axis(r, ax.set_xscale)
-    fig.suptitle(f"Fig 6 · {label_text(r.labels)}", fontsize=10)
+    fig.suptitle(_title("Fig 6", r, 9.0), fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

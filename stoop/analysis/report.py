@@ -55,6 +55,7 @@ def scenario_document(r: ScenarioResult) -> dict:
             "intercept_speed_hi": o.intercept_speed_hi,
             "near_intercept_speed": {"mean": o.near_speed_mean, "n": o.near_speed_n},
             "support": None if o.support is None else o.support.as_dict(),
+            "region": None if o.region is None else o.region.as_dict(),
         },
         "paper_table1": r.table1,
         "fit": r.fit,
@@ -66,6 +67,7 @@ def scenario_document(r: ScenarioResult) -> dict:
                 "distance": f["local_optimum"][1],
                 "p": f["local_optimum"][2],
                 "support": f["support"].as_dict(),
+                "region": f["region"].as_dict(),
             }
             for f in r.fig4
         ],
@@ -130,94 +132,156 @@ def _every(n: int, want: int) -> range:
     return range(0, n, max(1, n // want))
 
 
-def render(run: AnalysisRun, console: Console) -> None:
-    """Print the per-scenario optimum, conditional optima and Fig 6 curves."""
-    for r in run.scenarios:
-        o, t1 = r.optimum, r.table1 or {}
-        paper = "paper Table 1" + (f" ({t1['prey']})" if t1 else "")
-        comp = r.completeness
-        status = ""
-        if comp is not None and not comp["complete"]:
-            status = (f"  ·  [bold yellow]INCOMPLETE[/]: {comp['rows_finished']:,} of "
-                      f"{comp['rows_planned']:,} planned, {comp['chunks_missing']} chunks "
-                      "missing")
-        if r.resolution and not r.resolution["resolved"]:
-            status += (f"  ·  [bold yellow]TOO FEW ROWS[/] for an optimum "
-                       f"(< {r.resolution['min_rows']:,}): indicative only")
-        t = Table(
-            title=f"[bold]{label_text(r.labels)}[/]  ·  {r.n_rows:,} rows, "
-            f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%}){status}",
-            title_justify="left",
-        )
-        t.add_column("global optimum")
-        t.add_column("fitted  [95 % interval]", justify="right")
-        t.add_column(paper, justify="right")
-        t.add_row("N*", f"{o.N:.2f}", t1.get("N", ""))
-        t.add_row("altitude* (m)", f"{o.altitude:.0f}", t1.get("altitude", ""))
-        t.add_row("distance* (m)", f"{o.distance:.0f}", t1.get("distance", ""))
-        t.add_row("P(catch)", _ci(o.p, o.p_lo, o.p_hi, ".3f"), "")
-        t.add_row(
-            "intercept speed (m/s), GAM",
-            _ci(o.intercept_speed, o.intercept_speed_lo, o.intercept_speed_hi, ".1f"),
-            t1.get("speed", ""),
-        )
-        near = "—" if o.near_speed_mean is None else f"{o.near_speed_mean:.1f} (n={o.near_speed_n})"
-        t.add_row(f"  mean of catches ±{run.settings.near:.0%} of range", near, "")
-        if o.support is not None:
-            sup = o.support
-            if sup.rows == 0:
-                cell = "no rows  [yellow]CANNOT CHECK[/]"
-            else:
-                cell = f"{sup.rate:.3f}  [{sup.lo:.3f}, {sup.hi:.3f}]  ({sup.catches}/{sup.rows})"
-                if not sup.supported:
-                    cell += "  [red]NOT SUPPORTED[/]"
-                elif not sup.checkable:
-                    cell += "  [yellow]TOO FEW ROWS[/]"
-            t.add_row(f"raw P(catch) near optimum (±{sup.radius} cells)", cell, "")
-        console.print(t)
-        f = r.fit
-        lam = ", ".join(f"{v:.3g}" for v in f["lam"])
-        console.print(
-            f"  binomial logit te(N, altitude, distance), {f['n_splines']}³ B-splines "
+REGION_FMT = (".2f", ".0f", ".0f")
+
+
+def _status(r: ScenarioResult) -> str:
+    """The title's notes: an unfinished sweep, an optimum the fit did not resolve."""
+    comp, status = r.completeness, ""
+    if comp is not None and not comp["complete"]:
+        status = (f"  ·  [bold yellow]INCOMPLETE[/]: {comp['rows_finished']:,} of "
+                  f"{comp['rows_planned']:,} planned, {comp['chunks_missing']} chunks "
+                  "missing")
+    res = r.resolution
+    if res and not res.get("resolved", True):
+        why = "; ".join(res.get("reasons", []))
+        status += f"  ·  [bold yellow]NOT RESOLVED[/] ({why}): read max P, not the location"
+    return status
+
+
+def _paper_cell(t1: dict, key: str) -> str:
+    return str(t1.get(key, ""))
+
+
+def _in_region_text(t1: dict) -> str:
+    if t1.get("in_region") is None:
+        return ""
+    where = "inside" if t1["in_region"] else "outside"
+    note = f", {t1['note']}" if t1.get("note") else ""
+    best = "" if t1.get("p_fit_max") is None else f" (fitted P there ≤ {t1['p_fit_max']:.3f})"
+    return f"{where} the region{note}{best}"
+
+
+def _global_table(run: AnalysisRun, r: ScenarioResult) -> Table:
+    o, t1 = r.optimum, r.table1 or {}
+    paper = "paper Table 1" + (f" ({t1['prey']})" if t1 else "")
+    t = Table(
+        title=f"[bold]{label_text(r.labels)}[/]  ·  {r.n_rows:,} rows, "
+        f"{r.n_catch:,} catches ({r.n_catch / r.n_rows:.1%}){_status(r)}",
+        title_justify="left",
+    )
+    t.add_column("global optimum")
+    t.add_column("fitted  [95 % interval]", justify="right")
+    t.add_column("near-optimal region", justify="right")
+    t.add_column(paper, justify="right")
+    reg = o.region
+    bounds = {} if reg is None else dict(zip(reg.names, reg.bounds, strict=True))
+
+    def span(axis: str, fmt: str) -> str:
+        if axis not in bounds:
+            return ""
+        lo, hi = bounds[axis]
+        ridge = "  (ridge)" if reg is not None and axis in reg.ridge_axes else ""
+        return f"[{lo:{fmt}}, {hi:{fmt}}]{ridge}"
+
+    t.add_row("N*", f"{o.N:.2f}", span("N", ".2f"), _paper_cell(t1, "N"))
+    t.add_row("altitude* (m)", f"{o.altitude:.0f}", span("altitude", ".0f"),
+              _paper_cell(t1, "altitude"))
+    t.add_row("distance* (m)", f"{o.distance:.0f}", span("distance", ".0f"),
+              _paper_cell(t1, "distance"))
+    region_p = "" if reg is None else (
+        f"P ≥ {reg.threshold:.3f}, " + ("connected" if reg.connected
+                                        else f"{reg.components} separate pieces"))
+    t.add_row("P(catch)", _ci(o.p, o.p_lo, o.p_hi, ".3f"), region_p, _in_region_text(t1))
+    t.add_row(
+        "intercept speed (m/s), GAM",
+        _ci(o.intercept_speed, o.intercept_speed_lo, o.intercept_speed_hi, ".1f"), "",
+        _paper_cell(t1, "speed"),
+    )
+    near = "—" if o.near_speed_mean is None else f"{o.near_speed_mean:.1f} (n={o.near_speed_n})"
+    t.add_row(f"  mean of catches ±{run.settings.near:.0%} of range", near, "", "")
+    if o.support is not None:
+        sup = o.support
+        if sup.rows == 0:
+            cell = "no rows  [yellow]CANNOT CHECK[/]"
+        else:
+            cell = f"{sup.rate:.3f}  [{sup.lo:.3f}, {sup.hi:.3f}]  ({sup.catches}/{sup.rows})"
+            if not sup.supported:
+                cell += "  [red]NOT SUPPORTED[/]"
+            elif not sup.checkable:
+                cell += "  [yellow]TOO FEW ROWS TO CHECK[/]"
+        t.add_row(f"raw P(catch) near optimum (±{sup.radius} cells)", cell, "", "")
+    return t
+
+
+def fit_footer(r: ScenarioResult) -> str:
+    """The λ / criterion / edf line (`--verbose`; the same numbers are in --json `fit`)."""
+    f = r.fit
+    lam = ", ".join(f"{v:.3g}" for v in f["lam"])
+    return (f"  binomial logit te(N, altitude, distance), {f['n_splines']}³ B-splines "
             f"on {f['bins']}³ cells ({f['n_cells']:,} non-empty); λ = ({lam}) by "
             f"{f['criterion']} = {f['score']:.5g}; edf {f['edf']:.1f}; axis ranges "
-            f"from {f['ranges_source']}",
-            highlight=False,
-        )
+            f"from {f['ranges_source']}")
+
+
+#: Fig 5a needs at least this many speed bands with a best N to say anything.
+MIN_FIG5_BANDS = 2
+
+
+def _fig5_tables(f5: dict, console: Console) -> None:
+    # two tables, each under a heading line: the two conditional optima run over
+    # different axes (speed bands, N) and lengths, so side by side they read as one
+    # table; a heading, not a title, since rich wraps a title to the table's width
+    finite = [(s, n) for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
+              if np.isfinite(n)]
+    distinct = len({round(float(n), 6) for _, n in finite})
+    console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
+                  highlight=False)
+    if len(finite) < MIN_FIG5_BANDS or distinct < 2:
+        # one N for every band: the speed model has too few catches to separate the bands
+        same = f" (N = {finite[0][1]:.2f})" if finite else ""
+        console.print(f"  too few rows to tell the speed bands apart: the fit gives the same "
+                      f"best N{same} in all {len(finite)} band(s) with catches; sample more "
+                      "to read Fig 5", highlight=False)
+        return
+    a = Table()
+    for col in ("speed band (m/s)", "best N"):
+        a.add_column(col, justify="right")
+    for s, n in finite:
+        a.add_row(f"{s:.1f}", f"{n:.2f}")
+    console.print(a)
+    console.print("conditional optima (Fig 5b): best intercept speed for each N",
+                  highlight=False)
+    b = Table()
+    for col in ("N", "best speed (m/s)"):
+        b.add_column(col, justify="right")
+    for i in _every(len(f5["N"]), 12):
+        b.add_row(f"{f5['N'][i]:.2f}", f"{f5['best_speed_by_N'][i]:.1f}")
+    console.print(b)
+
+
+def _curve_table(c: dict, axis: str, fmt: str, console: Console) -> None:
+    # a heading line, not a title: rich wraps a title to the (narrow) table's width
+    console.print(f"Fig 6: maximum P(catch) over the other axes, against {axis}",
+                  highlight=False)
+    t = Table()
+    t.add_column(axis, justify="right")
+    t.add_column("max P  [95 %]", justify="right")
+    for j in _every(len(c["x"]), 12):
+        t.add_row(f"{c['x'][j]:{fmt}}", _ci(c["p"][j], c["p_lo"][j], c["p_hi"][j], ".3f"))
+    console.print(t)
+
+
+def render(run: AnalysisRun, console: Console, verbose: bool = False) -> None:
+    """Print the per-scenario optimum and its region, Fig 5 conditional optima, Fig 6.
+
+    ``verbose`` adds the fit's λ / criterion / edf line under each Table 1.
+    """
+    for r in run.scenarios:
+        console.print(_global_table(run, r))
+        if verbose:
+            console.print(fit_footer(r), highlight=False)
         if r.fig5 is not None:
-            f5 = r.fig5
-            # two tables, each under a heading line: the two conditional optima run over
-            # different axes (speed bands, N) and lengths, so side by side they read as one
-            # table; a heading, not a title, since rich wraps a title to the table's width
-            console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
-                          highlight=False)
-            a = Table()
-            for col in ("speed band (m/s)", "best N"):
-                a.add_column(col, justify="right")
-            for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True):
-                if np.isfinite(n):
-                    a.add_row(f"{s:.1f}", f"{n:.2f}")
-            console.print(a)
-            console.print("conditional optima (Fig 5b): best intercept speed for each N",
-                          highlight=False)
-            b = Table()
-            for col in ("N", "best speed (m/s)"):
-                b.add_column(col, justify="right")
-            for i in _every(len(f5["N"]), 12):
-                b.add_row(f"{f5['N'][i]:.2f}", f"{f5['best_speed_by_N'][i]:.1f}")
-            console.print(b)
-        cur = Table(title="maximum P(catch) over the other axes (Fig 6)", title_justify="left")
-        for col in ("N", "max P  [95 %]", "altitude (m)", "max P  [95 %] "):
-            cur.add_column(col, justify="right")
-        cN, cA = r.fig6["N"], r.fig6["altitude"]
-        iN, iA = list(_every(len(cN["x"]), 12)), list(_every(len(cA["x"]), 12))
-
-        def cell(c: dict, idx: list[int], i: int, fmt: str) -> tuple[str, str]:
-            if i >= len(idx):
-                return ("", "")
-            j = idx[i]
-            return (f"{c['x'][j]:{fmt}}", _ci(c["p"][j], c["p_lo"][j], c["p_hi"][j], ".3f"))
-
-        for i in range(max(len(iN), len(iA))):
-            cur.add_row(*cell(cN, iN, i, ".2f"), *cell(cA, iA, i, ".0f"))
-        console.print(cur)
+            _fig5_tables(r.fig5, console)
+        _curve_table(r.fig6["N"], "N", ".2f", console)
+        _curve_table(r.fig6["altitude"], "altitude (m)", ".0f", console)

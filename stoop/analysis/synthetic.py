@@ -103,10 +103,62 @@ class CliffSurface:
         return 22.0 + 70.0 * (1.0 - np.exp(-np.clip(h, 0.0, None) / 700.0)) - 0.4 * N
 
 
+@dataclass(frozen=True)
+class ProfileSurface:
+    """A separable surface with gentle, possibly asymmetric interior optima and a cliff.
+
+    ``logit p = logit p_max − qN − qh − qd``, each q a quadratic in the scaled deviation
+    from its optimum, with its own scale on each side (``s_lo`` below the optimum, ``s_hi``
+    above; ``inf`` is flat: a ridge along that axis). N enters through log N. Below
+    ``N_cliff`` (0: no cliff) P is ``p_low``. The maximum is at ``(N0, h0, d0)`` with
+    probability ``p_max``; with a flat axis every point of the ridge through it shares it.
+    """
+
+    N0: float = 1.4
+    sN: tuple[float, float] = (0.25, 0.25)  # in log N
+    h0: float = 700.0
+    sh: tuple[float, float] = (900.0, 900.0)
+    d0: float = 300.0
+    sd: tuple[float, float] = (250.0, 600.0)
+    p_max: float = 0.85
+    N_cliff: float = 0.0
+    p_low: float = 0.5
+
+    @property
+    def optimum(self) -> tuple[float, float, float]:
+        return (self.N0, self.h0, self.d0)
+
+    @staticmethod
+    def _q(x: np.ndarray, x0: float, s: tuple[float, float]) -> np.ndarray:
+        z = np.asarray(x, dtype=float) - x0
+        return (z / np.where(z < 0, s[0], s[1])) ** 2
+
+    def probability(self, N: np.ndarray, h: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """True catch probability at strategies (N, h, d)."""
+        q = (self._q(np.log(N), np.log(self.N0), self.sN) + self._q(h, self.h0, self.sh)
+             + self._q(d, self.d0, self.sd))
+        high = 1.0 / (1.0 + np.exp(q - np.log(self.p_max / (1 - self.p_max))))
+        return np.where(np.asarray(N) < self.N_cliff, self.p_low, high)
+
+    def intercept_speed(self, N: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """As `Surface.intercept_speed`."""
+        return 22.0 + 70.0 * (1.0 - np.exp(-np.clip(h, 0.0, None) / 700.0)) - 0.4 * N
+
+
+#: The held-out shapes of issue 21, each a gentle interior optimum next to a sharp axis.
+#: CLIFF_INTERIOR: a cliff just above N = 1, a peak at N = 1.4, an asymmetric peak in
+#: distance at 300 m of [0, 800] and a gentle one in altitude at 700 m.
+CLIFF_INTERIOR = ProfileSurface(N_cliff=1.1, p_low=0.55)
+#: RIDGE: a log-quadratic peak in N at 1.6, a quadratic peak in distance at 350 m, and
+#: a flat ridge in altitude (every altitude catches as well).
+RIDGE = ProfileSurface(N0=1.6, sN=(0.5, 0.5), sh=(np.inf, np.inf), d0=350.0,
+                       sd=(400.0, 400.0), p_max=0.7)
+
+
 def synthetic_columns(
     n_rows: int,
     seed: int,
-    surface: Surface | CliffSurface = Surface(),
+    surface: Surface | CliffSurface | ProfileSurface = Surface(),
     ranges: Mapping | None = None,
     start: int = 0,
 ) -> dict[str, np.ndarray]:
@@ -170,7 +222,7 @@ def write_synthetic(
     n_rows: int,
     seed: int = 0,
     labels: Mapping[str, str] | None = None,
-    surface: Surface | CliffSurface = Surface(),
+    surface: Surface | CliffSurface | ProfileSurface = Surface(),
     chunk_rows: int = 250_000,
     metadata: bool = True,
     ranges: Mapping | None = None,

@@ -34,6 +34,9 @@ NScaleOpt = Annotated[
         help="axes.N.scale: bin and smooth N on a log scale (default) or linear (the paper's).",
     ),
 ]
+VerboseOpt = Annotated[
+    bool, typer.Option("--verbose", "-v", help="Also print each fit's λ, criterion and edf.")
+]
 SplinesOpt = Annotated[
     int, typer.Option("--splines", min=4, max=12, help="B-splines per axis of the te smooth.")
 ]
@@ -50,6 +53,7 @@ def analyze(
     bins: BinsOpt = 40,
     splines: SplinesOpt = 8,
     n_scale: NScaleOpt = "log",
+    verbose: VerboseOpt = False,
 ) -> None:
     """Fit binned logit te-GAMs per scenario; print optima, Fig 5 conditional optima, Fig 6."""
     from stoop.analysis import Settings, analyze_path  # heavy imports only when used
@@ -69,4 +73,4 @@ def analyze(
     if as_json:
         typer.echo(json.dumps(run_document(run), indent=2))
     else:
-        render(run, console)
+        render(run, console, verbose=verbose)
