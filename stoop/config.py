@@ -453,7 +453,7 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", str(path), f"valid TOML ({exc})") from None
+        raise ConfigError("config", str(path), f"not valid TOML: {exc}") from None
     return scenario_from_dict(raw, overrides)
 
 

@@ -205,7 +205,7 @@ def test_the_tiny_scenario_file_is_its_dict(tiny_scenario, overrides: dict):
 def test_invalid_toml_and_missing_file(tmp_path: Path):
     p = tmp_path / "broken.toml"
     p.write_text("n = [1,\n")
-    with pytest.raises(ConfigError, match=r"config = '.*broken\.toml': valid TOML"):
+    with pytest.raises(ConfigError, match=r"config = '.*broken\.toml': not valid TOML: "):
         load_scenario(p)
     with pytest.raises(ConfigError, match=r"config = '.*nope\.toml': a readable TOML file"):
         load_scenario(tmp_path / "nope.toml")

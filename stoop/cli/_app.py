@@ -5,6 +5,8 @@ from __future__ import annotations
 from importlib import metadata
 
 import typer
+import typer.core
+import typer.rich_utils
 from rich.console import Console, ConsoleDimensions
 
 app = typer.Typer(
@@ -38,6 +40,28 @@ class _Console(Console):
 
 console = _Console()
 console_err = _Console(stderr=True)
+
+
+def _one_line_usage_error(exc: Exception) -> None:
+    """Usage errors (unknown option, bad value) as one line, like every other stoop error
+    (typer draws a framed box under the usage text)."""
+    if exc.__class__.__name__ == "NoArgsIsHelpError":  # the help was printed already
+        return
+    ctx = getattr(exc, "ctx", None)
+    hint = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+    console_err.print(f"[bold red]error:[/] {exc.format_message()}{hint}",  # type: ignore[attr-defined]
+                      highlight=False)
+
+
+def _flag_type(self: typer.core.TyperOption, ctx: object) -> str | None:
+    """No ``<bool>`` beside an on/off flag in the help: it takes no value."""
+    return None if self.is_flag else _option_type(self, ctx)
+
+
+# typer's _main calls rich_utils.rich_format_error on a usage error: make it one line.
+typer.rich_utils.rich_format_error = _one_line_usage_error  # type: ignore[assignment]
+_option_type = typer.core.TyperOption.display_type_rich
+typer.core.TyperOption.display_type_rich = _flag_type  # type: ignore[method-assign]
 
 
 def version() -> str:

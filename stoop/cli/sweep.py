@@ -61,8 +61,8 @@ SchedulerOpt = Annotated[
 ]
 LocalClusterOpt = Annotated[
     int | None,
-    typer.Option("--local-cluster", metavar="W",
-                 help="Run the chunks on a Dask LocalCluster of W worker processes."),
+    typer.Option("--local-cluster", metavar="WORKERS",
+                 help="Run the chunks on a Dask LocalCluster of WORKERS worker processes."),
 ]
 ReturnTablesOpt = Annotated[
     bool,
@@ -72,14 +72,18 @@ ReturnTablesOpt = Annotated[
 ]
 AdaptiveOpt = Annotated[
     bool,
-    typer.Option("--adaptive", help="Rounds of N engagements: the first over the box, then half "
-                 "where the GAM's posterior puts the optimum, half over the box (stoop.adaptive)."),
+    typer.Option("--adaptive", help="Rounds of --n engagements each: the first over the box, "
+                 "then half where the GAM's posterior puts the optimum, half over the box "
+                 "(stoop.adaptive)."),
 ]
-RoundsOpt = Annotated[int, typer.Option("--rounds", help="With --adaptive: at most R rounds.")]
+RoundsOpt = Annotated[
+    int, typer.Option("--rounds", metavar="ROUNDS", help="With --adaptive: at most ROUNDS rounds.")
+]
 TargetCiOpt = Annotated[
     float,
-    typer.Option("--target-ci", help="With --adaptive: stop once the 95 % interval of max P is "
-                 "narrower than W (and the argmax draws agree on the optimum)."),
+    typer.Option("--target-ci", metavar="WIDTH",
+                 help="With --adaptive: stop once the 95 % interval of max P is "
+                 "narrower than WIDTH (and the argmax draws agree on the optimum)."),
 ]
 RegretOpt = Annotated[
     float,
@@ -108,6 +112,8 @@ def resolve_scenario(
     kernel: Kernel | str | None = None,
 ) -> Scenario:
     """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
+    if out is not None and out.exists() and not out.is_dir():  # else an inner path is named
+        raise ConfigError("--out", str(out), "a results directory (this is a file)")
     prey_value = prey.value if isinstance(prey, Prey) else prey
     overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
     overrides["kernel"] = kernel.value if isinstance(kernel, Kernel) else kernel
@@ -281,9 +287,21 @@ def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: boo
 
 def _sampling_text(key: str, value: Any) -> str:
     if key == "adaptive":  # an adaptive round: its plan, not its 100 focus points
+        if not value["points"]:  # round 0: the scenario's own design, nothing focused
+            return f"adaptive round {value['round']} (the scenario's own design, none focused)"
         return (f"adaptive round {value['round']} ({len(value['points'])} focus points, "
                 f"{value['fraction']:g} focused, half-width {value['half_width']:g})")
     return f"{key} {value}"
+
+
+def _manifest_text(manifest: bool, missing: int) -> str:
+    """Whether the sweep finished, said so that it cannot contradict the chunk count."""
+    if not manifest:
+        return "not written: the sweep has not finished"
+    if missing:
+        return (f"written when the sweep finished, but {missing} chunk(s) are missing now: "
+                "rerun the sweep to recompute them")
+    return "written: the sweep finished and every chunk is present"
 
 
 def _kernel_text(k: dict[str, Any]) -> str:
@@ -410,7 +428,10 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
             f"round {r}: {post.n_rows:,} rows; optimum N {x[0]:.3g}, altitude {x[1]:.0f} m, "
             f"distance {x[2]:.0f} m; max P {post.p_hat:.3f}, 95 % [{lo:.3f}, {hi:.3f}] "
             f"(width {hi - lo:.3f}, target {target_ci:g}); argmax draws agreeing "
-            f"{post.agree_share:.0%}, median regret {post.regret:.3f} (target {regret:g})"
+            f"{post.agree_share:.0%}, "
+            + (f"median regret {post.regret:.3f} (target {regret:g})" if post.regret == post.regret
+               else "median regret not computed (the fitted optimum is not supported by the "
+                    "raw catch rate around it)")
             + ("  [green]converged[/]" if post.converged(settings) else ""),
             highlight=False,
         )
@@ -544,7 +565,8 @@ def info(
         ident = d["identity"]
         cfg = ident["config"]
         t = Table(title=f"{ident['name']}", show_header=False, box=None)
-        status = "complete" if not d["missing"] else f"{len(d['missing'])} chunks missing"
+        k = len(d["missing"])
+        status = "complete" if not k else f"{k} chunk{'s' if k != 1 else ''} missing"
         rows = [
             ("directory", d["directory"]),
             ("partition", ident["partition"]),
@@ -560,7 +582,7 @@ def info(
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
-            ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
+            ("manifest", _manifest_text(bool(d["manifest"]), len(d["missing"]))),
         ]
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))

@@ -73,7 +73,7 @@ def _extends(old: Mapping[str, Any], new: Mapping[str, Any], where: str) -> bool
             f"{where} holds {old['n']:,} planned engagements of this config; --n/n = "
             f"{new['n']:,} would shrink it, which stoop never does (finished rows are not "
             f"discarded): use --n {old['n']} or larger to resume or extend it, or another "
-            "--out. To analyse fewer rows, use stoop.store.prefix_rows."
+            "--out (a smaller sweep goes into a directory of its own)."
         )
     return new["n"] > old["n"]
 

@@ -270,6 +270,11 @@ def _scenario_dir(directory: Path, labels: dict[str, str]) -> ScenarioDir:
     st = ParquetStore(directory)
     ident = st.read_identity()
     assert ident is not None
+    if ident.get("format") is None:  # a damaged or foreign file, not another version
+        raise DataError(
+            f"{directory / SCENARIO_FILE}: damaged: it records no results format (this stoop "
+            f"reads format {FORMAT_VERSION}); restore it or rerun the sweep into another --out"
+        )
     if ident.get("format") != FORMAT_VERSION:
         raise DataError(
             f"{directory / SCENARIO_FILE}: results format {ident.get('format')!r}, this stoop "

@@ -91,16 +91,19 @@ def test_analyze_says_incomplete_and_too_few_rows(copy, monkeypatch, capsys):
         "complete": False, "rows_planned": 240, "rows_finished": 120, "chunks_missing": 3,
         "chunks_planned": 6, "directories": s["completeness"]["directories"],
     }
-    assert s["resolution"] == {"n_rows": 120, "min_rows": 20_000, "resolved": False}
+    # 120 rows: the interval of max P is far wider than 0.10, so the optimum is not resolved
+    res = s["resolution"]
+    assert res["n_rows"] == 120 and res["resolved"] is False
+    assert res["p_interval_width"] > res["max_p_interval_width"] == 0.10
     text = " ".join(err.split())
     assert "incomplete dataset: 120 of 240 planned engagements (3 of 6 chunks missing)" in text
-    assert "only 120 rows, fewer than the 20,000 an optimum needs" in text
+    assert "the optimum is not resolved: the 95 % interval of max P is" in text
     assert any("incomplete" in w for w in s["warnings"])
     code, out, err = cli(monkeypatch, capsys, "analyze", copy, *FAST)
     assert code == 0, err
     table = " ".join(out.split())
     assert "INCOMPLETE: 120 of 240 planned, 3 chunks missing" in table
-    assert "TOO FEW ROWS" in table
+    assert "NOT RESOLVED" in table
 
 
 def test_complete_dataset_is_not_called_incomplete(finished, monkeypatch, capsys):
