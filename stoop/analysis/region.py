@@ -14,7 +14,7 @@ the definition holds there, not merely when it lies inside the per-axis box.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.ndimage import label
@@ -35,6 +35,7 @@ class Region:
     connected: bool
     components: int
     fraction: float  # of the grid points of the box
+    mask: np.ndarray | None = field(default=None, repr=False, compare=False)  # on the grid
 
     @property
     def ridge_axes(self) -> list[str]:
@@ -91,7 +92,7 @@ def near_optimal(p: np.ndarray, threshold: float, axes: Sequence[np.ndarray],
         spans.append((idx[-1] - idx[0]) / max(len(ax) - 1, 1) if span > 0 else 1.0)
     _, n = label(mask, structure=np.ones((3,) * p.ndim))
     return Region(float(threshold), tuple(names), tuple(bounds), tuple(spans), n == 1, int(n),
-                  float(mask.mean()))
+                  float(mask.mean()), mask)
 
 
 def paper_box(t1: dict) -> list[tuple[float, float]] | None:
