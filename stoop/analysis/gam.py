@@ -262,7 +262,7 @@ def fit_binomial(
     beta0: np.ndarray | None = None,
     tol: float = 1e-10,
     max_iter: int = 100,
-    criterion: str = "reml",
+    criterion: str = "ubre",
 ) -> PenalizedFit:
     """Penalized IRLS for a logit-link binomial GAM on cells (k successes of m).
 

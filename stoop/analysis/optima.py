@@ -27,7 +27,7 @@ from stoop.analysis.gam import (
 )
 from stoop.analysis.region import Region, near_optimal, paper_box
 from stoop.analysis.support import MIN_ROWS, Support, covered_box, neighbourhood
-from stoop.errors import DataError
+from stoop.errors import ConfigError, DataError
 from stoop.paper import TABLE1
 
 BASELINE = {"tau": 0.05, "xi": 0.007, "chi": 0.0}
@@ -48,7 +48,9 @@ class Settings:
     fig4_N: the N values of the Fig 4 panels; near: half-width, as a fraction of each axis
     range (in model coordinates), of the box around the optimum whose catches give the raw
     intercept speed; N_scale: the analysis option axes.N.scale, "log" (bin and smooth in
-    log N, the default) or "linear" (the paper's choice), stoop.analysis.axes.
+    log N, the default) or "linear" (the paper's choice), stoop.analysis.axes; smoothing:
+    the λ criterion, "ubre" (default) or "reml" (Laplace REML, as mgcv's method = "REML";
+    no better on the issue-21 surfaces, docs/analysis.md).
     """
 
     bins: int = 40
@@ -59,10 +61,12 @@ class Settings:
     near: float = 0.05
     level: float = 0.95
     N_scale: str = "log"
-    smoothing: str = "reml"
+    smoothing: str = "ubre"
 
     def __post_init__(self) -> None:
         check_scale(self.N_scale)
+        if self.smoothing not in ("ubre", "reml"):
+            raise ConfigError("smoothing", self.smoothing, "one of ubre, reml")
 
 
 @dataclass
@@ -120,7 +124,7 @@ def baseline_prey(labels: dict[str, str]) -> str | None:
     return None
 
 
-def _fit_catch(cells: Cells, basis: TensorBasis, criterion: str = "reml"):
+def _fit_catch(cells: Cells, basis: TensorBasis, criterion: str = "ubre"):
     X = GridDesign(basis, cells.centres)
 
     def fit_at(lam, beta0):
@@ -600,7 +604,8 @@ def _fit_info(fs: SurfaceFit, data: ScenarioData, settings: Settings) -> dict:
         "n_cells": int((fs.cells.m > 0).sum()),
         "lam": fs.fit.lam.tolist(),
         "edf": fs.fit.edf,
-        "criterion": "UBRE (row-level deviance, n = rows)",
+        "criterion": ("UBRE (row-level deviance, n = rows)" if settings.smoothing == "ubre"
+                      else "REML (Laplace)"),
         "score": fs.fit.criterion,
         "n_lambda_evaluations": len(fs.trace),
         "ranges": [list(r) for r in data.ranges],
