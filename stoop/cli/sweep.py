@@ -44,7 +44,9 @@ PreyOverrideOpt = Annotated[
 SeedOpt = Annotated[int | None, typer.Option(help="Scenario seed (overrides the file).")]
 ChunkOpt = Annotated[int | None, typer.Option(help="Engagements per output file.")]
 ShardOpt = Annotated[
-    str | None, typer.Option(help="Run only chunks c = I (mod M), as I/M with 0 <= I < M.")
+    str | None,
+    typer.Option(metavar="I/M", help="Run only this machine's share of the chunks: I/M runs "
+                 "chunk c when c mod M = I, for machine I (0 <= I < M) of M machines."),
 ]
 DryOpt = Annotated[
     bool, typer.Option("--dry-run", help="Print the plan and a timing estimate; write nothing.")
