@@ -122,6 +122,11 @@ def fig6(r: ScenarioResult, path: Path) -> None:
             c["x"], c["p_lo"], c["p_hi"], color="tab:blue", alpha=0.25, label="95 % interval"
         )
         ax.plot(c["x"], c["p"], color="tab:blue", label="max P(catch)")
+        reg = r.optimum.region
+        if reg is not None:  # where along this axis strategies cannot be told from the best
+            lo, hi = dict(zip(reg.names, reg.bounds, strict=True))[key]
+            ax.axvspan(lo, hi, color="gold", alpha=0.25, lw=0, label="near-optimal region")
+            ax.axhline(reg.threshold, color="0.5", lw=0.8, ls=":")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("max P(catch) over the other axes")
         ax.set_ylim(bottom=0)
