@@ -103,6 +103,26 @@ def test_binned_fit_equals_row_fit_and_same_criterion(on_centres):
     assert f_cells.criterion == pytest.approx(f_rows.criterion, rel=1e-9, abs=1e-12)
 
 
+def test_reml_score_same_on_rows_and_cells_and_is_the_laplace_formula(on_centres):
+    cells, Xrows, yrows = on_centres
+    basis = TensorBasis(RANGES, 5)
+    lam = [1.0, 10.0, 100.0]
+    f_cells = fit_binomial(GridDesign(basis, cells.centres), cells.k, cells.m, basis, lam,
+                           criterion="reml")
+    f_rows = fit_binomial(RowDesign(basis, Xrows), yrows, np.ones_like(yrows), basis, lam,
+                          criterion="reml")
+    assert f_cells.criterion == pytest.approx(f_rows.criterion, rel=1e-9)
+    assert f_cells.scores["ubre"] == pytest.approx(f_rows.scores["ubre"], rel=1e-9, abs=1e-12)
+    # ½D + ½β'Sβ + ½log|X'WX + S| − ½log|S|₊, recomputed densely (eigenvalues of S itself)
+    S = basis.penalty(lam) - np.sqrt(np.finfo(float).eps) * np.eye(basis.n_coefs)
+    ev = np.linalg.eigvalsh(S)
+    H = np.linalg.inv(f_rows.cov)
+    want = (0.5 * (f_rows.deviance_rows + f_rows.beta @ S @ f_rows.beta)
+            + 0.5 * np.linalg.slogdet(H)[1] - 0.5 * np.sum(np.log(ev[ev > 1e-8 * ev.max()])))
+    assert f_rows.criterion == pytest.approx(want, rel=1e-8)
+    assert (ev <= 1e-8 * ev.max()).sum() == 8  # the tensor-linear null space
+
+
 def test_pygam_ubre_is_not_representation_invariant_but_ours_is(on_centres):
     # Why we do not use pygam's UBRE: on the same data it differs between rows and cells.
     cells, Xrows, yrows = on_centres
