@@ -532,6 +532,7 @@ def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, 
         for at, pm in zip(fig5["best_at"], np.nanmax(
             np.where(np.isnan(fig5["p_max"]), -1, fig5["p_max"]), axis=0), strict=True)
     ]
+    fig5["N_region"] = _fig5_regions(fs, fig5, settings)
     scales = fs.scales
     fig5.update(
         N=scales.inverse_N(axes[0]), best_N_by_speed=scales.inverse_N(fig5["best_N_by_speed"]),
@@ -550,6 +551,22 @@ def _speed_optima(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, 
         "n_catch_used": int(fs.cells.k_speed.sum()),
     }
     return speed_fit, fig5
+
+
+def _fig5_regions(fs: SurfaceFit, fig5: dict, settings: Settings) -> list:
+    """Each speed band's near-optimal N: the N whose best P in that band reaches the lower
+    end of the interval at the band's best attack ([lo, hi] in N; None for an empty band)."""
+    out: list = [None] * len(fig5["speed"])
+    have = np.flatnonzero(np.isfinite(fig5["best_at"][:, 0]))
+    if not len(have):
+        return out
+    _, plo, _ = predict_interval(fs.basis.matrix(fig5["best_at"][have]), fs.fit, logit=True,
+                                 level=settings.level)
+    for jb, lo in zip(have, plo, strict=True):
+        col = fig5["p_max"][:, jb]
+        Ns = fs.scales.inverse_N(fig5["N"][np.isfinite(col) & (col >= lo)])
+        out[jb] = [float(Ns.min()), float(Ns.max())] if len(Ns) else None
+    return out
 
 
 def _fig4(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, box_real: np.ndarray,

@@ -93,10 +93,10 @@ def scenario_document(r: ScenarioResult) -> dict:
             else None,
             "observed_speed": list(f5["observed_speed"]),
             "best_N_by_speed": [
-                {"speed": s, "N": n, "at": list(at),
+                {"speed": s, "N": n, "at": list(at), "N_region": reg,
                  "support": None if sup is None else sup.as_dict()}
-                for s, n, at, sup in zip(f5["speed"], f5["best_N_by_speed"], f5["best_at"],
-                                         f5["support"], strict=True)
+                for s, n, at, sup, reg in zip(f5["speed"], f5["best_N_by_speed"], f5["best_at"],
+                                              f5["support"], f5["N_region"], strict=True)
             ],
             "best_speed_by_N": [
                 {"N": n, "speed": s} for n, s in zip(f5["N"], f5["best_speed_by_N"], strict=True)
@@ -232,8 +232,8 @@ def _fig5_tables(f5: dict, console: Console) -> None:
     # two tables, each under a heading line: the two conditional optima run over
     # different axes (speed bands, N) and lengths, so side by side they read as one
     # table; a heading, not a title, since rich wraps a title to the table's width
-    finite = [(s, n) for s, n in zip(f5["speed"], f5["best_N_by_speed"], strict=True)
-              if np.isfinite(n)]
+    finite = [(s, n, reg) for s, n, reg in zip(f5["speed"], f5["best_N_by_speed"],
+                                               f5["N_region"], strict=True) if np.isfinite(n)]
     distinct = len({round(float(n), 6) for _, n in finite})
     console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
                   highlight=False)
@@ -245,10 +245,10 @@ def _fig5_tables(f5: dict, console: Console) -> None:
                       "to read Fig 5", highlight=False)
         return
     a = Table()
-    for col in ("speed band (m/s)", "best N"):
+    for col in ("speed band (m/s)", "best N", "near-optimal N"):
         a.add_column(col, justify="right")
-    for s, n in finite:
-        a.add_row(f"{s:.1f}", f"{n:.2f}")
+    for s, n, reg in finite:
+        a.add_row(f"{s:.1f}", f"{n:.2f}", "" if reg is None else f"[{reg[0]:.2f}, {reg[1]:.2f}]")
     console.print(a)
     console.print("conditional optima (Fig 5b): best intercept speed for each N",
                   highlight=False)
