@@ -234,7 +234,7 @@ def _fig5_tables(f5: dict, console: Console) -> None:
     # table; a heading, not a title, since rich wraps a title to the table's width
     finite = [(s, n, reg) for s, n, reg in zip(f5["speed"], f5["best_N_by_speed"],
                                                f5["N_region"], strict=True) if np.isfinite(n)]
-    distinct = len({round(float(n), 6) for _, n in finite})
+    distinct = len({round(float(n), 6) for _, n, _ in finite})
     console.print("conditional optima (Fig 5a): best N in each intercept-speed band",
                   highlight=False)
     if len(finite) < MIN_FIG5_BANDS or distinct < 2:
