@@ -141,6 +141,8 @@ def test_region_in_json_and_table(tmp_path, monkeypatch, capsys):
     # the baseline-smooth labels: the paper's Table 1 row says where its strategy lies
     assert s["paper_table1"]["in_region"] in (True, False)
     assert all("region" in f for f in s["fig4_local_optima"])
+    bands = [b for b in s["conditional_optima"]["best_N_by_speed"] if b["N"] is not None]
+    assert bands and all(b["N_region"][0] <= b["N"] <= b["N_region"][1] for b in bands)
     code, out, err = _cli(monkeypatch, capsys, tmp_path, "--bins", "12", "--splines", "5")
     text = " ".join(out.split())
     assert "near-optimal region" in text and "the region" in text
