@@ -191,3 +191,13 @@ def test_table1_column_matches_on_prey_and_readings_not_the_name() -> None:
         assert paper_baseline_prey(load_scenario(CONFIG_DIR / f"{stem}.toml").resolved()) is None
     model = dc_replace(sc.model, flight=dc_replace(sc.model.flight, mode_rule="paper_text"))
     assert paper_baseline_prey(dc_replace(sc, model=model, kernel="scalar").resolved()) is None
+
+
+def test_analyze_takes_the_table1_row_from_the_rows_config() -> None:
+    from stoop.analysis.optima import baseline_prey
+    from stoop.config import CONFIG_DIR, load_scenario
+
+    fast = load_scenario(CONFIG_DIR / "baseline-jinking-fast.toml", {"name": "my-run"})
+    assert baseline_prey({"scenario": "my-run"}, fast.resolved()) == "jinking"
+    tau = load_scenario(CONFIG_DIR / "robust-tau-0.1.toml", {"name": "baseline-jinking"})
+    assert baseline_prey({"scenario": "baseline-jinking"}, tau.resolved()) is None
