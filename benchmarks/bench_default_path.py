@@ -56,7 +56,7 @@ def _load() -> float:
 
 
 def _stoop(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "stoop", *args]
+    cmd = [sys.executable, "-c", "from stoop.cli import main; main()", *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, check=True)
 
 
@@ -114,7 +114,8 @@ def stops(trials: int, threads: int) -> dict:
     killed, finished = [], 0
     for _ in range(trials):
         with tempfile.TemporaryDirectory() as tmp:
-            cmd = [sys.executable, "-m", "stoop", "sweep", "--prey", "jinking", "--n", "200000",
+            cmd = [sys.executable, "-c", "from stoop.cli import main; main()", "sweep",
+                   "--prey", "jinking", "--n", "200000",
                    "--out", tmp, "--quiet", "--threads", str(threads)]
             t0 = time.perf_counter()
             p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
