@@ -17,6 +17,7 @@ from stoop.config import fast_scenario, scenario_from_dict
 from stoop.errors import ConfigError, DataError
 from stoop.physics import engagement as stage
 from stoop.sweep import Sweep
+from tests.integration.test_results_dir import cli  # in-process CLI: (code, out, err)
 from tests.scenarios import tiny_doc
 
 
@@ -134,27 +135,12 @@ def test_delay_line_reads_the_newest_sample_at_least_tau_old() -> None:
     assert used[times.index(0.02 + 101 * dt)] == pytest.approx(0.0201)
 
 
-def _cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    import sys
-
-    from stoop.cli import main
-
-    monkeypatch.setattr(sys, "argv", ["stoop", *args])
-    code = 0
-    try:
-        main()
-    except SystemExit as exc:
-        code = exc.code or 0
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def test_cli_fast_refusal_names_the_flag_and_writes_nothing(monkeypatch, capsys, tmp_path):
     from tests.scenarios import to_toml
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(to_toml(tiny_doc(**{"guidance.tau": 0.0005, "out": str(tmp_path / "o")})))
-    code, _, err = _cli(monkeypatch, capsys, "sweep", str(cfg), "--fast")
+    code, _, err = cli(monkeypatch, capsys, "sweep", str(cfg), "--fast")
     assert code == 2 and "--fast = True" in err and "divides guidance.tau" in err, err
     assert not (tmp_path / "o").exists()
 
@@ -165,7 +151,7 @@ def test_cli_dry_run_names_kernel_step_threads_and_the_fast_estimate(monkeypatch
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(to_toml(tiny_doc(**{"out": str(tmp_path / "o")})))
-    code, out, _ = _cli(monkeypatch, capsys, "sweep", str(cfg), "--dry-run", "--threads", "99")
+    code, out, _ = cli(monkeypatch, capsys, "sweep", str(cfg), "--dry-run", "--threads", "99")
     assert code == 0, out
     text = " ".join(out.split())
     assert "kernel lanes, lanes-" in text and "step fixed, dt 0.0001 s" in text

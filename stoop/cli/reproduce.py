@@ -131,8 +131,9 @@ def reproduce(
     stems = sorted({x for st in studies for x in rp.STUDY_SCENARIOS[st]})
     for s in stems:  # every config error before anything is written
         sc = rp.resolve(s, scale, out, ov)
-        if fast and rp.fast_or_fixed(sc)[1]:
-            console_err.print(f"note: {rp.fast_or_fixed(sc)[1]}", highlight=False)
+        why = rp.fast_or_fixed(sc)[1] if fast else None
+        if why:
+            console_err.print(f"note: {why}", highlight=False)
     if dry_run:
         _estimate([rp.resolve(s, scale, out, ov, fast) for s in stems], threads)
         return
