@@ -187,3 +187,20 @@ def test_analyze_takes_the_table1_row_from_the_rows_config() -> None:
     assert baseline_prey({"scenario": "my-run"}, fast.resolved()) == "jinking"
     tau = load_scenario(CONFIG_DIR / "robust-tau-0.1.toml", {"name": "baseline-jinking"})
     assert baseline_prey({"scenario": "baseline-jinking"}, tau.resolved()) is None
+
+
+def test_cli_reproduce_fast_dry_run_names_each_fixed_step_and_writes_nothing(
+        monkeypatch, capsys, tmp_path):
+    import stoop.sweep
+
+    # the plan, not the timing, is under test: a fixed rate keeps this to the resolving
+    monkeypatch.setattr(stoop.sweep, "calibrate",
+                        lambda sc, threads=None, budget_s=2.0: {"engagements_per_s": 100.0})
+    out = tmp_path / "r"
+    code, text, err = cli(monkeypatch, capsys, "reproduce", "--fast", "--dry-run", "--only",
+                          "fig6", "--scale", "4000", "--out", str(out))
+    assert code == 0, err
+    text = " ".join(text.split())
+    assert "range-adaptive" in text and "fixed" in text, text
+    assert "note:" in err and "guidance.tau" in err, err  # tau = 0.1 ms stays on the fixed step
+    assert not out.exists()

@@ -35,6 +35,7 @@ from stoop.reproduce.plan import (
     check_scale,
     chunk_for,
     configs_dir,
+    fast_or_fixed,
     fig6_params,
     n_for,
     parse_only,
@@ -47,7 +48,7 @@ from stoop.stats import wilson
 __all__ = [
     "BASELINES", "FIG6", "MAX_CHUNK", "MECHANISMS", "PAPER_MECH", "SECONDARY_FRACTION",
     "STUDIES", "STUDY_SCENARIOS", "Context", "RunProgress", "ScenarioStatus", "analyze_one",
-    "base_params", "check_scale", "chunk_for", "configs_dir", "fig6_params", "machine",
-    "n_for", "paper_range", "parse_only", "range_difference", "raw_near", "resolve",
+    "base_params", "check_scale", "chunk_for", "configs_dir", "fast_or_fixed", "fig6_params",
+    "machine", "n_for", "paper_range", "parse_only", "range_difference", "raw_near", "resolve",
     "run_round_robin", "run_studies", "scenario_status", "wilson", "write_report",
 ]
