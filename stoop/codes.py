@@ -21,6 +21,15 @@ OUTCOME_CODES = {"catch": CATCH, "near_miss": NEAR_MISS, "timeout": TIMEOUT, "er
 MOTION_STRAIGHT, MOTION_SMOOTH, MOTION_JINKING = 0, 1, 2
 MOTION_CODES = {"straight": MOTION_STRAIGHT, "smooth": MOTION_SMOOTH, "jinking": MOTION_JINKING}
 
+# -- prey.evasion (stoop's own, not the paper: docs/model.md §7)
+EVASION_NONE, EVASION_BREAK, EVASION_DIVE, EVASION_GAMBIT = 0, 1, 2, 3
+EVASION_CODES = {
+    "none": EVASION_NONE,
+    "break": EVASION_BREAK,
+    "dive": EVASION_DIVE,
+    "gambit": EVASION_GAMBIT,
+}
+
 # -- guidance.law (MODEL §6)
 LAW_PPN, LAW_TPN, LAW_PURSUIT, LAW_PPN_PURSUIT = 0, 1, 2, 3
 LAW_CODES = {"ppn": LAW_PPN, "tpn": LAW_TPN, "pursuit": LAW_PURSUIT, "ppn_pursuit": LAW_PPN_PURSUIT}
@@ -63,6 +72,7 @@ FRICTION_CODES = {"constant": FRICTION_CONSTANT, "blasius": FRICTION_BLASIUS}
 #: config key -> its codes (stoop.model checks the choices against these).
 VARIANTS = {
     "prey.motion": MOTION_CODES,
+    "prey.evasion": EVASION_CODES,
     "guidance.law": LAW_CODES,
     "guidance.delay": DELAY_CODES,
     "guidance.vision_noise": NOISE_CODES,

@@ -43,6 +43,10 @@ EQUIVALENT: dict[str, str] = {
     # issue #20: the set grew the case "adaptive_continuous" (appended: the other cases keep
     # their indices); the scalar kernel's rows of the older set are unchanged
     "scalar-1213e2fe4d92aecd": "scalar-803dadabc6e97856",
+    # issue #24: the set grew the prey-evasion cases (appended); every engagement of the
+    # set before them is bit-identical in both kernels
+    "scalar-464c62259064e7f2": "scalar-1213e2fe4d92aecd",
+    "lanes-c44498a410ebf266": "lanes-99b68fb53d13e125",
 }
 
 

@@ -10,7 +10,8 @@ A scenario file maps onto `stoop.model.Model` section by section::
 
     [sampling]      N, altitude, distance, azimuth = [lo, hi]  (stoop.sampling.Ranges)
                     N_scale = "uniform" | "log"                (stoop.design.Design)
-    [prey]          motion, c1..c9                             (PreyMotion)
+    [prey]          motion, c1..c9, evasion, detection_distance,
+                    evasion_delay, gambit_distance             (PreyMotion)
     [guidance]      law, tau, xi, chi, delay, pursuit_gain,
                     vision_noise, xi_time                      (Guidance)
     [flight]        mode_rule, wing_area                       (Flight)
@@ -183,7 +184,7 @@ class Scenario:
             },
             "sampling": {**{k: list(getattr(self.ranges, k)) for k in _field_names(Ranges)},
                          **self.design.resolved()},
-            "prey": dataclasses.asdict(m.prey_motion),
+            "prey": _unless_default(m.prey_motion),
             "guidance": dataclasses.asdict(m.guidance),
             "flight": dataclasses.asdict(m.flight),
             "integration": _integration(m),
@@ -217,6 +218,23 @@ def rows_hash(resolved: Mapping[str, Any]) -> str:
     for key in ("out", "n", "chunk"):
         d.get("run", {}).pop(key, None)
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()
+
+
+#: Keys of a section that enter the resolved config only when set away from their default,
+#: so that configs written before the keys existed keep their hash.
+_OMITTED_AT_DEFAULT = {
+    PreyMotion: ("evasion", "detection_distance", "evasion_delay", "gambit_distance"),
+}
+
+
+def _unless_default(part: Any) -> dict[str, Any]:
+    """A model section as a dict, its `_OMITTED_AT_DEFAULT` keys only when not default."""
+    d = dataclasses.asdict(part)
+    defaults = type(part)()
+    for k in _OMITTED_AT_DEFAULT[type(part)]:
+        if getattr(part, k) == getattr(defaults, k):
+            del d[k]
+    return d
 
 
 def _integration(m: Model) -> dict[str, Any]:

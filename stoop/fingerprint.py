@@ -114,7 +114,24 @@ def _cases() -> list[Case]:
         # continuous delay line at the range-adaptive step (coarse samples held, MODEL §6)
         Case("adaptive_continuous",
              _m(integration=ADAPTIVE, guidance=Guidance(delay="continuous", tau=0.01)), n=10),
+        # issue #24, appended: the prey's evasion (stoop's own), each tactic; starts inside
+        # and outside the detection (and gambit) distance, onsets by delay and by distance
+        Case("evasion_break", _m(prey_motion=_evasive("jinking", "break")), n=4),
+        Case("evasion_dive", _m(prey_motion=_evasive("smooth", "dive")), n=4),
+        Case("evasion_gambit", _m(prey_motion=_evasive("jinking", "gambit")), n=6),
+        # the adaptive step goes fine ahead of the detection distance (5 m > 3 m)
+        Case("evasion_adaptive", _m(prey_motion=_evasive("straight", "break", delay=0.0),
+                                    integration=ADAPTIVE), n=4),
+        Case("evasion_paper_text", _m(prey_motion=_evasive("jinking", "dive"),
+                                      flight=Flight(mode_rule="paper_text"))),
     ]
+
+
+def _evasive(motion: str, tactic: str, delay: float = 0.01) -> PreyMotion:
+    """A prey of the set that detects the falcon within 5 m (the set's starts are within
+    6.4 m) and, for the gambit, turns within 2 m."""
+    return PreyMotion(motion=motion, evasion=tactic, detection_distance=5.0,
+                      evasion_delay=delay, gambit_distance=2.0)
 
 
 def engagement_set() -> list[tuple[str, Model, np.ndarray]]:

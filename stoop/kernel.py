@@ -60,12 +60,14 @@ def run_batch(
 
 
 def trace(model: Model, N: float, altitude: float, distance: float, azimuth: float = 0.0,
-          seed: int = 0, index: int = 0, every: int = 100) -> tuple[np.ndarray, np.ndarray]:
+          seed: int = 0, index: int = 0, every: int = 100, events: bool = False):
     """One engagement through the scalar kernel with its trajectory recorded every `every`
-    steps: (RESULT_DTYPE row, shape (1,); rows of REC_COLUMNS)."""
+    steps: (RESULT_DTYPE row, shape (1,); rows of REC_COLUMNS), and with `events=True` a
+    third item, {"t_detect", "t_evade"}: the prey's detection and evasion onset (inf:
+    never; docs/model.md §7)."""
     from stoop.kernels import scalar
 
-    return scalar.trace(model, N, altitude, distance, azimuth, seed, index, every)
+    return scalar.trace(model, N, altitude, distance, azimuth, seed, index, every, events)
 
 
 __all__ = [

@@ -18,6 +18,7 @@ from stoop.species import FALCON, STARLING, Atmosphere, Species
 
 # The choices of each [variant] are the names of its kernel codes (stoop.codes).
 PREY_MOTIONS = tuple(codes.MOTION_CODES)
+EVASIONS = tuple(codes.EVASION_CODES)
 GUIDANCE_LAWS = tuple(codes.LAW_CODES)
 DELAYS = tuple(codes.DELAY_CODES)
 NEAR_MISS_RULES = tuple(codes.NEAR_MISS_CODES)
@@ -53,6 +54,20 @@ def readings_of(config: Mapping[str, Any]) -> dict[str, str]:
         value = config.get(section, {}).get(name)
         out[key] = str(value) if value is not None else f"{before} (before the key existed)"
     return out
+
+
+def evasion_of(config: Mapping[str, Any]) -> str:
+    """The prey's evasion of a resolved config as text (`stoop info`, docs/model.md §7)."""
+    prey, base = config.get("prey", {}), PreyMotion()
+    tactic = prey.get("evasion", base.evasion)
+    if tactic == "none":
+        return "none (the paper's prey does not react to the falcon)"
+    d = prey.get("detection_distance", base.detection_distance)
+    delay = prey.get("evasion_delay", base.evasion_delay)
+    text = f"{tactic}: detects the falcon within {d:g} m, evades {delay:g} s later"
+    if tactic == "gambit":
+        text += f", once within {prey.get('gambit_distance', base.gambit_distance):g} m"
+    return text + " (stoop's own rule)"
 
 
 def _positive(key: str, value: Any, allow_zero: bool = False) -> None:
@@ -130,9 +145,21 @@ class PreyMotion:
     c7: float = 1.6
     c8: float = 0.1
     c9: float = 20.0  # degrees
+    # stoop's own, not the paper (docs/model.md §7, docs/evasion.md): the prey detects the
+    # falcon within detection_distance (m) and, evasion_delay (s) later, flies an evasive
+    # command at its lift limit instead of its forcing; "gambit" turns only once the falcon
+    # is also within gambit_distance (m). "none" (the paper): no reaction to the falcon.
+    evasion: str = "none"  # none | break | dive | gambit
+    detection_distance: float = 50.0
+    evasion_delay: float = 0.076  # the starling's reaction time (Hemelrijk et al. 2015)
+    gambit_distance: float = 10.0
 
     def __post_init__(self) -> None:
         _choice("prey.motion", self.motion, PREY_MOTIONS)
+        _choice("prey.evasion", self.evasion, EVASIONS)
+        _positive("prey.detection_distance", self.detection_distance, allow_zero=True)
+        _positive("prey.evasion_delay", self.evasion_delay, allow_zero=True)
+        _positive("prey.gambit_distance", self.gambit_distance)
         for k in ("c1", "c2", "c3", "c4", "c6", "c7", "c9"):
             _positive(f"prey.{k}", getattr(self, k), allow_zero=True)
         if not (isinstance(self.c5, (int, float)) and 0.0 <= self.c5 <= 1.0):
@@ -256,6 +283,9 @@ class Model:
                 "model.target_velocity", list(tv),
                 '[0, 0, 0] for target = "stationary" (use target = "constant_velocity")',
             )
+        if self.prey_motion.evasion != "none" and self.target != "prey":
+            raise ConfigError("prey.evasion", self.prey_motion.evasion,
+                              'none unless model.target = "prey" (only a prey evades)')
         self._check_adaptive_step()
 
     def _check_adaptive_step(self) -> None:

@@ -38,21 +38,38 @@ def write_trajectory(rec: np.ndarray, path: Path, summary: dict[str, Any]) -> No
     os.replace(tmp, path)
 
 
-def plot_trajectory(rec: np.ndarray, path: Path, title: str = "") -> None:
-    """3-D paths of falcon and prey, start and end marked (like the paper's S2 Fig)."""
+def plot_trajectory(rec: np.ndarray, path: Path, title: str = "",
+                    marks: dict[str, float] | None = None) -> None:
+    """3-D paths of falcon and prey, start and end marked (like the paper's S2 Fig).
+
+    `marks`: label -> time (s) of an instant to mark on both paths (the prey's detection
+    of the falcon, say), its positions interpolated between the recorded rows.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     c = {name: i for i, name in enumerate(REC_COLUMNS)}
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
+    marks = {k: t for k, t in (marks or {}).items() if len(rec) and np.isfinite(t)}
+    fig = plt.figure(figsize=(12.5, 6) if marks else (7, 6))
+    ax = fig.add_subplot(1, 2 if marks else 1, 1, projection="3d")
     for bird, colour in (("falcon", "#1f3b73"), ("prey", "#5aa9e6")):
         x, y, z = (rec[:, c[f"{bird}_{k}"]] for k in "xyz")
         ax.plot(x, y, z, color=colour, lw=1.2, label=bird)
         ax.scatter(x[:1], y[:1], z[:1], color=colour, marker="o", s=20)
         ax.scatter(x[-1:], y[-1:], z[-1:], color=colour, marker="x", s=30)
+    styles = dict(zip(marks, ("*", "D", "P", "s"), strict=False))
+    t_rec = rec[:, c["t"]] if len(rec) else np.zeros(0)
+
+    def at(t: float, bird: str) -> list[float]:
+        return [float(np.interp(t, t_rec, rec[:, c[f"{bird}_{k}"]])) for k in "xyz"]
+
+    for label, t in marks.items():  # both birds, and the line of sight between them
+        f, q = at(t, "falcon"), at(t, "prey")
+        for p in (f, q):
+            ax.scatter(*([v] for v in p), color="#d1495b", marker=styles.get(label, "*"), s=60)
+        ax.plot(*([a, b] for a, b in zip(f, q, strict=True)), color="#d1495b", lw=0.8, ls=":")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("altitude z (m)")
@@ -62,8 +79,26 @@ def plot_trajectory(rec: np.ndarray, path: Path, title: str = "") -> None:
     handles, _ = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="0.4", marker="o", ls="", label="start"),
                 Line2D([], [], color="0.4", marker="x", ls="", label="end")]
+    handles += [Line2D([], [], color="#d1495b", marker=styles.get(k, "*"), ls="", label=k)
+                for k in marks]
     ax.legend(handles=handles)
     ax.set_title(title, wrap=True)
+    if marks:  # the last stretch, where the marks are: the distance between the birds
+        d = np.linalg.norm(np.stack([rec[:, c[f"falcon_{k}"]] - rec[:, c[f"prey_{k}"]]
+                                     for k in "xyz"]), axis=0)
+        lo = max(float(t_rec[0]), min(marks.values()) - 1.0)
+        keep = t_rec >= lo
+        bx = fig.add_subplot(1, 2, 2)
+        bx.plot(t_rec[keep], d[keep], color="0.2", lw=1.2)
+        for label, t in marks.items():
+            bx.axvline(t, color="#d1495b", lw=1.0, ls="--")
+            bx.plot([t], [float(np.interp(t, t_rec, d))], color="#d1495b",
+                    marker=styles.get(label, "*"), ls="", ms=9, label=label)
+        bx.set_yscale("log")
+        bx.set_xlabel("t (s)")
+        bx.set_ylabel("distance falcon to prey (m)")
+        bx.set_title("the final approach")
+        bx.legend()
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

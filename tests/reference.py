@@ -605,6 +605,10 @@ def reference_engagement(
     F = BirdState(xf, vf, ezf)
     P = BirdState(ZERO.copy(), vp, ezp)
 
+    # the prey's evasion (docs/model.md §7): detection time, onset, the side of a break
+    t_detect = t_evade = math.inf
+    evade_side = 0.0
+
     # first vision sample at t = 0; the first command comes at t = τ (MODEL §6)
     noise = gd.vision_noise
     xi = gd.xi * (gd.tau / gd.xi_time) if noise == "rate_bounded" else gd.xi
@@ -708,8 +712,32 @@ def reference_engagement(
             F.mode = c.mode
             roll_and_kick(falcon, F, ex, u, speed, lift, c.forward, vfh, dt)
 
+        # prey: detection and evasion (stoop's own, docs/model.md §7)
+        evading = False
+        if real_prey and pm.evasion != "none":
+            dist = length(r1)
+            if t_detect == math.inf and dist < pm.detection_distance:
+                t_detect = t
+            if t_evade == math.inf and t_detect < math.inf:
+                if pm.evasion != "gambit":
+                    t_evade = t_detect + pm.evasion_delay
+                elif dist < pm.gambit_distance:
+                    t_evade = max(t_detect + pm.evasion_delay, t)
+            evading = t >= t_evade - 1e-9 * dt
+            if evading and evade_side == 0.0:  # the break's sense, fixed at onset
+                lat = cross(r1, vph / length(vph))
+                evade_side = -1.0 if dot(lat, vfh - vph) > 0.0 else 1.0
+        if evading:
+            speed = length(vph)
+            ex = vph / speed
+            P.ez = carry_frame(P.ez, ex)
+            P.a_cmd = evasive_command(prey, pm.evasion, evade_side, r1, vfh, ex, speed)
+            demand, u = weight_support(prey, P.a_cmd, ex, P.ez)
+            c = choose_mode(prey, speed, demand)
+            P.mode = c.mode
+            roll_and_kick(prey, P, ex, u, speed, c.lift, c.forward, vph, dt)
         # prey: jinking switches, forcing, forces, roll, second kick (MODEL §7)
-        if real_prey:
+        elif real_prey:
             if pm.motion == "jinking":
                 if rate == math.inf:
                     q_jink = jink_mix(q_jink, random_unit(forcing, pm.c9), pm.c8)
@@ -768,3 +796,39 @@ def prey_command(
     if pm.motion == "smooth":
         return smooth_command(side, t, z, ex, ey, a_max, (pm.c1, pm.c2, pm.c3, pm.c4))
     return jinking_command(q_jink, z, a_max, pm.c6, pm.c7)
+
+
+# --- the prey's evasion (stoop's own, docs/model.md §7) ------------------------------------
+
+
+def prey_lift_limit(b: Bird, v: float) -> float:
+    """L_max of §4.2 at speed v (paper_text: the larger mode limit), as in a_max (§7)."""
+    if b.mode_rule == "code":
+        return glide_lift_limit(b, v)
+    return max(flap_lift_limit(b, v), glide_lift_limit(b, v))
+
+
+def evasive_command(
+    b: Bird, tactic: str, side: float, r: np.ndarray, v_f: np.ndarray, ex: np.ndarray,
+    speed: float,
+) -> np.ndarray:
+    """a* = α d: d the tactic's unit direction normal to e_x', α ≥ 0 the root of
+    |α d + g⊥| = L_max/m, g⊥ the part of g e_z normal to e_x' (docs/model.md §7)."""
+    if tactic == "dive":  # down and away from the falcon
+        w = -r / length(r) - EZ
+    elif tactic == "gambit":  # towards the nearest point of the falcon's flight path
+        ef = v_f / length(v_f)
+        w = r - dot(r, ef) * ef
+    else:
+        w = ZERO.copy()
+    d = w - dot(w, ex) * ex
+    if length(d) > 1e-9:
+        d = normalise(d)
+    else:  # the break: side · r × e_x', perpendicular to the line of sight
+        lat = cross(r, ex)
+        d = side * normalise(lat)
+    g_perp = b.air.g * EZ - b.air.g * ex[2] * ex
+    a_lim = prey_lift_limit(b, speed) / b.sp.m
+    k = dot(d, g_perp)
+    alpha = math.sqrt(max(0.0, k * k - dot(g_perp, g_perp) + a_lim * a_lim)) - k
+    return max(0.0, alpha) * d

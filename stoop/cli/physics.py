@@ -116,7 +116,8 @@ def trace_cmd(
         model = replace(model, prey_motion=replace(model.prey_motion, motion=prey.value))
     else:
         model = Model(prey_motion=PreyMotion(motion=prey.value))
-    res, rec = trace(model, N, altitude, distance, azimuth, seed=seed, every=every)
+    res, rec, events = trace(model, N, altitude, distance, azimuth, seed=seed, every=every,
+                             events=True)
     r = res[0]
     doc = {
         "outcome": OUTCOMES[int(r["outcome"])],
@@ -127,6 +128,15 @@ def trace_cmd(
         "prey_speed_at_min": float(r["prey_speed_at_min"]),
         "falcon_max_speed": float(r["falcon_max_speed"]),
     }
+    evasion = model.prey_motion.evasion
+    marks: dict[str, float] = {}
+    if evasion != "none":  # stoop's own (docs/model.md §7): when the prey saw and reacted
+        doc["evasion"] = evasion
+        doc["t_detect"] = _finite_or_none(events["t_detect"])
+        doc["t_evade"] = _finite_or_none(events["t_evade"])
+        marks = {f"{k} (t = {events[t]:.3f} s)": events[t] for k, t in
+                 (("prey detects the falcon", "t_detect"), ("evasion begins", "t_evade"))
+                 if math.isfinite(events[t])}
     if out is not None:
         from stoop.trajectory import write_trajectory
 
@@ -135,7 +145,10 @@ def trace_cmd(
     if plot is not None:
         from stoop.trajectory import plot_trajectory
 
-        plot_trajectory(rec, plot, title=f"{prey.value} prey, N = {N}, {doc['outcome']}")
+        title = f"{prey.value} prey, N = {N}, {doc['outcome']}"
+        if evasion != "none":
+            title += f", evasion {evasion}"
+        plot_trajectory(rec, plot, title=title, marks=marks)
         console_err.print(f"wrote {plot}", highlight=False)
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
@@ -146,6 +159,15 @@ def trace_cmd(
         f"there {doc['falcon_speed_at_min']:.2f} m/s (prey {doc['prey_speed_at_min']:.2f} m/s); "
         f"falcon top speed {doc['falcon_max_speed']:.2f} m/s"
     )
+    if evasion != "none":
+        seen = "never" if doc["t_detect"] is None else f"at t = {doc['t_detect']:.4f} s"
+        began = "never" if doc["t_evade"] is None else f"at t = {doc['t_evade']:.4f} s"
+        console.print(f"evasion {evasion}: the prey detected the falcon {seen}, evaded {began}")
+
+
+def _finite_or_none(x: float) -> float | None:
+    """JSON has no inf: an event that never happened is null."""
+    return x if math.isfinite(x) else None
 
 
 @app.command()

@@ -26,7 +26,7 @@ from stoop.cli._options import Kernel, OutOpt, Prey, StopSignal, ThreadsOpt
 from stoop.config import Scenario, baseline_scenario, fast_scenario, load_scenario
 from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
-from stoop.model import readings_of
+from stoop.model import evasion_of, readings_of
 from stoop.plan import Shard, ranges_text
 from stoop.store import open_results
 from stoop.sweep import Sweep, calibrate
@@ -695,6 +695,7 @@ def info(
             ("seed", str(ident["seed"])),
             ("sampling", ", ".join(_sampling_text(k, v) for k, v in cfg["sampling"].items())),
             ("readings", ", ".join(f"{k} = {v}" for k, v in readings_of(cfg).items())),
+            ("prey evasion", evasion_of(cfg)),
             ("config hash", ident["config_hash"]),
             ("kernel", _kernel_text(d["kernel"])),
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "

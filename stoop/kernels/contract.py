@@ -25,6 +25,8 @@ from stoop.codes import (
     DYNAMICS_CODES,
     DYNAMICS_IDEAL,
     ERROR,
+    EVASION_CODES,
+    EVASION_NONE,
     LAW_CODES,
     MODE_RULE_CODES,
     MOTION_CODES,
@@ -43,12 +45,20 @@ from stoop.species import pack_species
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
     C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
     C_MODE_RULE, C_NOISE, C_XI_TIME, C_DT_FAR, C_SWITCH_D, C_T_MAX,
-) = range(40)
-N_CFG = 40
+    C_EVASION, C_DETECT_D, C_EVADE_DELAY, C_GAMBIT_D,
+) = range(44)
+N_CFG = 44
 
-#: Per-engagement float outputs (O_T_SWITCH: when the adaptive step went fine; NaN: never).
-O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX, O_T_SWITCH = range(7)
-N_OUT = 7
+#: m/s, more than falcon and prey ever close at (their terminal dives, 123 + 52 m/s):
+#: the range-adaptive step's margin ahead of the prey's detection distance (pack_model).
+CLOSING_SPEED_BOUND = 200.0
+
+#: Per-engagement float outputs (O_T_SWITCH: when the adaptive step went fine; NaN: never;
+#: O_T_DETECT, O_T_EVADE: when the prey detected the falcon and began to evade, inf: never,
+#: written by the scalar kernel for `trace`).
+O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX, O_T_SWITCH, O_T_DETECT, O_T_EVADE = (
+    range(9))
+N_OUT = 9
 
 #: Trajectory record columns (`stoop.kernel.trace`): time, then the same columns per bird.
 BIRD_COLUMNS = (
@@ -75,6 +85,9 @@ Settings = namedtuple(
         "ideal", "target", "target_v",  # closed-form checks: point mass, fixed targets
         "fwd", "mode_rule",  # forward force on (1.0) or off; the mode rule (§4.4)
         "adaptive", "dt_far", "switch_d", "t_max",  # the range-adaptive step (§2)
+        # the prey's evasion (stoop's own, §7): tactic code, detection distance, delay,
+        # gambit distance
+        "evasion", "detect_d", "evade_delay", "gambit_d",
     ],
 )
 
@@ -93,6 +106,7 @@ def settings(cfg):
         cfg[C_DYN] == DYNAMICS_IDEAL, int(cfg[C_TARGET]), (cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ]),
         cfg[C_FORWARD], int(cfg[C_MODE_RULE]),
         cfg[C_DT_FAR] != cfg[C_DT], cfg[C_DT_FAR], cfg[C_SWITCH_D], cfg[C_T_MAX],
+        int(cfg[C_EVASION]), cfg[C_DETECT_D], cfg[C_EVADE_DELAY], cfg[C_GAMBIT_D],
     )
 
 
@@ -134,6 +148,16 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_DT_FAR] = it.dt_far if it.adaptive else it.dt
     cfg[C_SWITCH_D] = it.switch_distance if it.adaptive else 0.0
     cfg[C_T_MAX] = it.t_max
+    cfg[C_EVASION] = EVASION_CODES[pm.evasion]
+    cfg[C_DETECT_D] = pm.detection_distance
+    cfg[C_EVADE_DELAY] = pm.evasion_delay
+    cfg[C_GAMBIT_D] = pm.gambit_distance
+    if it.adaptive and cfg[C_EVASION] != EVASION_NONE:
+        # the prey's detection falls in a fine step: the step goes fine before the birds
+        # are within detection_distance, by more than they close in one far step
+        # (docs/model.md §2)
+        early = pm.detection_distance + CLOSING_SPEED_BOUND * it.dt_far
+        cfg[C_SWITCH_D] = max(cfg[C_SWITCH_D], early)
     falcon, prey_ = model.flown_species()
     fp = pack_species(falcon, model.atmosphere)
     pp = pack_species(prey_, model.atmosphere)

@@ -43,6 +43,7 @@ from stoop._jit import JIT, njit
 from stoop.codes import (
     CATCH,
     ERROR,
+    EVASION_NONE,
     FRICTION_CONSTANT,
     MODE_RULE_CODE,
     MOTION_JINKING,
@@ -64,7 +65,7 @@ from stoop.kernels.contract import (
 from stoop.kernels.scope import check_lanes_model as check_model
 from stoop.model import Model
 from stoop.physics import engagement as stage
-from stoop.physics import prey, vision
+from stoop.physics import evasion, prey, vision
 from stoop.physics.flight import bird_step, carry_frame
 from stoop.physics.prey import K_C1, K_C2, K_C3, K_C8, K_C9
 from stoop.physics.vec import cross, dot, norm, scale
@@ -107,10 +108,12 @@ G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 ) = range(_g + 9, _g + 31)
 NS = _g + 31
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
-# next jinking switch, the continuous delay line's (written, read); uint64 rows: vision,
-# prey-forcing and control-error streams.
+# next jinking switch, the continuous delay line's (written, read); the prey's evasion
+# (evasion.track's t_detect, t_evade, side; whether it evades this step, and its evasive
+# a*); uint64 rows: vision, prey-forcing and control-error streams.
 L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW, L_WRITTEN, L_READ = 0, 3, 6, 9, 10, 11, 12, 13
-NL = 14
+L_TDET, L_TEVADE, L_ESIDE, L_EVADE, L_EACMD = 14, 15, 16, 17, 18
+NL = 21
 U_VIS, U_PREY, U_CTL = 0, 1, 2
 NU = 3
 
@@ -250,8 +253,9 @@ def _falcon_step_chi(p, S, U, fwd_on, chi):
 
 
 @njit(**LANE)
-def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi):
-    """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω."""
+def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
+    """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω.
+    `evading`: some lane evades this step (`_evade`), and flies its evasive a* instead."""
     # the motion a constant in each loop: its other commands fold away
     if motion == MOTION_JINKING:
         for i in range(W):
@@ -262,6 +266,10 @@ def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi):
     else:
         for i in range(W):
             _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
+    if evading:  # a loop of its own: without evasion, the steps' loops are as before
+        for i in range(W):
+            if L[L_EVADE, i] != 0.0:
+                _put3(S, P0 + R_ACMD, i, _get3(L, L_EACMD, i))
     if chi > 0.0:
         _falcon_step_chi(fp, S, U, fwd_on, chi)
     else:
@@ -378,6 +386,21 @@ def _jink(S, L, U, i, t, rate, c8, c9):
 
 
 @njit(**LANE_JIT)
+def _evade(pp, S, L, i, t, s):
+    """The prey's detection and onset (evasion.track) and, once it evades, its evasive
+    command (evasion.evasive_command) for `_force_stage`. Returns whether it evades."""
+    r1, vfh, vph = _get3(S, G_R1, i), _get3(S, F0 + R_VH, i), _get3(S, P0 + R_VH, i)
+    state = (L[L_TDET, i], L[L_TEVADE, i], L[L_ESIDE, i])
+    state, evading = evasion.track(s, state, t, S[G_HS, i], r1, vfh, vph)
+    L[L_TDET, i], L[L_TEVADE, i], L[L_ESIDE, i] = state
+    L[L_EVADE, i] = 1.0 if evading else 0.0
+    if evading:
+        _put3(L, L_EACMD, i, evasion.evasive_command(
+            pp, MODE_RULE_CODE, s.evasion, state[2], r1, vfh, vph))
+    return evading
+
+
+@njit(**LANE_JIT)
 def _put_bird(S, b, i, x, v, a, ez):
     for k in range(3):
         S[b + B_X + k, i], S[b + B_V + k, i], S[b + B_A + k, i] = x[k], v[k], a[k]
@@ -426,6 +449,8 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     L[L_TSW, i] = t_switch
     L[L_WRITTEN, i] = 0.0
     L[L_READ, i] = 0.0
+    L[L_TDET, i], L[L_TEVADE, i], L[L_ESIDE, i] = evasion.start()
+    L[L_EVADE, i] = 0.0
     U[U_VIS, i] = st_vis
     U[U_PREY, i] = st_prey
     U[U_CTL, i] = stream_key(seed, np.int64(strat[k, 4]), STREAM_CONTROL)
@@ -454,6 +479,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
     s = settings(cfg)
     xi = vision.error_bound(s.xi, s.tau, s.xi_time, s.noise)
     jinking, smooth = s.motion == MOTION_JINKING, s.motion == MOTION_SMOOTH
+    evasive = s.evasion != EVASION_NONE
     coef = _coefficients(s.coef)
     nxt = np.int64(first)  # a prange index is unsigned: uint64 + int64 would be a float
     n = strat.shape[0]
@@ -468,6 +494,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
             _start(fp, pp, s, xi, S, L, U, i, strat, first, seed)
     while live > 0:
         _drift_stage(S, s.catch_r)
+        evading = False
         for i in range(W):  # the rare, scalar parts of a step, lane by lane
             if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
                 continue
@@ -476,11 +503,13 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
                 _delayed(S, L, U, D, i, t, s, xi)
             elif stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]):
                 _sample(S, L, U, i, t, s, xi)
+            if evasive:  # stoop's own (physics/evasion.py): off for the paper's prey
+                evading = _evade(pp, S, L, i, t, s) or evading
             if jinking and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, s.switch_rate, coef[K_C8], coef[K_C9])
             if smooth:  # sin and pow by libm: scalar, once per lane and step
                 S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])
-        _force_stage(fp, pp, S, U, s.fwd, coef, s.motion, s.chi)
+        _force_stage(fp, pp, S, U, s.fwd, coef, s.motion, s.chi, L, evading)
         _end_stage(S, s)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:

@@ -16,13 +16,15 @@ import numpy as np
 from numba import prange
 
 from stoop._jit import JIT, njit
-from stoop.codes import CATCH, ERROR, NEAR_MISS, TARGET_PREY, TIMEOUT
+from stoop.codes import CATCH, ERROR, EVASION_NONE, NEAR_MISS, TARGET_PREY, TIMEOUT
 from stoop.kernels.contract import (
     C_NSTEPS,
     DELAY_COLUMNS,
     N_OUT,
     N_REC,
     NB,
+    O_T_DETECT,
+    O_T_EVADE,
     batch_threads,
     delay_rows,
     pack_model,
@@ -34,7 +36,7 @@ from stoop.kernels.contract import (
 )
 from stoop.model import Model
 from stoop.physics import engagement as stage
-from stoop.physics import vision
+from stoop.physics import evasion, vision
 from stoop.physics.encounter import closest_approach
 from stoop.physics.vec import dot, norm, scale, sub
 from stoop.rng import STREAM_CONTROL, stream_key
@@ -90,6 +92,7 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     best = (math.inf, math.nan, math.nan, math.nan)
     t_fine = math.nan  # when the step went fine (NaN: never)
     armed = False
+    evade, evading = evasion.start(), False  # the prey's evasion (t_detect, t_evade, side)
     vmax2 = dot(vf, vf)
     outcome, t_end, steps, rows, rec_count = TIMEOUT, s.n_steps * s.dt, s.n_steps, 0, 0
     for n in range(s.n_steps):
@@ -134,7 +137,13 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
         vf, af, ezf, wf, accf, lf, mf, cl_prev, st_ctl = stage.falcon_step(
             fp, s, acmd_f, vfh, speed_f, exf, ezf, wf, accf, lf, mf, cl_prev, h, st_ctl
         )
-        if s.target == TARGET_PREY:
+        if s.target == TARGET_PREY and s.evasion != EVASION_NONE:
+            evade, evading = evasion.track(s, evade, t, h, r1, vfh, vph)
+        if evading:  # stoop's own: the evasive command instead of the forcing, from onset on
+            vp, ap, ezp, wp, accp, lp, mp, acmd_p = evasion.evasive_step(
+                pp, s, evade[2], r1, vfh, vph, ezp, wp, h, st_ctl
+            )
+        elif s.target == TARGET_PREY:
             vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
                 pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl
             )
@@ -155,6 +164,7 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
             far, t_base, n_base, h = False, t, n + 1, s.dt
             t_fine = t
     outcome = write_outputs(out, outcome, best, t_end, vmax2, t_fine)
+    out[O_T_DETECT], out[O_T_EVADE] = evade[0], evade[1]
     if rec_every > 0:
         _record(rec, rows, t_end, (xf, vf, ezf, wf, lf, mf, acmd_f, accf, af),
                 (xp, vp, ezp, wp, lp, mp, acmd_p, accp, ap))
@@ -211,13 +221,17 @@ def trace(
     seed: int = 0,
     index: int = 0,
     every: int = 100,
-) -> tuple[np.ndarray, np.ndarray]:
+    events: bool = False,
+):
     """One engagement with its trajectory recorded every `every` steps.
 
     Returns
     -------
     result : ndarray of RESULT_DTYPE, shape (1,)
     rows : ndarray, shape (n_rows, N_REC); columns REC_COLUMNS
+    events : dict, only with `events=True`
+        "t_detect", "t_evade": when the prey detected the falcon and began to evade
+        (`prey.evasion`, docs/model.md §7); inf: never.
     """
     if every < 1:
         raise ValueError(f"every = {every}: must be >= 1")
@@ -232,7 +246,11 @@ def trace(
     one = np.zeros(1, STRATEGY_DTYPE)
     one["index"], one["N"], one["altitude"] = index, N, altitude
     one["distance"], one["azimuth"] = distance, azimuth
-    return result_rows(one, out, np.array([oc], np.int8), np.array([steps], np.int64)), rec[:rows]
+    res = result_rows(one, out, np.array([oc], np.int8), np.array([steps], np.int64))
+    if events:
+        times = {"t_detect": float(out[0, O_T_DETECT]), "t_evade": float(out[0, O_T_EVADE])}
+        return res, rec[:rows], times
+    return res, rec[:rows]
 
 
 __all__ = ["run_batch", "trace"]
