@@ -3,6 +3,7 @@
     python scripts/evasion_study.py --out results/evasion            # the full scale
     python scripts/evasion_study.py --out results/evasion --scale 0.05 --azimuths 120
     python scripts/evasion_study.py --out results/evasion --report   # tables and plots only
+    python scripts/evasion_study.py --out results/evasion --skip-sweeps  # profiles only
 
 Three parts, for jinking prey under each tactic of `[prey] evasion` (docs/model.md §7.1),
 all on the fast path (`--fast`: dt_far = 1 ms beyond 50 m, moved out ahead of the
@@ -17,6 +18,8 @@ detection distance, docs/model.md §2) and the default kernel:
    641 m): direct runs from `--azimuths` evenly spaced azimuths (engagement index =
    azimuth number, so every tactic and distance meets the same prey and the same jinks
    until detection) for each tactic at `PROFILE_D`.
+   And catch success against N (`PROFILE_N`) at the same geometry for each tactic at
+   100 m: whether the falcon's best N moves, by direct runs rather than a fit.
 3. **Summary**: the prey's best tactic at each distance (the one that leaves the falcon the
    lowest max P), and whether the falcon's best N or altitude moves (the paper's prey's
    optimum inside the evasive prey's near-optimal region, and the regions' N ranges).
@@ -139,10 +142,52 @@ def profile_conditions() -> list[Condition]:
     return [Condition("none")] + [Condition(t, d) for t in TACTICS for d in PROFILE_D]
 
 
+#: N of the N profiles at the paper's geometry (1500 m / 641 m), and their prey.
+PROFILE_N = (1.0, 1.5, 2.0, 2.8, 4.0, 6.0)
+N_PROFILE_D = 100.0
+
+
+def n_profile_conditions() -> list[Condition]:
+    return [Condition("none")] + [Condition(t, N_PROFILE_D) for t in TACTICS]
+
+
+def n_profile_path(out: Path, cond: Condition) -> Path:
+    return out / "n_profiles" / f"{cond.name}.json"
+
+
+def run_n_profile(cond: Condition, out: Path, azimuths: int, threads: int | None) -> dict:
+    """Catches against N at the paper's geometry, for one prey (the same azimuths and
+    engagement indices at every N: each N meets the same prey)."""
+    sc = scenario(cond, out, 1.0)
+    psi = 2.0 * np.pi * np.arange(azimuths) / azimuths
+    t0 = time.perf_counter()
+    catches = []
+    for N in PROFILE_N:
+        s = strategies_from_arrays(np.full(azimuths, N), OPT_H, OPT_D, psi, np.arange(azimuths))
+        r = run_batch(sc.model, s, sc.seed, threads=threads, kernel=sc.kernel)
+        catches.append(int((r["outcome"] == 0).sum()))
+    return {"condition": cond.name, "N": list(PROFILE_N), "n": int(azimuths),
+            "catches": catches, "wall_s": time.perf_counter() - t0,
+            "kernel_id": kernel_id(sc.kernel), "config_hash": sc.config_hash()}
+
+
+def load_n_profile(out: Path, cond: Condition, azimuths: int) -> dict | None:
+    try:
+        doc = json.loads(n_profile_path(out, cond).read_text())
+    except (OSError, ValueError):
+        return None
+    sc = scenario(cond, out, 1.0)
+    ok = (doc.get("n") == azimuths and doc.get("N") == list(PROFILE_N)
+          and doc.get("config_hash") == sc.config_hash()
+          and equivalent(str(doc.get("kernel_id")), kernel_id(sc.kernel)))
+    return doc if ok else None
+
+
 # ----------------------------------------------------------------------------------- run
 
 
-def run(out: Path, scale: float, azimuths: int, threads: int | None, stop) -> None:
+def run(out: Path, scale: float, azimuths: int, threads: int | None, stop,
+        sweeps: bool = True) -> None:
     from stoop.reproduce import run_round_robin
 
     t0 = time.perf_counter()
@@ -156,6 +201,18 @@ def run(out: Path, scale: float, azimuths: int, threads: int | None, stop) -> No
         write_json_atomic(profile_path(out, cond), doc)
         print(f"[{time.perf_counter() - t0:7.0f} s] profile {cond.name}: "
               f"{doc['catches']}/{doc['n']} caught ({doc['wall_s']:.1f} s)", flush=True)
+    for cond in n_profile_conditions():
+        if stop():
+            return
+        if load_n_profile(out, cond, azimuths) is not None:
+            continue
+        doc = run_n_profile(cond, out, azimuths, threads)
+        n_profile_path(out, cond).parent.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(n_profile_path(out, cond), doc)
+        print(f"[{time.perf_counter() - t0:7.0f} s] N profile {cond.name}: "
+              f"{doc['catches']} of {doc['n']} ({doc['wall_s']:.1f} s)", flush=True)
+    if not sweeps:
+        return
     scen = {c.name: scenario(c, out, scale) for c in sweep_conditions()}
     for p in run_round_robin(scen, threads=threads, should_stop=stop):
         print(f"[{time.perf_counter() - t0:7.0f} s] sweep {p.scenario} chunk "
@@ -174,11 +231,11 @@ def _fit(sc: Scenario) -> dict:
     if res is None:
         return {"error": err}
     o = res.optimum
-    k, n = raw_near(sc, res)
+    rows, catches = raw_near(sc, res)
     doc: dict[str, Any] = {
         "n_rows": res.n_rows, "n_catch": res.n_catch, "N": o.N, "altitude": o.altitude,
         "distance": o.distance, "p": o.p, "p_lo": o.p_lo, "p_hi": o.p_hi,
-        "intercept_speed": o.intercept_speed, "raw_near": [n, k],
+        "intercept_speed": o.intercept_speed, "raw_near": [rows, catches],
         "resolved": bool(res.resolution.get("resolved")),
         "region": None if o.region is None else o.region.as_dict(),
     }
@@ -196,7 +253,9 @@ def collect(out: Path, scale: float, azimuths: int) -> dict:
         sweeps[c.name] = {"tactic": c.tactic, "detect": c.detect, "n_planned": sc.n,
                           "config_hash": sc.config_hash(), **_fit(sc)}
     profiles = {c.name: load_profile(out, c, azimuths) for c in profile_conditions()}
-    return {"sweeps": sweeps, "profiles": profiles, "scale": scale, "azimuths": azimuths,
+    n_profiles = {c.name: load_n_profile(out, c, azimuths) for c in n_profile_conditions()}
+    return {"sweeps": sweeps, "profiles": profiles, "n_profiles": n_profiles,
+            "scale": scale, "azimuths": azimuths,
             "kernel": {k: kernel_id(k) for k in ("lanes",)},
             "machine": _machine()}
 
@@ -226,8 +285,8 @@ def _sweep_row(name: str, s: dict) -> str:
 
     shape = "" if reg.get("connected", True) else f" ({reg.get('components')} pieces)"
     res = "" if s["resolved"] else " (not resolved)"
-    n, k = s["raw_near"]
-    raw = f"{_pct(k / n)} of {n}" if n else "—"
+    rows, catches = s["raw_near"]
+    raw = f"{_pct(catches / rows)} of {rows}" if rows else "—"
     paper = {True: "yes", False: "no"}.get(s["paper_in_region"], "—")
     return (f"| {name} | {s['n_rows']:,} | {_pct(s['p'])} [{_pct(s['p_lo'])}, {_pct(s['p_hi'])}]"
             f"{res} | {s['N']:.1f} / {s['altitude']:.0f} / {s['distance']:.0f} | "
@@ -239,9 +298,10 @@ def markdown(doc: dict, command: str) -> str:
     lines = [
         "# Evasion study: results (written by scripts/evasion_study.py)",
         "",
-        f"Command: `{command}`. Scale {doc['scale']:g} (sweeps of "
-        f"{next(iter(doc['sweeps'].values()))['n_planned']:,} engagements; 10^5 at scale 1), "
-        f"{doc['azimuths']} azimuths per profile; kernel {doc['kernel']['lanes']}; "
+        f"Command: `{command}`. Scale {doc['scale']:g}: sweeps of "
+        f"{next(iter(doc['sweeps'].values()))['n_planned']:,} engagements planned (10^5 at "
+        "scale 1), the rows column says how many were finished; "
+        f"{doc['azimuths']} azimuths per profile point; kernel {doc['kernel']['lanes']}; "
         f"{doc['machine']}.",
         "",
         "## Table 1 for jinking prey, by tactic and detection distance",
@@ -267,6 +327,17 @@ def markdown(doc: dict, command: str) -> str:
     for d in PROFILE_D:
         cells = [_profile_text(doc["profiles"].get(Condition(t, d).name)) for t in TACTICS]
         lines.append(f"| {d:g} | " + " | ".join(cells) + " |")
+    lines += ["", f"## Catch success against N at the paper's geometry ({OPT_H:g} m / "
+              f"{OPT_D:g} m), detection at {N_PROFILE_D:g} m", "",
+              "| prey | " + " | ".join(f"N {n:g}" for n in PROFILE_N) + " | best N |",
+              "|---|" + "---|" * (len(PROFILE_N) + 1)]
+    for c in n_profile_conditions():
+        p = doc["n_profiles"].get(c.name)
+        if p is None:
+            continue
+        cells = [_profile_text({"catches": k, "n": p["n"]}) for k in p["catches"]]
+        best = PROFILE_N[int(np.argmax(p["catches"]))]
+        lines.append(f"| {c.name} | " + " | ".join(cells) + f" | {best:g} |")
     lines += ["", "## The prey's best tactic, and the falcon's best strategy", ""]
     lines += summary_lines(doc)
     return "\n".join(lines) + "\n"
@@ -281,6 +352,21 @@ def _profile_text(p: dict | None) -> str:
 
 def summary_lines(doc: dict) -> list[str]:
     out = []
+    best = {}
+    for c in n_profile_conditions():  # the falcon's best response, by direct runs
+        p = doc.get("n_profiles", {}).get(c.name)
+        if p is not None:
+            k = int(np.argmax(p["catches"]))
+            best[c.name] = (PROFILE_N[k], wilson(p["catches"][k], p["n"]))
+    if best:
+        text = "; ".join(f"{name}: N {n:g}, {_pct(w[0])} % [{_pct(w[1])}, {_pct(w[2])}]"
+                         for name, (n, w) in best.items())
+        prey = min((k for k in best if k != "none"), key=lambda k: best[k][1][0], default=None)
+        out.append(f"- the falcon's best N at {OPT_H:g} m / {OPT_D:g} m (of {PROFILE_N}), "
+                   f"with its catch success, against each prey: {text}.")
+        if prey is not None:
+            out.append(f"- against a falcon that picks its best N, the prey's best tactic at "
+                       f"{N_PROFILE_D:g} m is **{prey.split('-')[0]}**.")
     base = doc["sweeps"].get("none", {})
     for d in DISTANCES:
         fits = {t: doc["sweeps"].get(Condition(t, d).name, {}) for t in TACTICS}
@@ -376,7 +462,10 @@ def plots(doc: dict, where: Path) -> list[Path]:
                 ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, ls="-",
                             color=colours[t], label=t)
         ax.set_xscale("log")
+        ax.minorticks_off()
         ax.set_xticks(DISTANCES, [f"{d:g}" for d in DISTANCES])
+        if key == "N":
+            ax.set_yscale("log")
         ax.set_xlabel("detection distance (m)")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=8)
@@ -384,6 +473,29 @@ def plots(doc: dict, where: Path) -> list[Path]:
                       fontsize=9)
     fig.tight_layout()
     paths.append(where / "optimum_vs_detection.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for c in n_profile_conditions():
+        p = doc.get("n_profiles", {}).get(c.name)
+        if p is None:
+            continue
+        w = np.array([wilson(k, p["n"]) for k in p["catches"]]) * 100
+        ax.errorbar(p["N"], w[:, 0], yerr=[w[:, 0] - w[:, 1], w[:, 2] - w[:, 0]], marker="o",
+                    capsize=3, color=colours.get(c.tactic, "0.4"),
+                    ls="--" if c.tactic == "none" else "-",
+                    label="the paper's prey" if c.tactic == "none" else c.name)
+    ax.set_xscale("log")
+    ax.minorticks_off()
+    ax.set_xticks(PROFILE_N, [f"{n:g}" for n in PROFILE_N])
+    ax.set_xlabel("navigation constant N")
+    ax.set_ylabel("catch success (%)")
+    ax.set_title(f"From {OPT_H:g} m / {OPT_D:g} m, detection at {N_PROFILE_D:g} m, "
+                 f"{doc['azimuths']} azimuths each")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(where / "catch_vs_N.png")
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
     return paths
@@ -414,6 +526,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="engagements per profile point at the paper's optimum (default 1000)")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--report", action="store_true", help="only write the report")
+    ap.add_argument("--skip-sweeps", action="store_true",
+                    help="run the profiles only (then write the report)")
     ap.add_argument("--docs", type=Path, default=None,
                     help="also copy RESULTS.md, results.json and the plots here")
     a = ap.parse_args(argv)
@@ -428,7 +542,8 @@ def main(argv: list[str] | None = None) -> None:
     signal.signal(signal.SIGINT, on_signal)
     command = "python scripts/evasion_study.py " + " ".join(argv or sys.argv[1:])
     if not a.report:
-        run(a.out, a.scale, a.azimuths, a.threads, lambda: stopped["flag"])
+        run(a.out, a.scale, a.azimuths, a.threads, lambda: stopped["flag"],
+            sweeps=not a.skip_sweeps)
     report(a.out, a.scale, a.azimuths, command, a.docs)
 
 
