@@ -253,9 +253,12 @@ def test_bad_values_exit_2_naming_the_key(tmp_path, key: str, value) -> None:
         assert f"prey.{key}" in r.stderr
 
 
-def test_evasion_needs_a_prey() -> None:
+def test_evasion_needs_a_prey_and_its_choices_are_the_codes() -> None:
+    from stoop import codes, model
+
     with pytest.raises(ConfigError, match="prey.evasion"):
         Model(target="stationary", prey_motion=_evasive("break"))
+    assert tuple(codes.EVASION_CODES) == model.EVASIONS == ("none", *TACTICS)
 
 
 def test_config_hash_only_when_set() -> None:
