@@ -384,7 +384,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         fig4=fig4,
         fig5=fig5,
         fig6=fig6,
-        table1=None if prey is None else _paper_row(fs, prey, opt),
+        table1=None if prey is None else _paper_row(fs, prey, opt, data.ranges),
         warnings=warnings,
         resolution=resolution,
     )
@@ -446,22 +446,36 @@ def _resolution(data: ScenarioData, opt: Optimum, name: str, warnings: list[str]
     return out
 
 
-def _paper_row(fs: SurfaceFit, prey: str, opt: Optimum) -> dict:
+def _paper_row(fs: SurfaceFit, prey: str, opt: Optimum, ranges) -> dict:
     """The paper's Table 1 row, and whether its strategy is in the near-optimal region.
 
     The paper's box (ranges such as N 1–6) is inside when some point of it, within the
-    searched box, has fitted P ≥ the region's threshold.
+    searched box, has fitted P ≥ the region's threshold. A paper value within `EDGE` of an
+    axis' range beyond the rows' reach is judged at the reach's edge.
     """
     row: dict = {"prey": prey, **TABLE1[prey], "in_region": None, "p_fit_max": None}
     pb = paper_box(TABLE1[prey])
     if pb is None or opt.region is None:
         return row
     box_real = fs.scales.inverse(np.array(fs.box).T).T
-    cut = [(max(a, lo), min(b, hi)) for (a, b), (lo, hi) in zip(pb, box_real, strict=True)]
-    if any(a > b for a, b in cut):
-        row["in_region"] = False
-        row["note"] = "outside the sampled box"
-        return row
+    cut = []
+    for (a, b), (clo, chi), (lo, hi) in zip(pb, box_real, ranges, strict=True):
+        a, b = max(a, lo), min(b, hi)
+        if a > b:
+            row["in_region"] = False
+            row["note"] = "outside the sampled box"
+            return row
+        # within EDGE of the rows' reach (a point on the range's edge, rows up to 1495 m of
+        # 1500 m): judged at the reach's edge rather than called outside
+        tol = EDGE * (hi - lo)
+        a2, b2 = max(a, clo), min(b, chi)
+        if a2 > b2:
+            if a > chi + tol or b < clo - tol:
+                row["in_region"] = False
+                row["note"] = "outside the rows' reach"
+                return row
+            a2 = b2 = chi if a > chi else clo
+        cut.append((a2, b2))
     grids = [np.geomspace(*cut[0], 9) if fs.scales.log_N else np.linspace(*cut[0], 9),
              np.linspace(*cut[1], 9), np.linspace(*cut[2], 9)]
     pts = np.column_stack([g.ravel() for g in np.meshgrid(*grids, indexing="ij")])

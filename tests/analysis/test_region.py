@@ -151,3 +151,20 @@ def test_region_in_json_and_table(tmp_path, monkeypatch, capsys):
                           "--splines", "5")
     assert "λ = (" in out
     assert "scenario=baseline-smooth" not in err and "scenario baseline-smooth (" in err
+
+
+def test_paper_point_on_the_range_edge_is_judged_not_called_outside(tmp_path, monkeypatch,
+                                                                    capsys):
+    # Table 1 jinking: altitude 1500 m is the sampled range's upper end; 500 uniform rows
+    # reach just below it, which once reported the point "outside the sampled box"
+    labels = {"scenario": "baseline-jinking", "prey": "jinking", "tau": "0.05",
+              "xi": "0.007", "chi": "0.0"}
+    write_synthetic(tmp_path, 500, seed=3, labels=labels)
+    alt_hi = DEFAULT_RANGES["altitude"][1]
+    code, out, err = _cli(monkeypatch, capsys, tmp_path, "--json", "--bins", "6",
+                          "--splines", "4")
+    assert code == 0, err
+    (s,) = json.loads(out)["scenarios"]
+    t1 = s["paper_table1"]
+    assert float(t1["altitude"]) == alt_hi
+    assert "note" not in t1 and isinstance(t1["in_region"], bool) and t1["p_fit_max"] > 0
