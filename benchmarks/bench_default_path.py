@@ -14,8 +14,10 @@ machine named in the JSON, with its load average before and after each part:
    engagements it computed but did not save (its summary's "computed but not saved"
    line) in seconds of its own rate. Trials whose sweep finished before the signal are
    reported apart.
-4. **Two-thread scaling** of the lanes kernel: `run_batch` on the same strategies with 1
-   and 2 threads, alternating, median of the repeats.
+4. **Two-thread scaling** of the lanes kernel: `run_batch` on one chunk's worth of
+   strategies with 1 and 2 threads, and the same halves in two independent single-thread
+   processes (the machine's own ceiling for two workers), alternating, median of the
+   repeats.
 5. **Compilation**: a cold process (empty cache) and a warm one, per kernel.
 
 Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py` turns it
@@ -143,23 +145,66 @@ def stops(trials: int, threads: int) -> dict:
             "median_lost_s": statistics.median(lost_s) if lost_s else None}
 
 
-def scaling(repeat: int) -> dict:
+_HALF = """
+import sys, time
+sys.path.insert(0, {root!r})
+from stoop.config import baseline_scenario, fast_scenario
+from stoop.kernel import run_batch
+from stoop.sampling import draw_strategies
+sc = fast_scenario(baseline_scenario("jinking", {{"n": 2000}}))
+s = draw_strategies(sc.ranges, sc.seed, {first}, {n})
+run_batch(sc.model, s[:8], sc.seed, kernel="lanes", threads=1)
+sys.stdout.write("ready\\n"); sys.stdout.flush(); sys.stdin.readline()
+t0 = time.perf_counter()
+run_batch(sc.model, s, sc.seed, threads=1, kernel="lanes")
+print(time.perf_counter() - t0)
+"""
+
+
+def _two_processes(n: int) -> float:
+    """Wall time of two single-thread processes, each on half of the n engagements,
+    started together once both have loaded the kernel: the machine's own ceiling for two
+    independent workers (no shared memory, no thread pool, no barrier)."""
+    procs = [subprocess.Popen([sys.executable, "-c", _HALF.format(root=str(ROOT), first=f,
+                                                                  n=n // 2)],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for f in (0, n // 2)]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    t0 = time.perf_counter()
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    for p in procs:
+        p.communicate()
+    return time.perf_counter() - t0
+
+
+def scaling(repeat: int, n: int = 1000) -> dict:
+    """1 thread against 2 threads on one chunk's worth (n) of --fast jinking engagements,
+    and against two independent single-thread processes on the same halves: the ratio
+    2 threads / 2 processes is what the threading itself costs, 2 processes / 1 thread
+    what this machine's two vCPUs deliver."""
     from stoop.kernel import run_batch
     from stoop.sampling import draw_strategies
 
     sc = fast_scenario(baseline_scenario("jinking", {"n": 2000}))
-    s = draw_strategies(sc.ranges, sc.seed, 0, 256)
+    s = draw_strategies(sc.ranges, sc.seed, 0, n)
     run_batch(sc.model, s[:8], sc.seed, kernel="lanes")
-    times: dict[int, list[float]] = {1: [], 2: []}
+    times: dict[str, list[float]] = {"1 thread": [], "2 threads": [], "2 processes": []}
     load0 = _load()
     for _ in range(repeat):
         for t in (1, 2):
             t0 = time.perf_counter()
             run_batch(sc.model, s, sc.seed, threads=t, kernel="lanes")
-            times[t].append(time.perf_counter() - t0)
-    med = {t: statistics.median(v) for t, v in times.items()}
-    return {"engagements": len(s), "repeat": repeat, "median_s": med,
-            "speedup_2_threads": round(med[1] / med[2], 3), "load": [load0, _load()]}
+            times[f"{t} thread{'s' if t > 1 else ''}"].append(time.perf_counter() - t0)
+        times["2 processes"].append(_two_processes(n))
+    med = {k: statistics.median(v) for k, v in times.items()}
+    return {"engagements": n, "repeat": repeat, "median_s": med,
+            "speedup_2_threads": round(med["1 thread"] / med["2 threads"], 3),
+            "speedup_2_processes": round(med["1 thread"] / med["2 processes"], 3),
+            "threads_vs_processes": round(med["2 processes"] / med["2 threads"], 3),
+            "load": [load0, _load()]}
 
 
 def compile_times() -> dict:
