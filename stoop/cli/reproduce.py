@@ -1,4 +1,5 @@
-"""`stoop reproduce`: run the paper's studies at a chosen scale and write REPORT.md.
+"""`stoop reproduce`: run the paper's studies at a chosen scale; write report.json and
+REPORT.md (rendered from it).
 
 Only parsing, progress lines and signal handling; the work is `stoop.reproduce`.
 """
@@ -20,17 +21,18 @@ from stoop.errors import ConfigError
 
 ScaleOpt = Annotated[
     int,
-    typer.Option(help="Engagements per baseline scenario; robustness and mechanism "
-                 "scenarios get a quarter of it."),
+    typer.Option(help="Engagements per baseline scenario (the Table 1 baselines and the "
+                 "continuous-delay jinking baseline); robustness and mechanism scenarios get "
+                 "a quarter of it, the paired check min(20000, scale)."),
 ]
 ReportOpt = Annotated[
     Path | None,
-    typer.Option(help="Where REPORT.md and the PNGs go (default: OUT/report)."),
+    typer.Option(help="Where report.json, REPORT.md and the PNGs go (default: OUT/report)."),
 ]
 OnlyOpt = Annotated[
     list[str] | None,
-    typer.Option(help="Run only these studies: envelope, convergence, table1, fig6, "
-                 "mechanisms (repeat or comma-separate)."),
+    typer.Option(help="Run only these studies: envelope, convergence, table1, continuous, "
+                 "fig6, mechanisms, paired (repeat or comma-separate)."),
 ]
 ReportOnlyOpt = Annotated[
     bool, typer.Option("--report-only", help="Run no sweep; report what the directory holds.")
@@ -128,14 +130,15 @@ def reproduce(
             conv_dts = tuple(float(x) for x in dts.split(","))
         except ValueError:
             raise ConfigError("--dts", dts, "comma-separated floats") from None
-    stems = sorted({x for st in studies for x in rp.STUDY_SCENARIOS[st]})
+    stems = rp.needed(studies)
     for s in stems:  # every config error before anything is written
         sc = rp.resolve(s, scale, out, ov)
         why = rp.fast_or_fixed(sc)[1] if fast else None
         if why:
             console_err.print(f"note: {why}", highlight=False)
     if dry_run:
-        _estimate([rp.resolve(s, scale, out, ov, fast) for s in stems], threads)
+        _estimate([rp.resolve(s, scale, out, ov, fast) for s in stems], threads,
+                  rp.chunk_limits(studies, scale))
         return
     with StopSignal() as stop:
         if not report_only:
@@ -156,15 +159,16 @@ def reproduce(
                           "what has finished.")
     command = "stoop " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     ctx = rp.Context(studies, scale, out, report or out / "report", command,
-                     t0, ov, settings, conv_dts)
+                     t0, ov, settings, conv_dts, fast=fast)
     path, pngs = rp.write_report(ctx)
-    console.print(f"wrote {path} and {len(pngs)} PNG(s)")
+    console.print(f"wrote {path.parent / 'report.json'}, {path} and {len(pngs)} PNG(s)")
     if stop():
         raise typer.Exit(stop.exit_code)
 
 
-def _estimate(scenarios: list, threads: int | None) -> None:
-    """The plan of every scenario and its wall time, timed on its own engagements."""
+def _estimate(scenarios: list, threads: int | None, limits: dict[str, int]) -> None:
+    """The plan of every scenario and its wall time, timed on its own engagements (a
+    scenario in `limits` only its first chunks)."""
     from rich.table import Table
 
     from stoop.cli.sweep import _compiling_note, _fmt_time, _step_text
@@ -178,7 +182,9 @@ def _estimate(scenarios: list, threads: int | None) -> None:
         _compiling_note(kernel)
     for sc in scenarios:
         sw = Sweep(sc, threads=threads, dry_run=True)
-        todo = sw.todo_engagements
+        limit = limits.get(sc.name)
+        todo = (sw.todo_engagements if limit is None
+                else sum(ch.size for ch in sw.todo if ch.id < limit))
         secs = todo / calibrate(sw.scenario, threads=threads, budget_s=2.0)[
             "engagements_per_s"] if todo else 0.0
         total += secs

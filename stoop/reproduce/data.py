@@ -29,12 +29,20 @@ class ScenarioStatus:
     chunks: int = 0
     n_chunks: int = 0
     wall_s: float = 0.0
+    kernel_s: float = 0.0  # seconds inside the kernel calls, summed over chunks
+    #: Σ wall_s × threads over chunks whose footer records its threads; the others in
+    #: `wall_s_threads_unrecorded` (they ran on every core numba offered there).
+    core_s: float = 0.0
+    wall_s_threads_unrecorded: float = 0.0
     hosts: set[str] = field(default_factory=set)
     threads: set[int] = field(default_factory=set)
     first: str | None = None
     last: str | None = None
     commits: set[str] = field(default_factory=set)
     kernels: set[str] = field(default_factory=set)
+    kernel_names: set[str] = field(default_factory=set)
+    #: The directory's recorded [integration] (the step its rows were run with).
+    integration: dict | None = None
     error: str | None = None  # why the reader refused the directory
 
 
@@ -54,12 +62,22 @@ def scenario_status(sc: Scenario, stem: str) -> ScenarioStatus:
     except (DataError, ValueError) as exc:
         st.error = str(exc)
         return st
+    st.integration = dict((sd.identity.get("config") or {}).get("integration") or {}) or None
     for prov in provs:
         st.chunks += 1
         st.rows += int(prov["index_stop"]) - int(prov["index_start"])
-        st.wall_s += float(prov.get("wall_s", 0.0))
+        wall = float(prov.get("wall_s", 0.0))
+        st.wall_s += wall
+        st.kernel_s += float(prov.get("kernel_s", 0.0) or 0.0)
+        threads = int(prov.get("threads") or 0)
+        if threads:
+            st.core_s += wall * threads
+        else:
+            st.wall_s_threads_unrecorded += wall
         st.hosts.add(str(prov.get("host")))
-        st.threads.add(int(prov.get("threads") or 0))
+        st.threads.add(threads)
+        if prov.get("kernel"):
+            st.kernel_names.add(str(prov["kernel"]))
         if prov.get("kernel_id") or prov.get("kernel_hash"):
             st.kernels.add(compat.recorded_identity(prov))
         if prov.get("git_commit"):

@@ -15,7 +15,7 @@ import numpy as np
 from stoop.analysis.optima import edge_side
 from stoop.config import Scenario
 from stoop.paper import difference_text, paper_range
-from stoop.reproduce.data import ScenarioStatus, raw_near
+from stoop.reproduce.data import raw_near
 from stoop.stats import wilson
 
 
@@ -44,17 +44,26 @@ def range_difference(value: float | None, text: str) -> str:
     return difference_text(value, *r)
 
 
-def machine() -> str:
-    """CPU model, core count and platform of this machine."""
-    cpu = platform.processor() or "?"
+def cpu_model() -> str:
+    """The CPU model as `lscpu` names it ("Model name", read from /proc/cpuinfo)."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+                return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.platform()}"
+    return platform.processor() or "?"
+
+
+def machine() -> str:
+    """CPU model, core count and platform of this machine."""
+    return f"{cpu_model()}, {os.cpu_count()} cores, {platform.platform()}"
+
+
+def machine_info() -> dict:
+    """`machine` as report.json records it."""
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
+            "text": machine()}
 
 
 @dataclass
@@ -71,38 +80,75 @@ class Context:
     settings: Any = None
     convergence_dts: tuple[float, ...] = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
     convergence_catch_n: int = 0
+    fast: bool = False
 
 
-def status_table(statuses: Sequence[ScenarioStatus], lines: list[str]) -> None:
+def verdict_cell(v: str | None) -> str:
+    """A verdict as a table cell: "misses" in bold, none as "—"."""
+    if v is None:
+        return "—"
+    return f"**{v}**" if v == "misses" else v
+
+
+def status_table(entries: Sequence[dict], lines: list[str]) -> None:
+    """What each scenario's directory holds, how it was run and what it cost."""
     lines += [
-        "| scenario | n reached / planned | chunks | compute wall (s) | first chunk started "
-        "| last chunk finished |", "|---|---|---|---|---|---|",
+        "| scenario | n reached / planned | chunks | kernel | step | compute wall (s) "
+        "| core-hours | first chunk started | last chunk finished |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for st in statuses:
+    for e in entries:
+        c, st, k = e["compute"], e["step"], e["kernel"]
+        step = st["kind"] if st["kind"] == "fixed" else f"adaptive (dt_far {st['dt_far']:g} s)"
+        if st.get("why_fixed"):
+            step += " (--fast not valid)"
+        ident = ", ".join(k["identity"]) or "—"
         lines.append(
-            f"| {st.stem} | {st.rows:,} / {st.n_target:,} | {st.chunks}/{st.n_chunks} | "
-            f"{st.wall_s:,.0f} | {st.first or '—'} | {st.last or '—'} |"
+            f"| {e['name']} | {e['rows']:,} / {e['planned_rows']:,} | {e['chunks']}/"
+            f"{e['n_chunks']} | {ident} | {step} | {c['wall_s']:,.0f} | "
+            f"{c['core_hours']:.2f} | {c['first_chunk_started'] or '—'} | "
+            f"{c['last_chunk_finished'] or '—'} |"
         )
 
 
-def opt_row(stem: str, r: Any, sc: Scenario) -> str:
-    o = r.optimum
-    v = (
-        f"{o.intercept_speed:.1f} [{o.intercept_speed_lo:.1f}, {o.intercept_speed_hi:.1f}]"
-        if o.intercept_speed is not None
-        else "—"
-    )
-    a_lo, a_hi = sc.ranges.altitude
-    alt = f"{o.altitude:.0f}" if a_hi > a_lo else f"{a_lo:g} (fixed)"
-    return (
-        f"| {stem} | {r.n_rows:,} | {r.n_catch / r.n_rows:.1%} | {o.N:.2f} | "
-        f"{alt} | {o.distance:.0f} | {pct(o.p, o.p_lo, o.p_hi)} | "
-        f"{raw_text(sc, r)} | {v} |"
-    )
+def status_head() -> list[str]:
+    return ["| scenario | n | catch rate | N* | altitude* (m) | distance* (m) | max P [95 %] "
+            "| raw ±10 % box | intercept speed (m/s) | near-optimal region |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
 
 
-def warning_lines(res: Mapping[str, Any], stems: Iterable[str]) -> list[str]:
-    out = [f"- {s}: {w}" for s in stems if s in res for w in res[s].warnings]
+def region_text(e: dict) -> str:
+    """The near-optimal region's extent, e.g. "N 1.4–1.8, altitude −200–1500 (ridge)"."""
+    reg = e.get("region")
+    if not reg:
+        return "—"
+    parts = []
+    for ax, spec in (("N", ".2f"), ("altitude", ".0f"), ("distance", ".0f")):
+        if ax == "altitude" and e["optimum"].get("altitude_fixed"):
+            continue
+        lo, hi = reg[ax]
+        ridge = " (ridge)" if ax in reg.get("ridge_axes", []) else ""
+        parts.append(f"{ax} {lo:{spec}}–{hi:{spec}}{ridge}")
+    shape = "" if reg.get("connected") else f"; {reg.get('components')} pieces"
+    return ", ".join(parts) + shape
+
+
+def opt_row(e: dict) -> str:
+    """A scenario's optimum as a row under `status_head`."""
+    o = e["optimum"]
+    v = (f"{o['intercept_speed']:.1f} [{o['intercept_speed_lo']:.1f}, "
+         f"{o['intercept_speed_hi']:.1f}]" if o.get("intercept_speed") is not None else "—")
+    alt = f"{o['altitude']:g} (fixed)" if o["altitude_fixed"] else f"{o['altitude']:.0f}"
+    raw = e["raw_near"]
+    rtxt = (f"{raw['catches']}/{raw['rows']} = {pct(*raw['rate'])}" if raw["rows"]
+            else "no rows")
+    return (f"| {e['name']} | {e['rows_analysed']:,} | {e['catch_rate'][0]:.1%} | "
+            f"{o['N']:.2f} | {alt} | {o['distance']:.0f} | {pct(o['p'], o['p_lo'], o['p_hi'])} "
+            f"| {rtxt} | {v} | {region_text(e)} |")
+
+
+def warning_lines(entries: Iterable[dict]) -> list[str]:
+    out = [f"- {e['name']}: {w}" for e in entries for w in e.get("warnings", [])]
     return ["", *out] if out else []
 
 
@@ -112,8 +158,9 @@ def raw_text(sc: Scenario, r: Any) -> str:
     return f"{k}/{n} = {pct(p, lo, hi)}" if n else "no rows"
 
 
-def missing_row(stem: str, why: Mapping[str, str]) -> str:
-    return f"| {stem} | not analysed: {why.get(stem, 'not run')} | | | | | | | |"
+def missing_row(e: dict) -> str:
+    why = e.get("why") or "not run"
+    return f"| {e['name']} | not analysed: {why} | | | | | | | | |"
 
 
 def on_edge(r: Any, axis: int) -> bool:

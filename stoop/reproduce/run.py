@@ -11,7 +11,17 @@ from typing import Any
 
 from stoop.config import Scenario
 from stoop.plan import Shard
-from stoop.reproduce.plan import BASELINES, FIG6, MECHANISMS, STUDY_SCENARIOS, check_scale, resolve
+from stoop.reproduce.plan import (
+    FIG6,
+    FIG6_CONTINUOUS,
+    FULL_SCALE,
+    MECHANISMS,
+    PAIRED,
+    check_scale,
+    chunk_limits,
+    needed,
+    resolve,
+)
 from stoop.sweep import Sweep
 
 
@@ -29,9 +39,10 @@ class RunProgress:
 
 
 def phases(studies: Sequence[str], interleave: bool = False) -> list[list[str]]:
-    need = [s for st in studies for s in STUDY_SCENARIOS[st]]
-    first = [s for s in BASELINES if s in need]
-    rest = [s for s in (*MECHANISMS, *FIG6) if s in need]
+    """The scenarios of `studies` in run order: the full-scale ones, then the rest."""
+    need = needed(studies)
+    first = [s for s in FULL_SCALE if s in need]
+    rest = [s for s in (*MECHANISMS, *FIG6, *FIG6_CONTINUOUS, *PAIRED) if s in need]
     if interleave:
         return [first + rest] if first or rest else []
     return [p for p in (first, rest) if p]
@@ -55,7 +66,8 @@ def run_studies(
     are skipped. Stops early (after the current kernel call) when `should_stop` is true.
     Phases: the baselines, then the rest; with `interleave`, one phase of all of them, so
     that every scenario advances by the same fraction of its n (round c runs chunk c of
-    each), the lagging ones first.
+    each), the lagging ones first. A baseline only the paired check needs runs only its
+    first chunks (`chunk_limits`).
 
     Yields
     ------
@@ -63,9 +75,11 @@ def run_studies(
         After every chunk written.
     """
     check_scale(scale)
+    limits = chunk_limits(studies, scale)
     for phase in phases(studies, interleave):
         scen = {s: resolve(s, scale, out, overrides, fast) for s in phase}
-        for p in run_round_robin(scen, threads=threads, should_stop=should_stop):
+        for p in run_round_robin(scen, threads=threads, should_stop=should_stop,
+                                 limits=limits):
             yield p
             if p.interrupted:
                 return
@@ -76,20 +90,24 @@ def run_round_robin(
     *,
     threads: int | None = None,
     should_stop: Callable[[], bool] | None = None,
+    limits: Mapping[str, int] | None = None,
 ) -> Iterable[RunProgress]:
     """Run scenarios chunk by chunk, round c running chunk c of each, through `Sweep`.
 
     Each step builds a one-chunk `Sweep` (shard c of n_chunks), so files, provenance and
     resume checks are exactly `stoop sweep`'s; finished chunks are skipped, and a stopped
     run leaves each scenario an index prefix of about the same fraction of its n. The last
-    progress has `interrupted` set when `should_stop` ended it early.
+    progress has `interrupted` set when `should_stop` ended it early. `limits` caps a
+    scenario at its first chunks (its manifest is then not written: it is not finished).
     """
+    limits = dict(limits or {})
     for sc in scenarios.values():  # refuse a mismatched directory before running anything
         Sweep(sc, threads=threads, dry_run=True)
-    rounds = max(sc.n_chunks for sc in scenarios.values())
+    todo = {s: min(sc.n_chunks, limits.get(s, sc.n_chunks)) for s, sc in scenarios.items()}
+    rounds = max(todo.values())
     for c in range(rounds):
         for s, sc in scenarios.items():
-            if c >= sc.n_chunks:
+            if c >= todo[s]:
                 continue
             sw = Sweep(sc, threads=threads, shard=Shard(c, sc.n_chunks))
             if not sw.todo:
@@ -103,6 +121,7 @@ def run_round_robin(
                 return
             yield RunProgress(s, c, sc.n_chunks, sw.chunks[0].size, catches,
                               time.perf_counter() - t0)
-    for sc in scenarios.values():  # every chunk exists now: record the manifests
-        Sweep(sc, threads=threads).store.finalize()
+    for s, sc in scenarios.items():  # every chunk exists now: record the manifests
+        if todo[s] == sc.n_chunks:
+            Sweep(sc, threads=threads).store.finalize()
 
