@@ -134,6 +134,8 @@ def test_only_envelope_and_convergence(tmp_path: Path) -> None:
         ["--scale", "0"],
         ["--scale", "-5"],
         ["--only", "table2"],
+        ["--only", "paired,continuos"],
+        ["--fast", "--scale", "1.5"],
         ["--set", "integration.dt=-1.0"],
         ["--set", "novalue"],
         ["--set", "guidance.tua=0.05"],

@@ -1,0 +1,84 @@
+"""The report's verdict rules (stoop.reproduce.verdict, stoop.reproduce.paired): each rule
+gives each of its answers on inputs built to need it, so no rule is vacuous."""
+
+from __future__ import annotations
+
+import pytest
+
+from stoop.reproduce import paired
+from stoop.reproduce import verdict as vd
+
+R, M, C = vd.REPRODUCES, vd.MISSES, vd.CANNOT_TELL
+
+
+@pytest.mark.parametrize(("paper", "extent", "span", "resolved", "want"), [
+    ((2.8, 2.8), (2.5, 3.1), 0.1, True, R),     # inside a narrow region
+    ((2.8, 2.8), (1.4, 1.8), 0.1, True, M),     # outside the region
+    ((2.8, 2.8), (1.4, 1.8), 0.9, True, M),     # outside even a ridge: still a miss
+    ((1500, 1500), (250, 1500), 0.75, True, C),  # inside a ridge
+    ((2.8, 2.8), (2.5, 3.1), 0.1, False, C),    # the fit is not resolved
+    ((1.0, 6.0), (5.5, 7.0), 0.2, True, R),     # a paper range overlapping the region
+])
+def test_location(paper, extent, span, resolved, want) -> None:
+    assert vd.location(paper, extent, span, resolved) == want
+
+
+@pytest.mark.parametrize(("paper", "ours", "supported", "want"), [
+    ((0.64, 0.64), (0.60, 0.68), True, R),
+    ((0.64, 0.64), (0.80, 0.88), True, M),
+    ((0.64, 0.64), (0.40, 0.90), True, C),      # too wide to tell
+    ((0.64, 0.64), (0.60, 0.68), False, C),     # the raw rate excludes the fit
+    ((0.95, 1.0), (0.97, 1.0), True, R),        # "≈ 100 %"
+])
+def test_probability(paper, ours, supported, want) -> None:
+    assert vd.probability(paper, ours, supported) == want
+
+
+def test_point() -> None:
+    assert vd.point(True, [], True) == R
+    assert vd.point(False, [], True) == M
+    assert vd.point(True, ["altitude"], True) == C
+    assert vd.point(True, [], False) == C
+    assert vd.point(None, [], True) == C
+
+
+def test_trend() -> None:
+    down = [0.9, 0.7, 0.4]
+    assert vd.trend(down, [(0.85, 0.95), (0.6, 0.8), (0.3, 0.5)], "down") == R
+    # monotone point estimates whose ends overlap: not enough
+    assert vd.trend(down, [(0.5, 0.95), (0.5, 0.8), (0.3, 0.6)], "down") == C
+    # a later interval wholly above an earlier one: the other way
+    assert vd.trend([0.4, 0.9], [(0.3, 0.5), (0.85, 0.95)], "down") == M
+    assert vd.trend([0.4, 0.9], [(0.3, 0.5), (0.85, 0.95)], "up") == R
+    assert vd.trend([0.4], [(0.3, 0.5)], "down") == C
+
+
+def test_flat_high_similar_direction() -> None:
+    assert vd.flat([(1.4, 1.8), (1.5, 2.0), (1.6, 1.9)], [0.1, 0.1, 0.1]) == R
+    assert vd.flat([(1.4, 1.8), (2.0, 2.5)], [0.1, 0.1]) == M
+    assert vd.flat([(1.4, 1.8), (1.5, 2.0)], [0.1, 0.7]) == C
+    assert vd.high([(900, 1500), (1000, 1500)], 650) == R
+    assert vd.high([(900, 1500), (-200, 300)], 650) == M
+    assert vd.high([(900, 1500), (300, 1500)], 650) == C
+    a, b = [(1.4, 1.8), (200, 400), (0, 100)], [(1.6, 2.0), (300, 600), (0, 50)]
+    assert vd.similar(a, b, (0.8, 0.9), (0.85, 0.95), False) == R
+    assert vd.similar(a, b, (0.8, 0.9), (0.85, 0.95), True) == C
+    assert vd.similar(a, [(2.5, 3.0), (300, 600), (0, 50)], (0.8, 0.9), (0.85, 0.95),
+                      False) == M
+    assert vd.similar(a, b, (0.5, 0.6), (0.85, 0.95), False) == M
+    assert vd.direction((0.40, 0.50), (0.60, 0.70), "lower") == R
+    assert vd.direction((0.65, 0.75), (0.50, 0.60), "lower") == M
+    assert vd.direction((0.55, 0.65), (0.60, 0.70), "lower") == C
+    assert vd.direction(None, (0.60, 0.70), "lower") == C
+
+
+def test_paired_agreement() -> None:
+    assert paired.agreement(0.002, -0.005, 0.009) == paired.AGREES
+    assert paired.agreement(0.02, 0.012, 0.028) == paired.DIFFERS
+    assert paired.agreement(0.015, -0.002, 0.032) == paired.CANNOT_TELL
+
+
+def test_every_rule_is_written_down() -> None:
+    for kind in ("location", "speed", "p", "point", "trend", "flat", "high", "similar",
+                 "direction"):
+        assert len(vd.RULES[kind]) > 40
