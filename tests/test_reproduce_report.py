@@ -181,3 +181,38 @@ def test_reference_scenarios_resolve_to_the_reference_path(tmp_path: Path) -> No
         sc = rp.resolve(s, 1_000_000, tmp_path, fast=True)
         assert sc.model.guidance.delay == "continuous"
         assert sc.model.integration.adaptive == (s != "robust-tau-0.0001-continuous")
+
+
+def _readme_script():
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "readme_reproduction.py"
+    spec = importlib.util.spec_from_file_location("readme_reproduction", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_block_from_report_json_and_the_archive(run, tmp_path: Path) -> None:
+    m = _readme_script()
+    _, rep, doc = run
+    root = tmp_path / "checkout"
+    docs = root / "docs" / "reproduction"
+    docs.mkdir(parents=True)
+    old = "| jinking (32 000) | 1.56 |"
+    (root / "README.md").write_text(f"# stoop\n\nintro\n{m.BEGIN}\n{old}\n{m.END}\n\n## next\n")
+    (docs / "REPORT.md").write_text("# hand-written summary of the 32 000-row run\n")
+    # no report.json: nothing changes
+    assert m.main(["--report", str(tmp_path / "none")], root=root) == 0
+    assert old in (root / "README.md").read_text()
+    assert m.main(["--report", str(rep), "--archive"], root=root) == 0
+    text = (root / "README.md").read_text()
+    assert old not in text and text.startswith("# stoop\n\nintro\n") and "## next" in text
+    assert "\n".join(m.summary.render(doc["summary"])) in text  # REPORT.md's summary lines
+    assert doc["command"] in text and f"{doc['compute']['core_hours']:,.1f} core-hours" in text
+    prev = (docs / "REPORT-previous-baseline.md").read_text()
+    assert old in prev and "hand-written summary of the 32 000-row run" in prev
+    # once: a second archive adds nothing, and a generated REPORT.md is never archived
+    (docs / "REPORT.md").write_text((rep / "REPORT.md").read_text())
+    assert m.main(["--report", str(rep), "--archive"], root=root) == 0
+    assert (docs / "REPORT-previous-baseline.md").read_text() == prev
