@@ -112,7 +112,7 @@ def test_mechanisms_fixed_altitude_and_comparisons(tmp_path: Path) -> None:
     row = rows[-1]
     assert "not analysed" not in row, row
     assert "| 10 |" in row
-
+    assert rp.rerender(rep) == text
 
 def test_only_envelope_and_convergence(tmp_path: Path) -> None:
     out = tmp_path / "res"
@@ -126,6 +126,7 @@ def test_only_envelope_and_convergence(tmp_path: Path) -> None:
     assert "## Table 1" not in text
     assert not list(out.rglob("*.parquet"))  # no sweep for these studies
     assert (out / "report" / "fig3-envelope.png").exists()
+    assert rp.rerender(out / "report") == text  # rendered from report.json alone
 
 
 @pytest.mark.parametrize(

@@ -27,17 +27,26 @@ def collect(ctx: Context) -> dict:
             "whole": None if m not in whole else [whole[m].get(d) for d in dts],
             "first_1s": None if m not in first else [first[m].get(d) for d in dts],
         })
-    return {"dts": list(dts), "measures": measures, "compute_s": cost}
+    return {"dts": list(dts), "measures": measures, "compute_s": cost, "setup": SETUP,
+            "notes": NOTES}
+
+
+#: What the table shows (written into report.json).
+NOTES = ("The paper's column falls about tenfold per decade to dt = 1e-4. Ours does so over "
+         "the first second; over the whole stoop a jinking path does not converge, because a "
+         "jink that asks for a roll of nearly ±π is resolved by the sign of the roll error, "
+         "which an O(dt) difference flips, after which the two paths separate (README, "
+         "Validation).")
+#: The engagement the table is computed for (written into report.json).
+SETUP = ("`stoop.converge.convergence_table`: stoop from 800 m altitude and 600 m distance, "
+         "N = 2.8, seed 1, jinking prey; e_dt of dt against dt/10. 'whole' compares up to "
+         "the earliest end of the runs, '1 s' only the first second (`horizon=1`).")
 
 
 def render(doc: dict, sec: dict, lines: list[str]) -> None:
     dts = sec["dts"]
     lines += ["## Convergence of the integration (Table 5, Section L, Eq 100)", ""]
-    lines += [
-        "`stoop.converge.convergence_table`: stoop from 800 m altitude and 600 m distance, "
-        "N = 2.8, seed 1, jinking prey; e_dt of dt against dt/10. 'whole' compares up to the "
-        "earliest end of the runs, '1 s' only the first second (`horizon=1`).", "",
-    ]
+    lines += [sec["setup"], ""]
     head = " | ".join(f"e({d:g})" for d in dts)
     lines += [f"| measure | source | {head} |", "|---|---|" + "---|" * len(dts)]
     by = {}
@@ -53,11 +62,7 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
             lines.append("| | ours | not run (a batch statistic: `stoop converge --catch-n`; "
                          "too costly at dt = 1e-6 here) |" + " |" * (len(dts) - 1))
     lines += [
-        "", f"(Computed in {sec['compute_s']:.0f} s.) The paper's column falls about tenfold "
-        "per decade to dt = 1e-4. Ours does so over the first second; over the whole stoop a "
-        "jinking path does not converge, because a jink that asks for a roll of nearly ±π is "
-        "resolved by the sign of the roll error, which an O(dt) difference flips, after which "
-        "the two paths separate (README, Validation).", "",
+        "", f"(Computed in {sec['compute_s']:.0f} s.) {sec['notes']}", "",
     ]
     d = by.get("distance predator to prey (m)", {}).get("whole")
     if d is not None and 1e-4 in dts and 1e-5 in dts:

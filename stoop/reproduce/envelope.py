@@ -10,6 +10,17 @@ from stoop.paper import ENVELOPE, difference_text
 from stoop.reproduce.markdown import Context
 from stoop.species import BUILTIN
 
+#: Why the numbers differ (written into report.json with the rows).
+NOTES = (
+    "Known causes (README, Validation): the spec's drag and power constants give a "
+    "level top speed below the paper's and a dive terminal speed just under it; the "
+    "paper's minimum level speeds lie below the stall speeds that c_l,max = 1.6 "
+    "implies, so they cannot be met. The load factor 2.5 'excluding gravity' is read as "
+    "L/W = 3.5. The paper's roll acceleration (~400 and ~1200 rad/s²) is one value for "
+    "'3–6 m/s'; ours grows as v² over that band (compare the 3 and 6 m/s rows). "
+    "Nothing was tuned."
+)
+
 
 def collect(ctx: Context, pngs: list[Path]) -> dict:
     """The study's section of report.json (and the Fig 3 PNG)."""
@@ -26,7 +37,7 @@ def collect(ctx: Context, pngs: list[Path]) -> dict:
     png = ctx.report_dir / "fig3-envelope.png"
     plot_envelope([BUILTIN["falcon"], BUILTIN["starling"]], png)
     pngs.append(png)
-    return {"rows": rows, "figure": png.name}
+    return {"rows": rows, "figure": png.name, "notes": NOTES}
 
 
 def render(doc: dict, sec: dict, lines: list[str]) -> None:
@@ -45,11 +56,5 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
                      f"{r['ours']:.3g} | {r['difference']} |")
     lines += [
         "", f"![Fig 3]({sec['figure']})", "",
-        "Known causes (README, Validation): the spec's drag and power constants give a "
-        "level top speed below the paper's and a dive terminal speed just under it; the "
-        "paper's minimum level speeds lie below the stall speeds that c_l,max = 1.6 "
-        "implies, so they cannot be met. The load factor 2.5 'excluding gravity' is read as "
-        "L/W = 3.5. The paper's roll acceleration (~400 and ~1200 rad/s²) is one value for "
-        "'3–6 m/s'; ours grows as v² over that band (compare the 3 and 6 m/s rows). "
-        "Nothing was tuned.", "",
+        sec["notes"], "",
     ]

@@ -123,8 +123,18 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
         o = base_e["optimum"]
         ref = {"p": b[0], "p_lo": b[1], "p_hi": b[2], "N": o["N"], "altitude": o["altitude"]}
     return {"rows": rows, "directions": directions, "baseline": ref,
-            "scenarios": list(MECHANISMS),
+            "scenarios": list(MECHANISMS), "paper_reading": PAPER_READING,
             "rules": {k: vd.RULES[k] for k in ("p", "direction")}}
+
+
+#: What the paper's comparisons say (written into report.json).
+PAPER_READING = (
+    "The paper's comparisons read: (1) the horizontal 112 m/s attack loses ~3 points "
+    "against a steep dive at the same intercept speed, so the steep angle is not what "
+    "matters; (2) capping the falcon's roll acceleration or load factor at its 30 m/s "
+    "level-flight value costs catch success; (3) a fast falcon with both capped still "
+    "beats sustained level flight."
+)
 
 
 def render(doc: dict, sec: dict, lines: list[str]) -> None:
@@ -156,10 +166,4 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
         lines.append(opt_row(e) if e["status"] == "analysed" else missing_row(e))
     lines += warning_lines([by[s] for s in sec["scenarios"]])
     lines += ["", "Verdict rules:", ""] + [f"- {k}: {v}" for k, v in sec["rules"].items()]
-    lines += [
-        "", "The paper's comparisons read: (1) the horizontal 112 m/s attack loses ~3 points "
-        "against a steep dive at the same intercept speed, so the steep angle is not what "
-        "matters; (2) capping the falcon's roll acceleration or load factor at its 30 m/s "
-        "level-flight value costs catch success; (3) a fast falcon with both capped still "
-        "beats sustained level flight.", "",
-    ]
+    lines += ["", sec["paper_reading"], ""]
