@@ -35,6 +35,10 @@ def _table1_rows(doc: dict) -> list[dict]:
     sec = doc["sections"].get("table1")
     for r in (sec or {}).get("rows", []):
         e = by[r["scenario"]]
+        if "comparisons" not in r:
+            rows.append({"prey": r["prey"], "scenario": r["scenario"], "n": e["rows"],
+                         "quantity": "—", "paper": None,
+                         "ours": f"not analysed: {e['why'] or 'not run'}", "verdict": None})
         for c in r.get("comparisons", []):
             rows.append({"prey": r["prey"], "scenario": r["scenario"], "n": e.get("rows_analysed"),
                          "quantity": c["quantity"], "paper": c["paper"], "ours": _ours(c),
