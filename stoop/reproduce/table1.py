@@ -180,7 +180,10 @@ def ridge_lines(stem: str, rr: dict) -> list[str]:
     det = rr.get("determined", {})
 
     def claim(k: str, v: dict) -> str:
-        return f"{NAMES.get(k, k)} = {v['paper']}" if v.get("paper") else NAMES.get(k, k)
+        paper = v.get("paper")
+        if not paper:
+            return NAMES.get(k, k)
+        return f"{NAMES.get(k, k)} {'' if paper[0] in '≈>' else '= '}{paper}"
 
     yes = [claim(k, v) for k, v in det.items() if v["determined"]]
     no = [claim(k, v) for k, v in det.items() if not v["determined"]]
