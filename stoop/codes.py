@@ -46,6 +46,15 @@ NEAR_MISS_CODES = {"cone": NEAR_MISS_CONE, "original": NEAR_MISS_ORIGINAL}
 MODE_RULE_CODE, MODE_RULE_PAPER_TEXT = 0, 1
 MODE_RULE_CODES = {"code": MODE_RULE_CODE, "paper_text": MODE_RULE_PAPER_TEXT}
 
+# -- flight.roll_moment (docs/model.md §5): packed into the species as the moment arm's
+# b0 + b1 φ (stoop.species.pack_species), so the kernels compute either without a branch
+ROLL_MOMENT_SPAN, ROLL_MOMENT_EQ89 = 0, 1
+ROLL_MOMENT_CODES = {"span": ROLL_MOMENT_SPAN, "eq89": ROLL_MOMENT_EQ89}
+
+# -- guidance.sample_phase (docs/model.md §6)
+PHASE_ALIGNED, PHASE_RANDOM = 0, 1
+SAMPLE_PHASE_CODES = {"aligned": PHASE_ALIGNED, "random": PHASE_RANDOM}
+
 # -- model.dynamics and model.target (closed-form checks, issue #2)
 DYNAMICS_FULL, DYNAMICS_IDEAL = 0, 1
 DYNAMICS_CODES = {"full": DYNAMICS_FULL, "ideal": DYNAMICS_IDEAL}
@@ -68,6 +77,8 @@ VARIANTS = {
     "guidance.vision_noise": NOISE_CODES,
     "termination.rule": NEAR_MISS_CODES,
     "flight.mode_rule": MODE_RULE_CODES,
+    "flight.roll_moment": ROLL_MOMENT_CODES,
+    "guidance.sample_phase": SAMPLE_PHASE_CODES,
     "model.dynamics": DYNAMICS_CODES,
     "model.target": TARGET_CODES,
     "species.friction": FRICTION_CODES,

@@ -10,10 +10,10 @@ A scenario file maps onto `stoop.model.Model` section by section::
 
     [sampling]      N, altitude, distance, azimuth = [lo, hi]  (stoop.sampling.Ranges)
                     N_scale = "uniform" | "log"                (stoop.design.Design)
-    [prey]          motion, c1..c9                             (PreyMotion)
+    [prey]          motion, c1..c9, reaction_interval          (PreyMotion)
     [guidance]      law, tau, xi, chi, delay, pursuit_gain,
-                    vision_noise, xi_time                      (Guidance)
-    [flight]        mode_rule, wing_area                       (Flight)
+                    vision_noise, xi_time, sample_phase        (Guidance)
+    [flight]        mode_rule, wing_area, roll_moment          (Flight)
     [integration]   dt, t_max, dt_far, switch_distance          (Integration)
     [termination]   catch_radius, near_miss_radius, ...        (Termination)
     [start]         falcon_speed, prey_speed                   (Start)
@@ -168,9 +168,9 @@ class Scenario:
             },
             "sampling": {**{k: list(getattr(self.ranges, k)) for k in _field_names(Ranges)},
                          **self.design.resolved()},
-            "prey": dataclasses.asdict(m.prey_motion),
-            "guidance": dataclasses.asdict(m.guidance),
-            "flight": dataclasses.asdict(m.flight),
+            "prey": _unless_default(m.prey_motion),
+            "guidance": _unless_default(m.guidance),
+            "flight": _unless_default(m.flight),
             "integration": _integration(m),
             "termination": dataclasses.asdict(m.termination),
             "start": dataclasses.asdict(m.start),
@@ -202,6 +202,26 @@ def rows_hash(resolved: Mapping[str, Any]) -> str:
     for key in ("out", "n", "chunk"):
         d.get("run", {}).pop(key, None)
     return hashlib.sha256(canonical_json(d).encode()).hexdigest()
+
+
+#: Keys of a section that enter the resolved config only when set away from their default,
+#: so that configs written before the keys existed keep their hash (stoop.model,
+#: OMITTED_AT_DEFAULT: what a config without them ran).
+_OMITTED_AT_DEFAULT = {
+    PreyMotion: ("reaction_interval",),
+    Guidance: ("sample_phase",),
+    Flight: ("roll_moment",),
+}
+
+
+def _unless_default(part: Any) -> dict[str, Any]:
+    """A model section as a dict, its `_OMITTED_AT_DEFAULT` keys only when not default."""
+    d = dataclasses.asdict(part)
+    defaults = type(part)()
+    for k in _OMITTED_AT_DEFAULT[type(part)]:
+        if getattr(part, k) == getattr(defaults, k):
+            del d[k]
+    return d
 
 
 def _integration(m: Model) -> dict[str, Any]:
@@ -294,7 +314,7 @@ def _kwargs(cls: type, section: str, table: Mapping[str, Any], skip: tuple[str, 
 
 
 def _species(
-    role: str, table: Mapping[str, Any], air: Atmosphere
+    role: str, table: Mapping[str, Any], air: Atmosphere, roll_moment: str = "span"
 ) -> tuple[Species, dict[str, str]]:
     """A species from a built-in base plus overrides (MODEL §3: species are data)."""
     section = f"species.{role}"
@@ -324,10 +344,14 @@ def _species(
             )
             # The envelope of the uncapped bird: the cap is its level-flight value.
             uncapped = sp.with_overrides(load_factor_cap=math.inf, roll_acc_cap=math.inf)
-            value = float(fn(uncapped, float(speed), air))
+            # the roll cap under the scenario's roll-moment reading (named unless "span")
+            moment = {} if target != "roll_acc_cap" or roll_moment == "span" else {
+                "roll_moment": roll_moment}
+            value = float(fn(uncapped, float(speed), air, **moment))
             sp = sp.with_overrides(**{target: value})
+            extra = "".join(f", {k}={v!r}" for k, v in moment.items())
             derived[f"{section}.{target}"] = (
-                f"{fn.__name__}({sp.name}, {float(speed)!r}) = {value!r}"
+                f"{fn.__name__}({sp.name}, {float(speed)!r}{extra}) = {value!r}"
             )
     except ConfigError as exc:
         # Species names its keys species.<name>.*; report them under the TOML section.
@@ -396,6 +420,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
         if not (math.isfinite(v) and v > 0):
             raise ConfigError(f"atmosphere.{k}", v, "a finite number > 0")
     species_tab = sec["species"]
+    flight = Flight(**_kwargs(Flight, "flight", sec["flight"]))
     derived: dict[str, str] = {}
     birds = {}
     for role, tab in species_tab.items():
@@ -403,14 +428,15 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Mapping[str, Any] | No
             raise ConfigError(f"species.{role}", tab, "species roles are falcon and prey")
     for role in SPECIES_ROLES:
         birds[role], d = _species(
-            role, _table(f"species.{role}", species_tab.get(role, {})), atmosphere
+            role, _table(f"species.{role}", species_tab.get(role, {})), atmosphere,
+            flight.roll_moment,
         )
         derived.update(d)
     model = Model(
         falcon=birds["falcon"],
         prey=birds["prey"],
         guidance=Guidance(**_kwargs(Guidance, "guidance", sec["guidance"])),
-        flight=Flight(**_kwargs(Flight, "flight", sec["flight"])),
+        flight=flight,
         prey_motion=prey_motion,
         integration=Integration(**_kwargs(Integration, "integration", sec["integration"])),
         termination=Termination(**_kwargs(Termination, "termination", sec["termination"])),

@@ -72,15 +72,17 @@ class Curves:
     turn_radius: np.ndarray
 
 
-def curves(species: Species, v_max: float = 130.0, n: int = 1300) -> Curves:
-    """All Fig 3 curves on n speeds in (0, v_max]."""
+def curves(
+    species: Species, v_max: float = 130.0, n: int = 1300, roll_moment: str = "span"
+) -> Curves:
+    """All Fig 3 curves on n speeds in (0, v_max], roll under `roll_moment`."""
     v = np.linspace(v_max / n, v_max, n)
     return Curves(
         speed=v,
         level_accel=np.array([level_acceleration(species, x) for x in v]),
         dive_accel=np.array([dive_acceleration(species, x) for x in v]),
         load_factor=np.array([max_load_factor(species, x) for x in v]),
-        roll_accel=np.array([max_roll_acceleration(species, x) for x in v]),
+        roll_accel=np.array([max_roll_acceleration(species, x, None, roll_moment) for x in v]),
         turn_radius=np.array([turning_radius(species, x) for x in v]),
     )
 
@@ -96,9 +98,11 @@ def _roots(f, lo: float, hi: float, n: int = 2000) -> list[float]:
 
 
 def summary(
-    species: Species, air: Atmosphere | None = None, mode_rule: str = "code"
+    species: Species, air: Atmosphere | None = None, mode_rule: str = "code",
+    roll_moment: str = "span",
 ) -> dict[str, float]:
-    """The numbers of MODEL §10 for one species (keys as `stoop envelope --json`)."""
+    """The numbers of MODEL §10 for one species (keys as `stoop envelope --json`); roll
+    accelerations under `roll_moment` (`flight.roll_moment`, docs/model.md §5)."""
     vs = stall_speed(species, air)
     level = np.vectorize(lambda v: level_acceleration(species, v, air, mode_rule))
     grid = np.linspace(vs, 200.0, 4000)
@@ -121,9 +125,9 @@ def summary(
         "dive_terminal_speed": float(dive[-1]) if dive else math.nan,
         "max_level_accel": max_acc,
         "load_factor_21": max_load_factor(species, 21.0, air, mode_rule),
-        "roll_acc_3": max_roll_acceleration(species, 3.0, air),
-        "roll_acc_6": max_roll_acceleration(species, 6.0, air),
-        "roll_acc_100": max_roll_acceleration(species, 100.0, air),
+        "roll_acc_3": max_roll_acceleration(species, 3.0, air, roll_moment),
+        "roll_acc_6": max_roll_acceleration(species, 6.0, air, roll_moment),
+        "roll_acc_100": max_roll_acceleration(species, 100.0, air, roll_moment),
         "stall_speed": vs,
     }
 
@@ -140,7 +144,7 @@ def _golden_max(f, a: float, b: float, tol: float = 1e-8) -> float:
     return 0.5 * (a + b)
 
 
-def plot_envelope(species: list[Species], path) -> None:
+def plot_envelope(species: list[Species], path, roll_moment: str = "span") -> None:
     """The five Fig 3 panels for the given species, written to a PNG."""
     import matplotlib
 
@@ -159,7 +163,7 @@ def plot_envelope(species: list[Species], path) -> None:
         ("turn_radius", "turning radius (m)", "e"),
     )
     for s in species:
-        cv = curves(s)
+        cv = curves(s, roll_moment=roll_moment)
         for ax, (key, label, letter) in zip(axes, panels, strict=True):
             ax.plot(cv.speed, getattr(cv, key), color=colours.get(s.name), label=s.name)
             ax.set_xlabel("airspeed (m/s)")

@@ -110,6 +110,18 @@ def _cases() -> list[Case]:
         # azimuth in the line of sight), on the prey (caught at once), level
         Case("geometry", _m(), rows=((3.0, 5.0, 0.0, 0.0), (3.0, 0.0, 0.0, 0.0),
                                       (3.0, -4.0, 0.0, 1.0), (3.0, 0.0, 6.0, 2.0))),
+        # issue #22's readings, appended: the cases above keep their indices and rows
+        Case("roll_moment_eq89", _m(flight=Flight(roll_moment="eq89"))),
+        Case("roll_moment_eq89_fast", _m("smooth", flight=Flight(roll_moment="eq89"),
+                                         start=Start(falcon_speed=60.0))),
+        Case("sample_phase_random", _m(guidance=Guidance(sample_phase="random")), n=4),
+        Case("sample_phase_random_adaptive",
+             _m("straight", integration=ADAPTIVE, guidance=Guidance(sample_phase="random"))),
+        Case("reaction_interval", _m(prey_motion=PreyMotion(motion="jinking",
+                                                            reaction_interval=0.0137))),
+        Case("reaction_interval_smooth_adaptive",
+             _m(prey_motion=PreyMotion(motion="smooth", reaction_interval=0.013),
+                integration=ADAPTIVE)),
     ]
 
 

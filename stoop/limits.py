@@ -15,9 +15,11 @@ from stoop.physics import aero, roll
 from stoop.species import S_G, S_M, Atmosphere, Species, pack_species
 
 
-def packed(species: Species, air: Atmosphere | None) -> np.ndarray:
+def packed(
+    species: Species, air: Atmosphere | None, roll_moment: str = "span"
+) -> np.ndarray:
     """The species as the physics functions take it (`stoop.species.pack_species`)."""
-    return pack_species(species, air)
+    return pack_species(species, air, roll_moment)
 
 
 def mode_rule_code(mode_rule: str) -> int:
@@ -35,6 +37,9 @@ def max_load_factor(
     return aero.max_lift(p, v, mode_rule_code(mode_rule)) / (p[S_M] * p[S_G])
 
 
-def max_roll_acceleration(species: Species, v: float, air: Atmosphere | None = None) -> float:
-    """Maximum roll acceleration (rad/s²) at airspeed v (Fig 3d, Section I)."""
-    return roll.max_roll_acceleration(packed(species, air), v)
+def max_roll_acceleration(
+    species: Species, v: float, air: Atmosphere | None = None, roll_moment: str = "span"
+) -> float:
+    """Maximum roll acceleration (rad/s²) at airspeed v (Fig 3d, Section I) under the
+    roll-moment reading `roll_moment` (`flight.roll_moment`, docs/model.md §5)."""
+    return roll.max_roll_acceleration(packed(species, air, roll_moment), v)

@@ -25,6 +25,8 @@ DYNAMICS = tuple(codes.DYNAMICS_CODES)
 TARGETS = tuple(codes.TARGET_CODES)
 MODE_RULES = tuple(codes.MODE_RULE_CODES)
 VISION_NOISES = tuple(codes.NOISE_CODES)
+ROLL_MOMENTS = tuple(codes.ROLL_MOMENT_CODES)
+SAMPLE_PHASES = tuple(codes.SAMPLE_PHASE_CODES)
 WING_AREAS = ("table", "effective")  # applied to the species in Python: no kernel code
 
 
@@ -37,6 +39,17 @@ READINGS: dict[str, Any] = {
     "guidance.law": None,
     "termination.rule": None,
     "flight.wing_area": "table",
+    "flight.roll_moment": "span",
+    "guidance.sample_phase": "aligned",
+    "prey.reaction_interval": "none",
+}
+#: Readings that enter a resolved config only when set away from their default (so configs
+#: without them keep their hash): absent, they ran the default, before and after the key
+#: existed. Key -> the default as `readings_of` shows it.
+OMITTED_AT_DEFAULT: dict[str, Any] = {
+    "flight.roll_moment": "span",
+    "guidance.sample_phase": "aligned",
+    "prey.reaction_interval": "none",
 }
 #: Keys added with the readings that are not readings themselves.
 ADDED_KEYS: dict[str, Any] = {"guidance.xi_time": 0.05, "sampling.N_scale": "uniform"}
@@ -51,6 +64,8 @@ def readings_of(config: Mapping[str, Any]) -> dict[str, str]:
     for key, before in READINGS.items():
         section, _, name = key.partition(".")
         value = config.get(section, {}).get(name)
+        if value is None and key in OMITTED_AT_DEFAULT:
+            value = OMITTED_AT_DEFAULT[key]
         out[key] = str(value) if value is not None else f"{before} (before the key existed)"
     return out
 
@@ -81,9 +96,16 @@ class Guidance:
     # [variant] rate_bounded | per_sample | direction_only | own_velocity (docs/model.md §6)
     vision_noise: str = "rate_bounded"
     xi_time: float = 0.05  # τ₀, s: the differencing time over which ξ is defined
+    # [variant] aligned (samples at k τ) | random (at φ + k τ, φ ~ U(0, τ) per engagement)
+    sample_phase: str = "aligned"
 
     def __post_init__(self) -> None:
         _choice("guidance.law", self.law, GUIDANCE_LAWS)
+        _choice("guidance.sample_phase", self.sample_phase, SAMPLE_PHASES)
+        if self.sample_phase != "aligned" and self.delay != "sample_hold":
+            raise ConfigError("guidance.sample_phase", self.sample_phase,
+                              'aligned with guidance.delay = "continuous" (it has no '
+                              "sampling clock)")
         _choice("guidance.delay", self.delay, DELAYS)
         _choice("guidance.vision_noise", self.vision_noise, VISION_NOISES)
         _positive("guidance.xi_time", self.xi_time)
@@ -110,10 +132,12 @@ class Flight:
 
     mode_rule: str = "code"  # [variant] code | paper_text
     wing_area: str = "table"  # [variant] table | effective
+    roll_moment: str = "span"  # [variant] span | eq89 (docs/model.md §5)
 
     def __post_init__(self) -> None:
         _choice("flight.mode_rule", self.mode_rule, MODE_RULES)
         _choice("flight.wing_area", self.wing_area, WING_AREAS)
+        _choice("flight.roll_moment", self.roll_moment, ROLL_MOMENTS)
 
 
 @dataclass(frozen=True)
@@ -130,9 +154,14 @@ class PreyMotion:
     c7: float = 1.6
     c8: float = 0.1
     c9: float = 20.0  # degrees
+    # [variant] s between the prey's reactions: the forcing is evaluated at each and held
+    # in between (docs/model.md §7); None: every step (the baseline)
+    reaction_interval: float | None = None
 
     def __post_init__(self) -> None:
         _choice("prey.motion", self.motion, PREY_MOTIONS)
+        if self.reaction_interval is not None:
+            _positive("prey.reaction_interval", self.reaction_interval)
         for k in ("c1", "c2", "c3", "c4", "c6", "c7", "c9"):
             _positive(f"prey.{k}", getattr(self, k), allow_zero=True)
         if not (isinstance(self.c5, (int, float)) and 0.0 <= self.c5 <= 1.0):

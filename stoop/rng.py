@@ -26,6 +26,7 @@ STREAM_PREY_INIT = 1
 STREAM_PREY_FORCING = 2
 STREAM_VISION = 3
 STREAM_CONTROL = 4
+STREAM_SAMPLE_PHASE = 5  # guidance.sample_phase = "random": one draw per engagement
 
 
 @njit(**PHYS)

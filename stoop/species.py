@@ -107,9 +107,12 @@ BUILTIN: dict[str, Species] = {"falcon": FALCON, "starling": STARLING}
 (
     S_M, S_SW, S_AR, S_SB, S_CBODY, S_CFRIC, S_VTHRESH, S_CLMAX, S_BMAX, S_BMIN, S_DB,
     S_L0, S_THRUST, S_IB, S_IWING, S_ICONST, S_IJ, S_FRICTION, S_LCAP, S_RCAP,
-    S_RHO, S_G, S_MU,
-) = range(23)
-N_SPECIES_PARAMS = 23
+    S_RHO, S_G, S_MU, S_ARM0, S_ARM1,
+) = range(25)
+N_SPECIES_PARAMS = 25
+#: The roll moment's span b0 + b1 φ at span fraction φ (docs/model.md §5), per reading:
+#: "span" the bird's span b_min + Δb φ; "eq89" the paper's Eq 89, b_max φ (b_min = 0).
+ROLL_MOMENTS = ("span", "eq89")
 
 
 @dataclass(frozen=True)
@@ -121,14 +124,19 @@ class Atmosphere:
     mu: float = MU
 
 
-def pack_species(s: Species, air: Atmosphere | None = None) -> np.ndarray:
+def pack_species(
+    s: Species, air: Atmosphere | None = None, roll_moment: str = "span"
+) -> np.ndarray:
     """Pack a species and the derived constants of MODEL §3-5 into a float64 array.
 
     Notes
     -----
     L0 = 1.7 m g (MODEL §3); thrust T = (π³/16) ρ b_max² sin²(θ/2) f² l_w² (Eq 23);
-    the φ-independent and φ-linear parts of the roll inertia of Eq 32/88.
+    the φ-independent and φ-linear parts of the roll inertia of Eq 32/88; the roll
+    moment's span b0 + b1 φ of `roll_moment` (`flight.roll_moment`, docs/model.md §5).
     """
+    if roll_moment not in ROLL_MOMENTS:
+        raise ValueError(f"roll_moment = {roll_moment!r}: one of {', '.join(ROLL_MOMENTS)}")
     air = air or Atmosphere()
     p = np.zeros(N_SPECIES_PARAMS)
     b_min = s.span_min
@@ -157,4 +165,6 @@ def pack_species(s: Species, air: Atmosphere | None = None) -> np.ndarray:
     p[S_RHO] = air.rho
     p[S_G] = air.g
     p[S_MU] = air.mu
+    # span: the same two numbers as S_BMIN, S_DB (the same arithmetic, the same bits)
+    p[S_ARM0], p[S_ARM1] = (b_min, p[S_DB]) if roll_moment == "span" else (0.0, s.b_max)
     return p

@@ -23,6 +23,7 @@ from stoop.rng import (
     STREAM_CONTROL,
     STREAM_PREY_FORCING,
     STREAM_PREY_INIT,
+    STREAM_SAMPLE_PHASE,
     STREAM_VISION,
     next_uniform,
     stream_key,
@@ -126,6 +127,7 @@ class Bird:
     air: Atmosphere
     conv: Conventions
     mode_rule: str = "code"  # flight.mode_rule (MODEL §4.2-4.4)
+    roll_moment: str = "span"  # flight.roll_moment (MODEL §5)
     b_min: float = field(init=False)
     L0: float = field(init=False)
 
@@ -332,8 +334,15 @@ def roll_inertia(b: Bird, phi: float) -> float:
 
 
 def max_roll_acceleration(b: Bird, v: float) -> float:
-    """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) (Sec I, Eq 89, MODEL §5), and the roll cap."""
+    """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) (Sec I, Eq 89, MODEL §5), and the roll cap.
+
+    roll_moment "eq89": M = min(q S_w c_l,max, L0) b_max / 4 (MODEL §5, as written there:
+    at φ_ml the lift times the b_min = 0 span is q S_w c_l,max φ² b_max, at most L0 b_max).
+    """
     phi = lift_maximising_fraction(b, v)
+    if b.roll_moment == "eq89":
+        moment = min(dynamic_pressure(b, v) * b.sp.S_w * b.sp.cl_max, b.L0) * b.sp.b_max / 4.0
+        return min(moment / roll_inertia(b, phi), b.sp.roll_acc_cap)
     b_ml = b.b_min + b.db * phi
     acc = glide_lift_limit_uncapped(b, v) * b_ml / (4.0 * roll_inertia(b, phi))
     return min(acc, b.sp.roll_acc_cap)
@@ -575,8 +584,9 @@ def reference_engagement(
     species = [model.falcon, model.prey]
     if model.flight.wing_area == "effective":  # the original code's S_w · 2 l_w / b_max
         species = [replace(sp, S_w=sp.S_w * 2.0 * sp.l_w / sp.b_max) for sp in species]
-    falcon = Bird(species[0], model.atmosphere, conv, model.flight.mode_rule)
-    prey = Bird(species[1], model.atmosphere, conv, model.flight.mode_rule)
+    fl = model.flight
+    falcon = Bird(species[0], model.atmosphere, conv, fl.mode_rule, fl.roll_moment)
+    prey = Bird(species[1], model.atmosphere, conv, fl.mode_rule, fl.roll_moment)
     gd, pm, tm = model.guidance, model.prey_motion, model.termination
     dt = model.integration.dt
     n_model = math.ceil(model.integration.t_max / dt - 1e-9)  # t ≥ t_max ends it (timeout)
@@ -605,12 +615,21 @@ def reference_engagement(
     F = BirdState(xf, vf, ezf)
     P = BirdState(ZERO.copy(), vp, ezp)
 
-    # first vision sample at t = 0; the first command comes at t = τ (MODEL §6)
+    # first vision sample at t = 0; the first command comes at t = τ (MODEL §6). Random
+    # phase: the clock ticks at φ + k τ, φ = τ U(0, 1) from its own stream; the first tick
+    # only takes a sample, the first command comes one τ later
     noise = gd.vision_noise
     xi = gd.xi * (gd.tau / gd.xi_time) if noise == "rate_bounded" else gd.xi
     r_prev, xf_prev = F.x - P.x, F.x.copy()
     rt_prev = noisy_line_of_sight(r_prev, xi, vision)
-    next_sample = gd.tau
+    phase, have_sample = 0.0, True
+    if gd.sample_phase == "random":
+        phase = gd.tau * Stream(seed, index, STREAM_SAMPLE_PHASE).draw()
+        have_sample = False
+    next_sample = phase if gd.sample_phase == "random" else gd.tau
+    # the prey's reactions (MODEL §7): at k Δ, the forcing held in between; none: every step
+    react = pm.reaction_interval
+    next_react = react
     delay_steps = round(gd.tau / dt) if gd.delay == "continuous" else 0
     lam_history: list[np.ndarray] = []
 
@@ -678,6 +697,10 @@ def reference_engagement(
             lam_history.append(lam)
             if n >= delay_steps:
                 F.a_cmd = ppn(N, lam_history[n - delay_steps], vfh)
+        elif t >= next_sample - 1e-9 * dt and not have_sample:
+            rt_prev, r_prev, xf_prev = noisy_line_of_sight(r1, xi, vision), r1, F.x.copy()
+            have_sample = True
+            next_sample = phase + (math.floor((t - phase) / gd.tau + 1e-9) + 1.0) * gd.tau
         elif t >= next_sample - 1e-9 * dt:
             rt = noisy_line_of_sight(r1, xi, vision)
             if noise == "own_velocity":  # a stationary target's rate: the falcon's own motion
@@ -689,7 +712,7 @@ def reference_engagement(
             lam = line_of_sight_rate(rt, v_d)
             F.a_cmd = ppn(N, lam, vfh)
             rt_prev, r_prev, xf_prev = rt, r1, F.x.copy()
-            next_sample = (math.floor(t / gd.tau + 1e-9) + 1.0) * gd.tau
+            next_sample = phase + (math.floor((t - phase) / gd.tau + 1e-9) + 1.0) * gd.tau
 
         # falcon: forces, roll, second kick
         if ideal:
@@ -709,8 +732,11 @@ def reference_engagement(
             roll_and_kick(falcon, F, ex, u, speed, lift, c.forward, vfh, dt)
 
         # prey: jinking switches, forcing, forces, roll, second kick (MODEL §7)
+        reacts = react is None or t >= next_react - 1e-9 * dt
+        if reacts and react is not None:
+            next_react = (math.floor(t / react + 1e-9) + 1.0) * react
         if real_prey:
-            if pm.motion == "jinking":
+            if pm.motion == "jinking" and reacts:
                 if rate == math.inf:
                     q_jink = jink_mix(q_jink, random_unit(forcing, pm.c9), pm.c8)
                 elif t_switch <= t:
@@ -721,8 +747,9 @@ def reference_engagement(
             speed = length(vph)
             ex = vph / speed
             P.ez = carry_frame(P.ez, ex)
-            P.a_cmd = prey_command(prey, pm, t, P.x[2], ex, cross(P.ez, ex), speed, heading,
-                                   side, q_jink)
+            if reacts:  # between reactions the command is held (MODEL §7)
+                P.a_cmd = prey_command(prey, pm, t, P.x[2], ex, cross(P.ez, ex), speed,
+                                       heading, side, q_jink)
             demand, u = weight_support(prey, P.a_cmd, ex, P.ez)
             c = choose_mode(prey, speed, demand)
             P.mode = c.mode

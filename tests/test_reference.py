@@ -125,6 +125,14 @@ VARIANTS: dict[str, dict[str, object]] = {
         "guidance": Guidance(delay="continuous", vision_noise="own_velocity")
     },
     "continuous_tau10": {"guidance": Guidance(delay="continuous", tau=0.01)},
+    # issue #22: Eq 89's roll moment (slow and fast falcon) and a random sampling phase
+    "roll_eq89": {"flight": Flight(roll_moment="eq89")},
+    "roll_eq89_fast": {
+        "flight": Flight(roll_moment="eq89"),
+        "start": Start(falcon_speed=80.0, heading_error=HEADING_ERROR),
+    },
+    "sample_phase_random": {"guidance": Guidance(sample_phase="random")},
+    "sample_phase_random_tau10": {"guidance": Guidance(sample_phase="random", tau=0.01)},
 }
 
 
@@ -241,3 +249,20 @@ def test_control_error_first_step_from_the_initial_lift_coefficient() -> None:
     """χ > 0 with Δc_l of the first step taken from the t = 0 force's c_l."""
     model = model_for("jinking", guidance=Guidance(chi=0.002))
     assert_match(model, Case(), Conventions(chi_initial_cl="initial"))
+
+
+@pytest.mark.parametrize("motion", MOTIONS)
+@pytest.mark.parametrize("interval", [0.0137, 0.05])
+def test_prey_reaction_interval_matches_reference(motion: str, interval: float) -> None:
+    """The prey's forcing evaluated at its reactions k Δ and held between (docs/model.md
+    §7): Δ = 13.7 ms (not a whole number of steps) and 50 ms, 0.2 s, every motion."""
+    pm = PreyMotion(motion=motion, reaction_interval=interval)
+    ref = assert_match(model_for(motion, prey_motion=pm), Case())
+    assert ref.outcome == "timeout"
+
+
+@pytest.mark.parametrize("seed", [7, 8, 9])
+def test_random_sample_phase_matches_reference_over_seeds(seed: int) -> None:
+    """Three draws of the phase φ (the engagement's own stream), jinking prey."""
+    assert_match(model_for("jinking", guidance=Guidance(sample_phase="random")),
+                 dataclasses.replace(Case(), seed=seed))

@@ -41,26 +41,38 @@ SHORT_MEASURE = {
 @app.command()
 def envelope(
     species: Annotated[SpeciesChoice, typer.Option(help="Which bird.")] = SpeciesChoice.all,
+    config: Annotated[Path | None, typer.Option(
+        help="Scenario TOML: its birds, air and flight readings (roll moment included).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON only.")] = False,
     plot: Annotated[Path | None, typer.Option(help="Write the Fig 3 panels to this PNG.")] = None,
 ) -> None:
-    """Flight-performance envelope (paper Fig 3) with the paper's numbers beside ours."""
+    """Flight-performance envelope (paper Fig 3) with the paper's numbers beside ours, and
+    the Fig 3 statements (a)-(c) on roll and load scored under each roll-moment reading."""
+    from stoop.config import load_scenario
     from stoop.envelope import UNITS, summary
+    from stoop.fig3claims import score_all, verdict_text
+    from stoop.model import Model
     from stoop.paper import ENVELOPE
-    from stoop.species import BUILTIN
 
-    names = list(BUILTIN) if species is SpeciesChoice.all else [species.value]
-    result = {n: summary(BUILTIN[n]) for n in names}
+    model = Model() if config is None else load_scenario(config).model
+    flown = dict(zip(("falcon", "starling"), model.flown_species(), strict=True))
+    air, rule, moment = model.atmosphere, model.flight.mode_rule, model.flight.roll_moment
+    names = list(flown) if species is SpeciesChoice.all else [species.value]
+    result: dict = {n: summary(flown[n], air, rule, moment) for n in names}
+    claims = score_all(flown["falcon"], flown["starling"], air, rule)
     if plot is not None:
         from stoop.envelope import plot_envelope
 
-        plot_envelope([BUILTIN[n] for n in names], plot)
+        plot_envelope([flown[n] for n in names], plot, moment)
         console_err.print(f"wrote {plot}", highlight=False)
     if as_json:
+        result["readings"] = {"flight.mode_rule": rule, "flight.roll_moment": moment,
+                              "flight.wing_area": model.flight.wing_area}
+        result["fig3_claims"] = {m: c.to_dict() for m, c in claims.items()}
         typer.echo(json.dumps(result, indent=2))
         return
     for n in names:
-        t = Table(title=f"{n}: flight envelope (MODEL §10)")
+        t = Table(title=f"{n}: flight envelope (MODEL §10), roll moment {moment!r}")
         for c in ("quantity", "unit", "stoop", "paper", "difference"):
             t.add_column(c, justify="right" if c != "quantity" else "left")
         for k, v in result[n].items():
@@ -73,6 +85,18 @@ def envelope(
                 diff_s = difference_text(v, lo, hi, relative=True)
             t.add_row(k, UNITS[k], _fmt(v, 4), paper_s, diff_s)
         console.print(t)
+    t = Table(title="Fig 3 statements per roll-moment reading (stoop.fig3claims)")
+    for c in ("roll moment", "statement", "verdict"):
+        t.add_column(c)
+    labels = {"a": "(a) same speed: starling rolls and loads more",
+              "b": "(b) falcon matches starling's max roll only near terminal speed",
+              "c": "(c) > 100 m/s: falcon exceeds starling's max load and roll"}
+    for m, c in claims.items():
+        mark = f"{m}{' (this scenario)' if m == moment else ''}: {c.met} of 3"
+        for k, line in verdict_text(c).items():
+            t.add_row(mark, labels[k], line)
+            mark = ""
+    console.print(t)
     console.print(
         "Load factor: the paper's 2.5 at 20–22 m/s is 'excluding gravity', shown here as "
         "L/W = 3.5. Minimum level speed: the paper's is below the stall speed that "

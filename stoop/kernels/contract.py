@@ -30,6 +30,8 @@ from stoop.codes import (
     MOTION_CODES,
     NEAR_MISS_CODES,
     NOISE_CODES,
+    PHASE_RANDOM,
+    SAMPLE_PHASE_CODES,
     TARGET_CODES,
 )
 from stoop.model import Model
@@ -43,8 +45,9 @@ from stoop.species import pack_species
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
     C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
     C_MODE_RULE, C_NOISE, C_XI_TIME, C_DT_FAR, C_SWITCH_D, C_T_MAX,
-) = range(40)
-N_CFG = 40
+    C_REACT, C_PHASE,
+) = range(42)
+N_CFG = 42
 
 #: Per-engagement float outputs (O_T_SWITCH: when the adaptive step went fine; NaN: never).
 O_T_END, O_MIN_D, O_T_MIN, O_VF_MIN, O_VP_MIN, O_VF_MAX, O_T_SWITCH = range(7)
@@ -75,6 +78,8 @@ Settings = namedtuple(
         "ideal", "target", "target_v",  # closed-form checks: point mass, fixed targets
         "fwd", "mode_rule",  # forward force on (1.0) or off; the mode rule (§4.4)
         "adaptive", "dt_far", "switch_d", "t_max",  # the range-adaptive step (§2)
+        "react",  # the prey's reaction interval, s; 0: it reacts every step (§7)
+        "phase_random",  # the sampling clock's phase drawn per engagement (§6)
     ],
 )
 
@@ -93,6 +98,7 @@ def settings(cfg):
         cfg[C_DYN] == DYNAMICS_IDEAL, int(cfg[C_TARGET]), (cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ]),
         cfg[C_FORWARD], int(cfg[C_MODE_RULE]),
         cfg[C_DT_FAR] != cfg[C_DT], cfg[C_DT_FAR], cfg[C_SWITCH_D], cfg[C_T_MAX],
+        cfg[C_REACT], cfg[C_PHASE] == PHASE_RANDOM,
     )
 
 
@@ -134,9 +140,11 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_DT_FAR] = it.dt_far if it.adaptive else it.dt
     cfg[C_SWITCH_D] = it.switch_distance if it.adaptive else 0.0
     cfg[C_T_MAX] = it.t_max
+    cfg[C_REACT] = pm.reaction_interval or 0.0
+    cfg[C_PHASE] = SAMPLE_PHASE_CODES[g.sample_phase]
     falcon, prey_ = model.flown_species()
-    fp = pack_species(falcon, model.atmosphere)
-    pp = pack_species(prey_, model.atmosphere)
+    fp = pack_species(falcon, model.atmosphere, model.flight.roll_moment)
+    pp = pack_species(prey_, model.atmosphere, model.flight.roll_moment)
     return fp, pp, cfg
 
 

@@ -87,18 +87,20 @@ _g = 2 * NB_ROWS
 # caught, armed, outcome (-1 running), t_end, N; the step (range-adaptive, MODEL §2):
 # its length h, t_base and n_base (time is t_base + (n - n_base) h), far, when it went
 # fine, and the time t at the end of this step; smooth prey: its side s and this step's
-# turn factor (prey.smooth_turn, by libm in a scalar pass)
+# turn factor (prey.smooth_turn, by libm in a scalar pass); whether the prey holds its
+# command this step (prey.reaction_interval: it did not react)
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
     G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
-    G_TURN,
-) = range(_g + 9, _g + 30)
-NS = _g + 30
+    G_TURN, G_HOLD,
+) = range(_g + 9, _g + 31)
+NS = _g + 31
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
-# next jinking switch; uint64 rows: vision and prey-forcing streams.
-L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW = 0, 3, 6, 9, 10, 11
-NL = 12
+# next jinking switch, the sampling clock's phase φ, the prey's next reaction; uint64 rows:
+# vision and prey-forcing streams.
+L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW, L_PHASE, L_REACT = 0, 3, 6, 9, 10, 11, 12, 13
+NL = 14
 U_VIS, U_PREY = 0, 1
 
 
@@ -194,7 +196,10 @@ def _prey_command(S, i, pp, coef, motion):
         S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
         prey.given_turn,
     )
-    _put3(S, P0 + R_ACMD, i, a)
+    held = _get3(S, P0 + R_ACMD, i)  # a select: between reactions the command is held
+    hold = S[G_HOLD, i] != 0.0
+    _put3(S, P0 + R_ACMD, i, (held[0] if hold else a[0], held[1] if hold else a[1],
+                              held[2] if hold else a[2]))
 
 
 @njit(**LANE)
@@ -307,7 +312,8 @@ def _coefficients(c):
 @njit(**FRESH)
 def _sample(S, L, U, i, t, s, xi):
     """A vision sample and the guidance command held until the next (stage.held_command)."""
-    sample = (_get3(L, L_RT, i), _get3(L, L_R, i), _get3(L, L_XF, i), L[L_TPREV, i])
+    sample = (_get3(L, L_RT, i), _get3(L, L_R, i), _get3(L, L_XF, i), L[L_TPREV, i],
+              L[L_PHASE, i])
     acmd, sample, L[L_NEXT, i], U[U_VIS, i] = stage.held_command(
         s, xi, S[G_NGAIN, i], _get3(S, G_R1, i), _get3(S, F0 + B_X, i),
         _get3(S, F0 + R_VH, i), sample, t, U[U_VIS, i],
@@ -347,6 +353,7 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     heading, side, q_jink, t_switch, st_prey = forcing
     _put_bird(S, F0, i, xf, vf, af, ezf)
     _put_bird(S, P0, i, xp, vp, ap, ezp)
+    _put3(S, P0 + R_ACMD, i, prey_[6])  # the start command, held until a first reaction
     _put3(S, G_Q, i, q_jink)
     _put3(S, G_HEAD, i, heading)
     _put3(L, L_RT, i, sample[0])
@@ -371,7 +378,10 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     S[G_SIDE, i] = side
     S[G_TURN, i] = 0.0
     L[L_TPREV, i] = sample[3]
-    L[L_NEXT, i] = s.tau
+    L[L_NEXT, i] = stage.first_sample_time(s, sample)
+    L[L_PHASE, i] = sample[4]
+    L[L_REACT, i] = s.react
+    S[G_HOLD, i] = 0.0
     L[L_TSW, i] = t_switch
     U[U_VIS, i] = st_vis
     U[U_PREY, i] = st_prey
@@ -419,7 +429,9 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride):
             t = S[G_T, i]
             if stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]):
                 _sample(S, L, U, i, t, s, xi)
-            if jinking and L[L_TSW, i] <= t:
+            reacts, L[L_REACT, i] = stage.prey_reacts(t, L[L_REACT, i], S[G_HS, i], s.react)
+            S[G_HOLD, i] = 0.0 if reacts else 1.0
+            if jinking and reacts and L[L_TSW, i] <= t:
                 _jink(S, L, U, i, t, s.switch_rate, coef[K_C8], coef[K_C9])
             if smooth:  # sin and pow by libm: scalar, once per lane and step
                 S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])

@@ -83,7 +83,8 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     st_ctl = stream_key(seed, index, STREAM_CONTROL)
     wf = wp = accf = accp = 0.0
     acmd_f = (0.0, 0.0, 0.0)
-    next_sample, head = s.tau, 0
+    next_sample, head = stage.first_sample_time(s, sample), 0
+    next_react = s.react  # the prey reacted at t = 0 (its start command)
     # the step h: dt_far until the birds first come closer than switch_d, then dt
     far, h, t_base, n_base = s.adaptive, s.dt_far, 0.0, 0
     best = (math.inf, math.nan, math.nan, math.nan)
@@ -134,8 +135,9 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
             fp, s, acmd_f, vfh, speed_f, exf, ezf, wf, accf, lf, mf, cl_prev, h, st_ctl
         )
         if s.target == TARGET_PREY:
+            reacts, next_react = stage.prey_reacts(t, next_react, h, s.react)
             vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
-                pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl
+                pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd_p, reacts
             )
         else:
             vp = s.target_v

@@ -19,7 +19,14 @@ from stoop.physics import guidance, libm, prey, vision
 from stoop.physics.encounter import falcon_start, near_miss, prey_start
 from stoop.physics.flight import bird_step, carry_frame, start_acceleration
 from stoop.physics.vec import axpy, cross, norm, reject, scale, sub, unit
-from stoop.rng import STREAM_PREY_FORCING, STREAM_PREY_INIT, STREAM_VISION, stream_key
+from stoop.rng import (
+    STREAM_PREY_FORCING,
+    STREAM_PREY_INIT,
+    STREAM_SAMPLE_PHASE,
+    STREAM_VISION,
+    next_uniform,
+    stream_key,
+)
 
 _ZERO = (0.0, 0.0, 0.0)
 
@@ -30,8 +37,11 @@ def start_state(fp, pp, s, xi, h, dist, psi, seed, index):
 
     Returns (falcon, prey, forcing, sample): falcon = (x, v, e_z', a, L, mode, c_l),
     prey = (x, v, e_z', a, L, mode, a*), forcing = (heading, side, q, next switch,
-    forcing stream), sample = ((r̃, r, x_f, t), vision stream). The first command comes
-    at t = τ; a_0 = F(x_0, v_0)/m with no roll yet, and c_l starts the control error's Δc_l.
+    forcing stream), sample = ((r̃, r, x_f, t, φ), vision stream). The sampling clock
+    ticks at φ + k τ: φ = 0 ("aligned", the t = 0 sample is its first tick, the first
+    command comes at τ) or φ ~ U(0, τ) from the engagement's own stream ("random": t = -1
+    marks that no tick has come yet; the first command comes at φ + τ). a_0 = F(x_0, v_0)/m
+    with no roll yet, and c_l starts the control error's Δc_l.
     """
     st_vis = stream_key(seed, index, STREAM_VISION)
     st_prey = stream_key(seed, index, STREAM_PREY_FORCING)
@@ -45,6 +55,10 @@ def start_state(fp, pp, s, xi, h, dist, psi, seed, index):
         vp = s.target_v
     r_prev = sub(xf, xp)
     rt_prev, st_vis = vision.noisy_line_of_sight(r_prev, xi, st_vis)
+    phase, t_sample = 0.0, 0.0
+    if s.phase_random:
+        _, u_phase = next_uniform(stream_key(seed, index, STREAM_SAMPLE_PHASE))
+        phase, t_sample = s.tau * u_phase, -1.0
     exf = unit(vf)
     exp_ = unit(vp) if norm(vp) > 0.0 else (1.0, 0.0, 0.0)
     if s.ideal:
@@ -68,8 +82,14 @@ def start_state(fp, pp, s, xi, h, dist, psi, seed, index):
         (xf, vf, ezf, af, lf, mf, cl_prev),
         (xp, vp, ezp, ap, lp, mp, acmd_p),
         (heading, side, q_jink, t_switch, st_prey),
-        ((rt_prev, r_prev, xf, 0.0), st_vis),
+        ((rt_prev, r_prev, xf, t_sample, phase), st_vis),
     )
+
+
+@njit(**INLINE)
+def first_sample_time(s, sample):
+    """When the first sample after t = 0 is due: τ ("aligned"), φ ("random", MODEL §6)."""
+    return sample[4] if s.phase_random else s.tau
 
 
 @njit(**INLINE)
@@ -108,19 +128,22 @@ def sample_due(t, next_sample, h):
 @njit(**INLINE)
 def held_command(s, xi, n_gain, r1, xf, vfh, sample, t, st_vis):
     """Sample-and-hold guidance (Eq 9-12, MODEL §6): a sample at t, the command held to
-    the next. `sample` is the last one (r̃, r, x_f, t).
+    the next. `sample` is the last one (r̃, r, x_f, t, φ); samples fall due at φ + k τ.
 
     Returns (a*, this sample, the next sample's time, vision stream).
     """
-    rt_prev, r_prev, xf_prev, t_prev = sample
+    rt_prev, r_prev, xf_prev, t_prev, phase = sample
     rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
+    # φ = 0 (aligned): (floor(t/τ + 1e-9) + 1) τ exactly, as before the phase existed
+    next_sample = phase + (math.floor((t - phase) / s.tau + 1e-9) + 1.0) * s.tau
+    if t_prev < 0.0:  # the random clock's first tick: a first sample, nothing to difference
+        return _ZERO, (rt, r1, xf, t, phase), next_sample, st_vis
     vd = vision.sampled_relative_velocity(
         s.noise, rt, rt_prev, r1, r_prev, xf, xf_prev, t - t_prev
     )
     lam = vision.line_of_sight_rate(rt, vd)
     acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh)
-    next_sample = (math.floor(t / s.tau + 1e-9) + 1.0) * s.tau
-    return acmd, (rt, r1, xf, t), next_sample, st_vis
+    return acmd, (rt, r1, xf, t, phase), next_sample, st_vis
 
 
 @njit(**INLINE)
@@ -194,23 +217,36 @@ def falcon_step(fp, s, acmd, vfh, speed, exf, ezf, wf, accf, lf, mf, cl_prev, h,
 
 
 @njit(**INLINE)
-def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl):
+def prey_reacts(t, next_react, h, react):
+    """Whether the prey reacts in the step ending at t, and its next reaction time: every
+    step (react = 0, the baseline) or at k Δ, Δ = `prey.reaction_interval` (MODEL §7)."""
+    if react <= 0.0:
+        return True, next_react
+    if t >= next_react - 1e-9 * h:
+        return True, (math.floor(t / react + 1e-9) + 1.0) * react
+    return False, next_react
+
+
+@njit(**INLINE)
+def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, reacts):
     """The prey's forcing at t, its forces, roll and second half kick (MODEL §7, Eq 4-8).
 
-    `forcing` is (heading, side, q, next switch, forcing stream); returns (v, a, e_z', ω,
-    ω̇, L, mode, a*, forcing)."""
+    `forcing` is (heading, side, q, next switch, forcing stream); the forcing (its jinking
+    switches and a*) is evaluated only when the prey `reacts`, else `acmd` is held.
+    Returns (v, a, e_z', ω, ω̇, L, mode, a*, forcing)."""
     heading, side, q_jink, t_switch, st_prey = forcing
     speed = norm(vph)
     exp_ = scale(vph, 1.0 / speed)
     ezp = carry_frame(ezp, exp_)
-    if s.motion == MOTION_JINKING:
-        q_jink, st_prey, t_switch = prey.jink_step(
-            q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
+    if reacts:
+        if s.motion == MOTION_JINKING:
+            q_jink, st_prey, t_switch = prey.jink_step(
+                q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
+            )
+        acmd = prey.prey_command(
+            pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed,
+            heading, side, q_jink, prey.smooth_turn,
         )
-    acmd = prey.prey_command(
-        pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed, heading,
-        side, q_jink, prey.smooth_turn,
-    )
     vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
         pp, acmd, vph, speed, exp_, ezp, wp, s.mode_rule, s.fwd, h, 0.0, 0.0, st_ctl,
         libm.atan2, libm.cbrt, libm.sincos,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from stoop._jit import PHYS, njit
 from stoop.physics.aero import dynamic_pressure, glide_lift_limit_uncapped, max_lift_fraction
 from stoop.physics.vec import cross, dot
-from stoop.species import S_BMIN, S_DB, S_IB, S_ICONST, S_IJ, S_IWING, S_RCAP
+from stoop.species import S_ARM0, S_ARM1, S_IB, S_ICONST, S_IJ, S_IWING, S_RCAP
 
 
 @njit(**PHYS)
@@ -16,10 +16,14 @@ def roll_inertia(p, phi):
 
 @njit(**PHYS)
 def max_roll_acceleration(p, v):
-    """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) at the lift-maximising span (Sec I, MODEL §5)."""
+    """ω̇_max = L_g,max b_ml / (4 I_x(φ_ml)) at the lift-maximising span (Sec I, MODEL §5).
+
+    b_ml = b0 + b1 φ_ml, packed per `flight.roll_moment`: the span b_min + Δb φ_ml ("span"),
+    or Eq 89's b_max φ_ml ("eq89": M = min(q S_w c_l,max, L0) b_max / 4 ≤ L0 b_max / 4).
+    """
     q = dynamic_pressure(p, v)
     phi = max_lift_fraction(p, q)
-    b_ml = p[S_BMIN] + p[S_DB] * phi
+    b_ml = p[S_ARM0] + p[S_ARM1] * phi
     acc = glide_lift_limit_uncapped(p, q) * b_ml / (4.0 * roll_inertia(p, phi))
     return min(acc, p[S_RCAP])
 
