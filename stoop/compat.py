@@ -15,7 +15,8 @@ Two tables map other records onto identities; each entry comes with its evidence
   replaced the hash (scripts/legacy_identities.py), and is checked by that test.
 - `EQUIVALENT`: identity -> identity, for a kernel whose results changed on no engagement
   of the older set (say, the set grew a case for a new variant). The evidence is
-  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit. Empty so far.
+  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit on every case
+  it holds (tests/test_readings_22.py).
 """
 
 from __future__ import annotations
@@ -38,7 +39,12 @@ LEGACY: dict[str, str] = {
 }
 
 #: identity -> the identity it was proven equivalent to.
-EQUIVALENT: dict[str, str] = {}
+EQUIVALENT: dict[str, str] = {
+    # issue #22: the set grew by the cases of flight.roll_moment, guidance.sample_phase and
+    # prey.reaction_interval; every engagement of the set before them is bit-identical
+    "scalar-700bf7fe6266b408": "scalar-803dadabc6e97856",
+    "lanes-fe62862de9946515": "lanes-160026a04f80189f",
+}
 
 
 def identity_of(value: str) -> str:

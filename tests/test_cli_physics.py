@@ -33,9 +33,10 @@ def test_envelope_json_keys() -> None:
     r = runner.invoke(app, ["envelope", "--json"])
     assert r.exit_code == 0, r.output
     doc = json.loads(r.output)
-    assert set(doc) == {"falcon", "starling"}
-    for sp in doc.values():
+    assert set(doc) == {"falcon", "starling", "readings", "fig3_claims"}
+    for sp in (doc["falcon"], doc["starling"]):
         assert set(sp) == ENVELOPE_KEYS
+    assert set(doc["fig3_claims"]) == {"span", "eq89"}
     assert doc["falcon"]["dive_terminal_speed"] == pytest.approx(120.1, abs=0.05)
 
 

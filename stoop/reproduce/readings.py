@@ -11,7 +11,10 @@ Per reading:
 
 * prey statistics (`stoop.preystats`, 8 × 40 s flights per motion);
 * a uniform jinking sweep through `Sweep` (resumable), fitted as `stoop analyze` fits it:
-  the Table 1 row and the raw catch rate in the cell around the optimum;
+  the Table 1 row, the raw catch rate in the cell around the optimum, and the best fitted
+  P above 1000 m against below 400 m (the Fig 6 altitude curve); the rows marked `fast` run
+  it on the fast path (the lanes kernel, range-adaptive step: `FAST_CONFIG`) with
+  `FAST_SWEEP_N` engagements, beside a baseline row on the same path;
 * direct-run profiles of catch rate against N (`PROFILE_N`) over A azimuths (engagement
   index = azimuth number, so every N meets the same prey): at the paper's jinking optimum
   (1500 m / 641 m) and from a low stoop (150 m / 100 m), at the baseline τ, ξ and at
@@ -52,6 +55,7 @@ class Row:
     overrides: Mapping[str, Any]
     label: str
     baseline: bool = False
+    fast: bool = False  # its sweep on the fast path (FAST_CONFIG, lanes kernel)
 
 
 ROWS: tuple[Row, ...] = (
@@ -78,6 +82,18 @@ ROWS: tuple[Row, ...] = (
         "the baseline with the original code's near-miss rule"),
     Row("baseline+effective_area", {"flight.wing_area": "effective"},
         "the baseline with the original code's wing area (S_w · 2 l_w / b_max)"),
+    # issue #22: three more readings, their sweeps on the fast path beside the baseline's
+    Row("baseline+fast_path", {}, "the baseline, its sweep on the fast path (the reference "
+        "of the rows below)", fast=True),
+    Row("baseline+roll_eq89", {"flight.roll_moment": "eq89"},
+        "the baseline with the roll moment of the paper's Eq 89 (b_min = 0, M ≤ L0 b_max/4)",
+        fast=True),
+    Row("baseline+prey_reaction_70ms", {"prey.reaction_interval": 0.07},
+        "the baseline with the prey's forcing evaluated every 70 ms and held between (the "
+        "original code's reaction interval)", fast=True),
+    Row("baseline+sample_phase_random", {"guidance.sample_phase": "random"},
+        "the baseline with the sampling clock's phase drawn U(0, τ) per engagement",
+        fast=True),
 )
 
 #: Quick probes of other differences of the original code (original-code notes §2.2, §7.1):
@@ -105,6 +121,12 @@ CONDITIONS: dict[str, dict[str, Any]] = {
 }
 #: Engagements per reading at scale 1 (the issue's minimum: 2e4 baseline, 5e3 the others).
 SWEEP_N = {True: 20000, False: 5000}
+#: Engagements of a `fast` row's sweep at scale 1, and the config it runs (with the lanes
+#: kernel): the range-adaptive step of the shipped fast baseline.
+FAST_SWEEP_N = 50000
+FAST_CONFIG = "baseline-jinking-fast"
+#: The altitude claim's bands (m): the best fitted P above the first against below the second.
+ALT_HIGH, ALT_LOW = 1000.0, 400.0
 #: Azimuths per profile block at scale 1: (baseline row, other rows). The paper's-optimum
 #: profile gets 200 for every reading; the τ/ξ perturbation blocks of the other readings 30
 #: (enough to place a peak to within a step of the N grid where it is sharp; the scores
@@ -125,6 +147,7 @@ CLAIMS = (
     ("prey load factor 3.4 ± 1", "prey_lf"),
     ("prey within ±20 m", "prey_20m"),
     ("sample-hold vs continuous N* within 1", "delay_forms"),
+    ("P greatly reduced below the optimal altitude", "altitude_drop"),
 )
 
 
@@ -141,6 +164,19 @@ def scenario_for(row: Row, out: Path, scale: float, configs: Path) -> Scenario:
                           "chunk": max(1, min(1000, -(-n // 10))), "out": str(out / "sweeps")}
     ov.update(row.overrides)
     return load_scenario(configs / f"{BASE_CONFIG}.toml", ov)
+
+
+def sweep_scenario_for(row: Row, out: Path, scale: float, configs: Path) -> Scenario:
+    """The jinking sweep of a reading: `scenario_for`, or for a `fast` row FAST_SWEEP_N
+    engagements of FAST_CONFIG through the lanes kernel (its own scenario name)."""
+    if not row.fast:
+        return scenario_for(row, out, scale, configs)
+    n = max(10, int(round(FAST_SWEEP_N * scale)))
+    ov: dict[str, Any] = {"name": f"readings-{slug(row.name)}-fast", "n": n,
+                          "chunk": max(1, min(2500, -(-n // 10))), "out": str(out / "sweeps"),
+                          "kernel": "lanes"}
+    ov.update(row.overrides)
+    return load_scenario(configs / f"{FAST_CONFIG}.toml", ov)
 
 
 def azimuths_for(row: Row, block: str, scale: float) -> int:
@@ -231,7 +267,17 @@ class StudyPlan:
     t_max: float | None = None  # tests: shorter engagements
 
     def scenario(self, row: Row) -> Scenario:
+        """The row's model at the baseline's fixed step (prey statistics, profiles)."""
         sc = scenario_for(row, self.out, self.scale, self.configs)
+        if self.t_max is not None:
+            sc = scenario_with(sc, {"integration.t_max": self.t_max})
+        return sc
+
+    def sweep_scenario(self, row: Row) -> Scenario:
+        """The row's jinking sweep (the fast path for a `fast` row)."""
+        if not row.fast:
+            return self.scenario(row)
+        sc = sweep_scenario_for(row, self.out, self.scale, self.configs)
         if self.t_max is not None:
             sc = scenario_with(sc, {"integration.t_max": self.t_max})
         return sc
@@ -298,7 +344,7 @@ def run_study(plan: StudyPlan, should_stop: Callable[[], bool] | None = None
         yield from _profiles(plan, block, stop)
         if stop():
             return
-    scen = {row.name: plan.scenario(row) for row in plan.rows}
+    scen = {row.name: plan.sweep_scenario(row) for row in plan.rows}
     for p in run_round_robin(scen, threads=plan.threads, should_stop=stop):
         yield Progress(f"sweep {p.scenario} chunk {p.chunk + 1}/{p.n_chunks} "
                        f"({p.catches}/{p.engagements} caught)", p.wall_s)
@@ -424,6 +470,7 @@ class RowResult:
             s["prey_lf"] = YES if all(lf_lo <= x <= lf_hi for x in lf) else NO
             w = [self.prey[m]["within_20m"] for m in ("smooth", "jinking")]
             s["prey_20m"] = YES if all(x >= c.prey_within_20m for x in w) else NO
+        s["altitude_drop"] = altitude_drop(self.fit)[0]
         s["delay_forms"] = "—"
         if self.row.name in ("code/rate_bounded", "baseline+continuous"):
             a, b = baseline, continuous
@@ -432,6 +479,40 @@ class RowResult:
             else:
                 s["delay_forms"] = YES if abs(a.fit.optimum.N - b.fit.optimum.N) <= 1 else NO
         return s
+
+
+def altitude_bands(fit: Any | None) -> tuple[tuple[float, float, float, float] | None, ...]:
+    """(best P, its interval, its altitude) of the fitted Fig 6 altitude curve (max over N
+    and distance) above ALT_HIGH and below ALT_LOW; None for a band the rows do not reach."""
+    if fit is None or "altitude" not in fit.fig6:
+        return None, None
+    c = fit.fig6["altitude"]
+    x, p = np.asarray(c["x"]), np.asarray(c["p"])
+    out = []
+    for band in (x > ALT_HIGH, x < ALT_LOW):
+        if not band.any():
+            out.append(None)
+            continue
+        i = int(np.flatnonzero(band)[np.argmax(p[band])])
+        out.append((float(p[i]), float(c["p_lo"][i]), float(c["p_hi"][i]), float(x[i])))
+    return tuple(out)
+
+
+def altitude_drop(fit: Any | None) -> tuple[str, str]:
+    """The altitude claim, "catch success greatly reduced if the falcon attacked from a lower
+    starting position": yes when the interval of the best P above ALT_HIGH lies wholly above
+    that of the best P below ALT_LOW, no when the low band's best is at least the high
+    band's, else cannot tell. Returns (score, the numbers as text)."""
+    high, low = altitude_bands(fit)
+    if high is None or low is None:
+        return UNSURE, "—"
+    text = (f"{_pct(high[0])} [{_pct(high[1])}, {_pct(high[2])}] at {high[3]:.0f} m vs "
+            f"{_pct(low[0])} [{_pct(low[1])}, {_pct(low[2])}] at {low[3]:.0f} m")
+    if high[1] > low[2]:
+        return YES, text
+    if low[0] >= high[0]:
+        return NO, text
+    return UNSURE, text
 
 
 def fit_first(sc: Scenario, n: int) -> Any | None:
@@ -459,7 +540,7 @@ def collect(plan: StudyPlan) -> list[RowResult]:
 
     out = []
     for row in plan.rows:
-        sc = plan.scenario(row)
+        sc = plan.sweep_scenario(row)
         fit, err = analyze_one(sc)
         near = raw_near(sc, fit) if fit is not None else None
         profiles = {b: p for b in blocks() if (p := load_profile(plan, row, b)) is not None}
@@ -553,7 +634,13 @@ def _score_lines(results: list[RowResult]) -> list[str]:
         "s.e. of the best rate) lies wholly below the baseline τ/ξ peak set, at both "
         "geometries (no: wholly at or above at both; otherwise cannot tell). Prey: mean load "
         "factor of smooth and jinking prey in [2.4, 4.4]; ≥ 99 % of the time within ±20 m. "
-        "Delay forms: |N*(sample-and-hold) − N*(continuous)| ≤ 1, baseline rows only.",
+        "Delay forms: |N*(sample-and-hold) − N*(continuous)| ≤ 1, baseline rows only. "
+        f"Altitude: the best fitted P above {ALT_HIGH:.0f} m against below {ALT_LOW:.0f} m "
+        "(the Fig 6 altitude curve, max over N and distance, pointwise 95 % intervals): yes "
+        "when the intervals separate with the high band above, no when the low band's best "
+        "is at least the high band's. Rows marked fast: their sweep ran on the fast path "
+        f"(lanes kernel, {FAST_CONFIG}), {FAST_SWEEP_N:,} engagements at scale 1; compare "
+        "them with `baseline+fast_path`.",
         "",
     ]
 
@@ -564,18 +651,21 @@ def _fit_lines(plan: StudyPlan, results: list[RowResult]) -> list[str]:
         "## Table 1 row of each reading (jinking, GAM fit)",
         "",
         "| reading | rows | N* | altitude* (m) | distance* (m) | max P [95 %] | "
-        "raw catch rate near the optimum; intercept speed (m/s) |",
-        "|---|---|---|---|---|---|---|",
+        "raw catch rate near the optimum; intercept speed (m/s) | best P above "
+        f"{ALT_HIGH:.0f} m vs below {ALT_LOW:.0f} m |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
-        lines.append(f"| {r.row.name} | " + " | ".join(_fit_cells(r)) + " |")
+        lines.append(f"| {r.row.name} | " + " | ".join(_fit_cells(r)) + " | "
+                     + altitude_drop(r.fit)[1] + " |")
         if r.row.baseline and r.fit is not None and r.fit.n_rows > SWEEP_N[False] * plan.scale:
             n_other = int(round(SWEEP_N[False] * plan.scale))
             first = fit_first(plan.scenario(r.row), n_other)
             if first is not None:
                 sub = RowResult(r.row, None, first, None, None, {}, first.n_rows)
                 lines.append(f"| {r.row.name}, engagements 0..{n_other - 1} only | "
-                             + " | ".join(_fit_cells(sub)[:5]) + " | (as the other rows) |")
+                             + " | ".join(_fit_cells(sub)[:5]) + " | (as the other rows) | "
+                             + altitude_drop(first)[1] + " |")
     t1 = TABLE1["jinking"]
     lines += [
         "", f"Paper (Table 1, jinking): N* {t1['N']}, altitude {t1['altitude']} m, distance "
