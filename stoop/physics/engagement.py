@@ -1,8 +1,9 @@
 """The stages of one engagement step, written once for both batch kernels (MODEL §2, §8).
 
 The scalar kernel (stoop.kernels.scalar) calls all of them once per step. The lanes
-kernel (stoop.kernels.lanes) calls start_state, sample_due, held_command, state_finite,
-near_miss_test, at_time_limit and goes_fine once per lane; its vector drift stage writes
+kernel (stoop.kernels.lanes) calls start_state, first_sample_time, sample_due,
+held_command, prey_reacts, state_finite, near_miss_test, at_time_limit and goes_fine once
+per lane; its vector drift stage writes
 out half_kick, drift, step_time and closest_so_far itself (in another shape the compiler
 fused other multiply-adds; tests/test_lanes.py checks it against these). All are inlined
 at numba IR level (`INLINE`), so each kernel compiles to the expression sequence it had
