@@ -239,23 +239,15 @@ def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, reacts):
     speed = norm(vph)
     exp_ = scale(vph, 1.0 / speed)
     ezp = carry_frame(ezp, exp_)
-    if not reacts:  # between reactions: the held a*, its own copy of the flight step
-        vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
-            pp, acmd, vph, speed, exp_, ezp, wp, s.mode_rule, s.fwd, h, 0.0, 0.0, st_ctl,
-            libm.atan2, libm.cbrt, libm.sincos,
+    if reacts:
+        if s.motion == MOTION_JINKING:
+            q_jink, st_prey, t_switch = prey.jink_step(
+                q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
+            )
+        acmd = prey.prey_command(
+            pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed,
+            heading, side, q_jink, prey.smooth_turn,
         )
-        return vp, ap, ezp, wp, accp, lp, mp, acmd, forcing
-    # a reaction: exactly the step of before the key existed. The command goes straight
-    # into the flight step (a merge of held and new a* in front of it gave the scalar
-    # trace build other last bits: LLVM fuses multiply-adds across prey_command there)
-    if s.motion == MOTION_JINKING:
-        q_jink, st_prey, t_switch = prey.jink_step(
-            q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
-        )
-    acmd = prey.prey_command(
-        pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed, heading,
-        side, q_jink, prey.smooth_turn,
-    )
     vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
         pp, acmd, vph, speed, exp_, ezp, wp, s.mode_rule, s.fwd, h, 0.0, 0.0, st_ctl,
         libm.atan2, libm.cbrt, libm.sincos,
