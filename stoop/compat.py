@@ -15,8 +15,8 @@ Two tables map other records onto identities; each entry comes with its evidence
   replaced the hash (scripts/legacy_identities.py), and is checked by that test.
 - `EQUIVALENT`: identity -> identity, for a kernel whose results changed on no engagement
   of the older set (say, the set grew a case for a new variant). The evidence is
-  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit on every case
-  it holds (tests/test_readings_22.py).
+  ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit
+  (tests/test_compat.py).
 """
 
 from __future__ import annotations
@@ -40,10 +40,14 @@ LEGACY: dict[str, str] = {
 
 #: identity -> the identity it was proven equivalent to.
 EQUIVALENT: dict[str, str] = {
-    # issue #22: the set grew by the cases of flight.roll_moment, guidance.sample_phase and
-    # prey.reaction_interval; every engagement of the set before them is bit-identical
-    "scalar-700bf7fe6266b408": "scalar-803dadabc6e97856",
-    "lanes-fe62862de9946515": "lanes-160026a04f80189f",
+    # issue #20: the set grew the case "adaptive_continuous" (appended: the other cases keep
+    # their indices); the scalar kernel's rows of the older set are unchanged
+    "scalar-1213e2fe4d92aecd": "scalar-803dadabc6e97856",
+    # issue #22: the set grew (after issue #20's case) by the cases of flight.roll_moment,
+    # guidance.sample_phase and prey.reaction_interval; every row of the older sets is
+    # unchanged, in both kernels (the lanes kernel as loaded from numba's cache)
+    "scalar-9feaf56c47b713b2": "scalar-803dadabc6e97856",
+    "lanes-296433e14cb2cf27": "lanes-99b68fb53d13e125",
 }
 
 

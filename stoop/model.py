@@ -292,11 +292,6 @@ class Model:
         it, g = self.integration, self.guidance
         if it.dt_far is None:
             return
-        if g.delay == "continuous":
-            raise ConfigError(
-                "integration.dt_far", it.dt_far,
-                'not with guidance.delay = "continuous" (its delay line counts steps)',
-            )
         for name, step in (("dt_far", it.dt_far), ("dt", it.dt)):
             k = g.tau / step
             if abs(k - round(k)) > 1e-9 * max(1.0, k):
@@ -308,6 +303,15 @@ class Model:
         if self.prey_motion.c5 >= 1.0:
             raise ConfigError("integration.dt_far", it.dt_far, "not with prey.c5 = 1 (a jink "
                               "every step depends on the step); remove dt_far")
+        react = self.prey_motion.reaction_interval
+        if react is not None and react < it.dt_far:
+            # the prey would react every coarse step and every Δ on the fine one: the
+            # reading would change with the step, not be the interval it names
+            raise ConfigError(
+                "prey.reaction_interval", react,
+                f"at least integration.dt_far = {it.dt_far} s (a shorter interval would "
+                "follow the coarse step); remove dt_far or lengthen the interval",
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (provenance, hashing)."""

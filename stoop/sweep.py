@@ -17,8 +17,8 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from functools import lru_cache
 from pathlib import Path
@@ -133,6 +133,38 @@ def identity(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+def recorded_kernel(record: Mapping[str, Any]) -> str:
+    """The batch kernel a directory's identity was written with (its config's run.kernel,
+    recorded whenever it is not the scalar kernel)."""
+    return str(record.get("config", {}).get("run", {}).get("kernel", "scalar"))
+
+
+def settle_kernel(scenario: Scenario, store: Store) -> tuple[Scenario, str | None]:
+    """The scenario with the kernel a sweep into `store` must use, and a line saying why
+    when that is worth saying.
+
+    A directory keeps the kernel it was written with: a default kernel (no `[run] kernel`,
+    no --kernel) gives way to the recorded one; a kernel named explicitly that differs is
+    refused, unless no chunk of the old plan is there (then the run re-plans it, and the
+    store says so). A scalar default outside the lanes scope says why.
+    """
+    old = store.recorded()
+    if old is None or recorded_kernel(old) == scenario.kernel or not store.has_chunks():
+        return scenario, scenario.kernel_note or None
+    was = recorded_kernel(old)
+    where = getattr(store, "dir", "the store")
+    if scenario.kernel_default:
+        return replace(scenario, kernel=was, kernel_note=""), (
+            f"{was} kernel: {where} was written with it, and a directory never mixes "
+            f"kernels (the default here would be {scenario.kernel}; use another --out for it)"
+        )
+    raise DataError(
+        f"{where} was written with the {was} kernel; run.kernel/--kernel = "
+        f"{scenario.kernel!r} cannot resume or extend it (a directory never mixes kernels). "
+        f"Leave the kernel unset (or --kernel {was}) to resume it, or use another --out."
+    )
+
+
 def environment(kernel: str = "scalar") -> dict[str, Any]:
     """Software and host fields of the provenance (`kernel`: the batch kernel, `[run] kernel`)."""
     env = {
@@ -189,8 +221,13 @@ class Sweep:
         target_batch_s: float = TARGET_BATCH_S,
         dry_run: bool = False,
     ) -> None:
-        self.scenario = scenario
         self.store = store if store is not None else ParquetStore(scenario.out / scenario.partition)
+        self.kernel_note: str | None = None
+        if not fresh:
+            scenario, self.kernel_note = settle_kernel(scenario, self.store)
+        elif scenario.kernel_note:
+            self.kernel_note = scenario.kernel_note
+        self.scenario = scenario
         self.threads = threads
         self.shard = shard or Shard()
         self.target_batch_s = target_batch_s
@@ -204,12 +241,15 @@ class Sweep:
         else:
             self.store.open(self.identity, fresh=fresh)
             self.removed = self.store.remove_temporaries(c.id for c in self.chunks)
-            # unreadable chunk files go to _quarantine/ (kept, never deleted) and are rerun
-            self.set_aside = self.store.set_aside_damaged()
+            # damaged chunk files (unreadable, or failing their checksum) go to _quarantine/
+            # (kept, never deleted) and are rerun
+            self.set_aside = self.store.set_aside_damaged(c.id for c in self.chunks)
             finished = self.store.finished()
         self.done = [c for c in self.chunks if c.id in finished]
         self.todo = [c for c in self.chunks if c.id not in finished]
         self.written: list[str] = []
+        #: Chunks of this run finished by another process sharing the directory (claims).
+        self.by_others: list[Chunk] = []
         self.kernel_s = 0.0
         self.interrupted = False
         self.complete = False
@@ -238,10 +278,13 @@ class Sweep:
         sc = self.scenario
         env = environment(sc.kernel)
         sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
-        for ch in list(self.todo):
+        claims = self.store.claims()  # a chunk another sweep here holds is come back to
+        for ch in claims.take(list(self.todo), lambda ch: ch.id, self.store.is_finished,
+                              should_stop, on_other=self.done_elsewhere):
             started, t0 = _now(), time.perf_counter()
             parts: list[tuple[np.ndarray, float]] = []
             for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop):
+                claims.beat()
                 parts.append((res, dk))
                 self.kernel_s += dk
                 stop = int(res["index"][-1]) + 1
@@ -252,6 +295,7 @@ class Sweep:
                         threads=self.threads, shard=str(self.shard),
                     )
                     path = self.store.write_chunk(ch.id, out.table, out.provenance)
+                    claims.release(ch.id)
                     self.written.append(path)
                     self.todo.remove(ch)
                     self.done.append(ch)
@@ -261,7 +305,16 @@ class Sweep:
             if ch in self.todo:  # chunk_batches returned early: should_stop fired
                 self.interrupted = True
                 return
+        if claims.stopped:  # should_stop fired while waiting for another sweep's chunk
+            self.interrupted = True
+            return
         self.complete = self.store.finalize()
+
+    def done_elsewhere(self, ch: Chunk) -> None:
+        """Chunk `ch` was finished by another process sharing the directory."""
+        self.todo.remove(ch)
+        self.done.append(ch)
+        self.by_others.append(ch)
 
 
 def _first_batch(threads: int | None) -> int:
@@ -392,30 +445,53 @@ def compute_chunk(
                         threads=threads, **extra)
 
 
-def calibrate(scenario: Scenario, k: int = 16, threads: int | None = None) -> dict[str, float]:
-    """Time a few engagements spread over [0, n) (for `--dry-run`); nothing is written.
+def calibrate(scenario: Scenario, threads: int | None = None, budget_s: float = 6.0,
+              first: int = 64, most: int = 20_000) -> dict[str, float]:
+    """Time engagements spread over [0, n) (for `--dry-run`); nothing is written.
+
+    An engagement lasts from a few hundred steps (an early catch) to 4e5 (a timeout), so
+    a few of them say little: the sample grows from `first` engagements until about
+    `budget_s` seconds of kernel time (at most `most`, at most n), and the estimate comes
+    with its 95 % relative error from the spread of the per-engagement step counts.
+    Before timing, one untimed call loads or compiles the kernel.
 
     Returns
     -------
     dict
         ``engagements``, ``mean_steps``, ``ns_per_step``, ``engagements_per_s``,
-        ``kernel_s`` (the timed call; a first untimed call loads or compiles the kernel).
+        ``kernel_s``, ``rel_error`` (95 % half-width of the rate, relative).
     """
-    k = max(1, min(k, scenario.n))
-    idx = np.unique(np.linspace(0, scenario.n - 1, k).astype(np.int64))
-    strategies = np.concatenate(
-        [draw(scenario.ranges, scenario.design, scenario.seed, int(i), int(i) + 1) for i in idx]
-    )
     kw = dict(threads=threads, kernel=scenario.kernel)
-    run_batch(scenario.model, strategies[:1], scenario.seed, **kw)  # load/compile
-    t0 = time.perf_counter()
-    res = run_batch(scenario.model, strategies, scenario.seed, **kw)
-    dt = time.perf_counter() - t0
-    steps = int(res["n_steps"].sum())
+    n = scenario.n
+    run_batch(scenario.model, draw(scenario.ranges, scenario.design, scenario.seed, 0, 1),
+              scenario.seed, **kw)  # load/compile
+    # indices j·φ mod 1 of [0, n) (golden ratio): spread over the plan at every sample size
+    vals = ((np.arange(4 * min(n, most)) * 0.6180339887498949) % 1.0 * n).astype(np.int64)
+    pool = vals[np.sort(np.unique(vals, return_index=True)[1])][: min(n, most)]
+    steps: list[np.ndarray] = []
+    elapsed, done, k = 0.0, 0, min(first, len(pool))
+    while k > 0:
+        idx = pool[done : done + k]
+        strategies = np.concatenate([draw(scenario.ranges, scenario.design, scenario.seed,
+                                          int(i), int(i) + 1) for i in idx])
+        t0 = time.perf_counter()
+        res = run_batch(scenario.model, strategies, scenario.seed, **kw)
+        elapsed += time.perf_counter() - t0
+        steps.append(res["n_steps"].astype(np.float64))
+        done += len(idx)
+        if elapsed >= budget_s:
+            break
+        # aim the next call at the rest of the budget, at least doubling the sample
+        k = min(len(pool) - done, max(done, int(done * (budget_s / max(elapsed, 1e-3) - 1))))
+    all_steps = np.concatenate(steps)
+    m = len(all_steps)
+    mean = float(all_steps.mean())
+    rel = 1.96 * float(all_steps.std(ddof=1)) / (mean * m ** 0.5) if m > 1 and mean else 1.0
     return {
-        "engagements": len(idx),
-        "mean_steps": steps / len(idx),
-        "ns_per_step": dt / max(steps, 1) * 1e9,
-        "engagements_per_s": len(idx) / dt,
-        "kernel_s": dt,
+        "engagements": m,
+        "mean_steps": mean,
+        "ns_per_step": elapsed / max(all_steps.sum(), 1) * 1e9,
+        "engagements_per_s": m / elapsed,
+        "kernel_s": elapsed,
+        "rel_error": rel,
     }

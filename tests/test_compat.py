@@ -75,6 +75,48 @@ def test_extended_fixture_reproduced_by_the_parallel_driver(kind: str) -> None:
         assert rows.tobytes() == stored[k].tobytes(), k
 
 
+@pytest.mark.parametrize("new, old", sorted(compat.EQUIVALENT.items()))
+def test_equivalent_entry_reproduces_the_older_fixture(new: str, old: str) -> None:
+    """An EQUIVALENT entry's evidence: the older identity's fingerprint rows, every one of
+    them reproduced bit for bit by this kernel (while it is the newer identity)."""
+    from stoop import fingerprint
+
+    kind = new.split("-")[0]
+    assert old.startswith(f"{kind}-"), (new, old)
+    path = DATA / f"fingerprint-{old}.npz"
+    assert path.exists(), f"EQUIVALENT {new} -> {old} has no {path.name}"
+    if kernel_id(kind) != new:
+        pytest.skip(f"{new} is not this kernel {kernel_id(kind)}")
+    stored = np.load(path)
+    current = fingerprint.results(kind)
+    names = [k for k in stored.files if k != "identity"]
+    assert names and set(names) <= set(current)
+    for k in names:
+        assert stored[k].tobytes() == current[k].tobytes(), k
+
+
+FINGERPRINTS = sorted(DATA.glob("fingerprint-*.npz"))
+
+
+@pytest.mark.parametrize("path", FINGERPRINTS, ids=[p.stem for p in FINGERPRINTS])
+def test_every_equivalent_fixture_reproduced(path: Path) -> None:
+    """Every stored fingerprint set of an identity this kernel is accepted for (directly or
+    through a chain of EQUIVALENT entries) is reproduced by it, row for row, byte for byte:
+    a chain is only as good as its links against the kernel of today."""
+    from stoop import fingerprint
+
+    old = path.stem.removeprefix("fingerprint-")
+    kind = old.split("-")[0]
+    if not compat.equivalent(old, kernel_id(kind)):
+        pytest.skip(f"{old} is not accepted for this kernel {kernel_id(kind)}")
+    stored = np.load(path)
+    current = fingerprint.results(kind)
+    names = [k for k in stored.files if k != "identity"]
+    assert names and set(names) <= set(current)
+    for k in names:
+        assert stored[k].tobytes() == current[k].tobytes(), k
+
+
 def test_equivalence_is_symmetric_and_transitive(monkeypatch) -> None:
     a, b, c, d = "scalar-" + "a" * 16, "scalar-" + "b" * 16, "scalar-" + "c" * 16, "x-d"
     monkeypatch.setattr(compat, "EQUIVALENT", {a: b, b: c})
@@ -113,12 +155,19 @@ def _old_copy(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_config_hashes_unchanged() -> None:
     import json
+    from dataclasses import replace
 
     from stoop.config import CONFIG_DIR, load_scenario
 
     want = json.loads(CONFIG_HASHES.read_text())
-    got = {p.stem: load_scenario(p).config_hash() for p in sorted(CONFIG_DIR.glob("*.toml"))}
+    scenarios = {p.stem: load_scenario(p) for p in sorted(CONFIG_DIR.glob("*.toml"))}
+    # the hash of each shipped config on the scalar kernel, which wrote the directories
+    # before lanes became the default (issue #20): they resume on it (stoop.sweep.settle_kernel)
+    got = {k: replace(sc, kernel="scalar").config_hash() for k, sc in scenarios.items()}
     assert {k: got[k] for k in want} == want
+    for sc in scenarios.values():  # the default is the hash of naming its kernel
+        assert sc.kernel_default
+        assert sc.config_hash() == replace(sc, kernel=sc.kernel).config_hash()
 
 
 def test_old_directory_resumes_with_a_note_and_bit_identical_rows(tmp_path: Path) -> None:
@@ -132,16 +181,17 @@ def test_old_directory_resumes_with_a_note_and_bit_identical_rows(tmp_path: Path
     ident = json.loads((part / "_scenario.json").read_text())
     assert ident["kernel_hash"] == OLD and "kernel_id" not in ident
     sc = load_scenario(OLD_CONFIG, {"out": str(root)})
-    assert ident["config_hash"] == sc.config_hash()  # same config, same hash
 
-    sw = Sweep(sc)
+    sw = Sweep(sc)  # the default kernel gives way to the directory's scalar one
+    assert sw.scenario.kernel == "scalar" and "written with it" in sw.kernel_note
+    assert ident["config_hash"] == sw.identity["config_hash"]  # same config, same hash
     assert [c.id for c in sw.done] == [0] and [c.id for c in sw.todo] == [1]
     (line,) = sw.store.notes
     assert OLD in line and kernel_id() in line and "before identities by behaviour" in line
     list(sw.run())
     assert sw.complete
 
-    fresh = Sweep(sc, MemoryStore())  # the same scenario, uninterrupted, with this kernel
+    fresh = Sweep(sw.scenario, MemoryStore())  # the same scenario, uninterrupted, this kernel
     list(fresh.run())
     assert sw.store.read().equals(fresh.store.read())  # old chunk 0 + new chunk 1 == new
 

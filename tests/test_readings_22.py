@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stoop import fingerprint
 from stoop.config import scenario_from_dict
 from stoop.errors import ConfigError
 from stoop.fig3claims import score, score_all
@@ -26,7 +25,6 @@ from stoop.sampling import strategies_from_arrays
 from stoop.species import FALCON, STARLING
 from tests.conftest import cli
 
-DATA = Path(__file__).parent / "data"
 SHORT = Integration(t_max=1.5)
 N_STRAT = 12
 
@@ -44,24 +42,8 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 # --- the defaults are the kernels of before, bit for bit ------------------------------------
-
-
-@pytest.mark.parametrize("kind", ["scalar", "lanes"])
-def test_old_fingerprint_rows_reproduced_bit_for_bit(kind: str) -> None:
-    """Every engagement of the fingerprint set as it was before these keys (the stored
-    fixture of the identity the new one is recorded equivalent to, stoop.compat) comes out
-    of this kernel byte for byte: "span", no reaction interval and the "aligned" phase
-    compute exactly what the kernels computed, across every variant of the set."""
-    from stoop.compat import EQUIVALENT
-
-    old = [o for n, o in EQUIVALENT.items() if n.startswith(f"{kind}-")]
-    assert old, f"no {kind} equivalence recorded"
-    stored = np.load(DATA / f"fingerprint-{old[-1]}.npz")
-    now = fingerprint.results(kind)
-    names = [k for k in stored.files if k != "identity"]
-    assert names and set(names) < set(now)  # the set grew, and only grew
-    for k in names:
-        assert _same(stored[k], now[k]), k
+# (every row of the fingerprint set before these keys: tests/test_compat.py, the
+# stoop.compat.EQUIVALENT entries; the traces of before: its legacy fixtures)
 
 
 @pytest.mark.parametrize("kind", ["scalar", "lanes"])
@@ -198,6 +180,17 @@ def test_bad_value_is_a_config_error_naming_the_key(section, key, value) -> None
     with pytest.raises(ConfigError) as exc:
         scenario_from_dict({section: {key: value}})
     assert exc.value.key == f"{section}.{key}"
+
+
+def test_reaction_interval_shorter_than_the_coarse_step_refused() -> None:
+    """At the range-adaptive step an interval below dt_far would follow the coarse step
+    (the prey reacting every dt_far far out, every Δ close in): refused, naming the key."""
+    adaptive = {"integration": {"dt_far": 1e-3, "switch_distance": 50.0}}
+    with pytest.raises(ConfigError) as exc:
+        scenario_from_dict({**adaptive, "prey": {"reaction_interval": 5e-4}})
+    assert exc.value.key == "prey.reaction_interval" and "dt_far" in str(exc.value)
+    scenario_from_dict({**adaptive, "prey": {"reaction_interval": 1e-3}})  # one coarse step
+    scenario_from_dict({"prey": {"reaction_interval": 5e-5}})  # fixed step: every step
 
 
 def test_random_phase_refused_with_the_continuous_delay() -> None:

@@ -13,6 +13,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import CancelledError
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -22,7 +23,7 @@ from rich.table import Table
 
 from stoop.cli._app import app, console, console_err
 from stoop.cli._options import Kernel, OutOpt, Prey, StopSignal, ThreadsOpt
-from stoop.config import Scenario, baseline_scenario, load_scenario
+from stoop.config import Scenario, baseline_scenario, fast_scenario, load_scenario
 from stoop.errors import ConfigError, DataError, RunError, StoopError
 from stoop.kernel import OUTCOMES
 from stoop.model import readings_of
@@ -44,7 +45,9 @@ PreyOverrideOpt = Annotated[
 SeedOpt = Annotated[int | None, typer.Option(help="Scenario seed (overrides the file).")]
 ChunkOpt = Annotated[int | None, typer.Option(help="Engagements per output file.")]
 ShardOpt = Annotated[
-    str | None, typer.Option(help="Run only chunks c = I (mod M), as I/M with 0 <= I < M.")
+    str | None,
+    typer.Option(metavar="I/M", help="Run only this machine's share of the chunks: I/M runs "
+                 "chunk c when c mod M = I, for machine I (0 <= I < M) of M machines."),
 ]
 DryOpt = Annotated[
     bool, typer.Option("--dry-run", help="Print the plan and a timing estimate; write nothing.")
@@ -56,13 +59,24 @@ FreshOpt = Annotated[
 ]
 SchedulerOpt = Annotated[
     str | None,
-    typer.Option(help="Run the chunks on this running Dask scheduler, tcp://HOST:PORT "
-                 "(output directory on a file system the workers share)."),
+    typer.Option(help="Run the chunks on this running Dask scheduler, tls://HOST:PORT or "
+                 "tcp://HOST:PORT (output directory on a file system the workers share)."),
+]
+TlsCaOpt = Annotated[
+    str | None, typer.Option("--tls-ca-file", help="With --scheduler tls://: the CA (PEM).")
+]
+TlsCertOpt = Annotated[
+    str | None, typer.Option("--tls-cert", help="With --scheduler tls://: this client's "
+                             "certificate (PEM; default from the Dask config).")
+]
+TlsKeyOpt = Annotated[
+    str | None, typer.Option("--tls-key", help="With --scheduler tls://: the certificate's "
+                             "key, unless it is in the --tls-cert file.")
 ]
 LocalClusterOpt = Annotated[
     int | None,
-    typer.Option("--local-cluster", metavar="W",
-                 help="Run the chunks on a Dask LocalCluster of W worker processes."),
+    typer.Option("--local-cluster", metavar="WORKERS",
+                 help="Run the chunks on a Dask LocalCluster of WORKERS worker processes."),
 ]
 ReturnTablesOpt = Annotated[
     bool,
@@ -72,14 +86,18 @@ ReturnTablesOpt = Annotated[
 ]
 AdaptiveOpt = Annotated[
     bool,
-    typer.Option("--adaptive", help="Rounds of N engagements: the first over the box, then half "
-                 "where the GAM's posterior puts the optimum, half over the box (stoop.adaptive)."),
+    typer.Option("--adaptive", help="Rounds of --n engagements each: the first over the box, "
+                 "then half where the GAM's posterior puts the optimum, half over the box "
+                 "(stoop.adaptive)."),
 ]
-RoundsOpt = Annotated[int, typer.Option("--rounds", help="With --adaptive: at most R rounds.")]
+RoundsOpt = Annotated[
+    int, typer.Option("--rounds", metavar="ROUNDS", help="With --adaptive: at most ROUNDS rounds.")
+]
 TargetCiOpt = Annotated[
     float,
-    typer.Option("--target-ci", help="With --adaptive: stop once the 95 % interval of max P is "
-                 "narrower than W (and the argmax draws agree on the optimum)."),
+    typer.Option("--target-ci", metavar="WIDTH",
+                 help="With --adaptive: stop once the 95 % interval of max P is "
+                 "narrower than WIDTH (and the argmax draws agree on the optimum)."),
 ]
 RegretOpt = Annotated[
     float,
@@ -92,6 +110,12 @@ KernelOpt = Annotated[
     typer.Option("--kernel", help="Batch kernel (overrides run.kernel): scalar, or lanes, "
                  "W engagements per thread at once, ~4x faster, same statistics, other last "
                  "bits (README, 'Kernels')."),
+]
+FastOpt = Annotated[
+    bool,
+    typer.Option("--fast", help="The validated range-adaptive step: dt_far = 1e-3 s while "
+                 "the birds are at least 50 m apart, then the config's dt (enters the config "
+                 "hash; refused, with the reason, where it is not valid). README, 'Run times'."),
 ]
 LogEveryOpt = Annotated[
     float, typer.Option(hidden=True, help="Seconds between plain log lines (no TTY).")
@@ -106,8 +130,11 @@ def resolve_scenario(
     out: Path | None = None,
     chunk: int | None = None,
     kernel: Kernel | str | None = None,
+    fast: bool = False,
 ) -> Scenario:
     """The scenario of a config file (or the prey's baseline) with the CLI overrides."""
+    if out is not None and out.exists() and not out.is_dir():  # else an inner path is named
+        raise ConfigError("--out", str(out), "a results directory (this is a file)")
     prey_value = prey.value if isinstance(prey, Prey) else prey
     overrides = {"n": n, "seed": seed, "chunk": chunk, "out": None if out is None else str(out)}
     overrides["kernel"] = kernel.value if isinstance(kernel, Kernel) else kernel
@@ -115,8 +142,10 @@ def resolve_scenario(
     if config is None:
         if prey_value is None:
             raise ConfigError("CONFIG", None, "give a scenario TOML file or --prey")
-        return baseline_scenario(prey_value, overrides)
-    return load_scenario(config, overrides)
+        scenario = baseline_scenario(prey_value, overrides)
+    else:
+        scenario = load_scenario(config, overrides)
+    return fast_scenario(scenario) if fast else scenario
 
 
 def _fmt_time(s: float) -> str:
@@ -145,8 +174,13 @@ class _Tally:
         self.saved = [0] * len(OUTCOMES)  # of rows in chunk files written this session
         self._pending: dict[int, list[int]] = {}  # per chunk, until its file is written
         self.t0 = time.perf_counter()
+        # the ETA's clock starts after the first kernel call, which may load the kernel
+        # and runs a small batch: (time, engagements done) then
+        self._eta_from: tuple[float, int] | None = None
 
     def add(self, rep: Any) -> None:
+        if self._eta_from is None:
+            self._eta_from = (time.perf_counter(), self.done + rep.engagements)
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
@@ -174,36 +208,65 @@ class _Tally:
         rate = self.done / wall
         left = self.total - self.already - self.done
         catch = self.outcomes[0] / self.done if self.done else float("nan")
+        eta = "ETA: timing the first batch"
+        if self._eta_from is not None and self.done > self._eta_from[1]:
+            t1, n1 = self._eta_from
+            eta_rate = (self.done - n1) / max(time.perf_counter() - t1, 1e-9)
+            eta = f"ETA {_fmt_time(left / eta_rate)}"
         return {
             "rate": f"{rate:,.1f} eng/s",
             "steps": f"{self.steps / wall:.3g} steps/s",
-            "eta": f"ETA {_fmt_time(left / rate) if rate > 0 else '?'}",
+            "eta": eta,
             "catch": f"catch {catch:.1%}" if self.done else "catch -",
         }
 
 
-def _print_plan(sw: Sweep, calib: dict[str, float] | None) -> None:
+def _step_text(sc: Scenario) -> str:
+    it = sc.model.integration
+    if it.adaptive:
+        return (f"range-adaptive: dt_far {it.dt_far:g} s while the birds are at least "
+                f"{it.switch_distance:g} m apart, then dt {it.dt:g} s")
+    return f"fixed, dt {it.dt:g} s"
+
+
+def _threads_text(threads: int | None) -> str:
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    if threads is None:
+        return f"{most} (all this machine offers; --threads to change)"
+    if threads > most:
+        return f"{most} (--threads {threads}, but this machine offers {most})"
+    return f"{threads}"
+
+
+def _estimate_text(calib: dict[str, float], todo: int) -> str:
+    rate = calib["engagements_per_s"]
+    return (f"{_fmt_time(todo / rate)} wall for {todo:,} engagements "
+            f"({calib['engagements']:,} timed: {rate:,.1f} eng/s, {calib['ns_per_step']:.0f} "
+            f"ns/step, +-{calib['rel_error']:.0%} at 95 %; compilation not included)")
+
+
+def _print_plan(sw: Sweep, calib: dict[str, float] | None,
+                fast: dict[str, Any] | None = None) -> None:
     sc = sw.scenario
     t = Table(title=f"sweep plan: {sc.name}", show_header=False, box=None)
     todo = sw.todo_engagements
     rows = [
         ("output", str(sc.out / sc.partition)),
         ("config hash", sw.identity["config_hash"][:16]),
-        ("kernel", f"{sw.identity['kernel_id']} (identity by behaviour, stoop.fingerprint)"),
+        ("kernel", f"{sc.kernel}, {sw.identity['kernel_id']} (identity by behaviour)"),
+        ("step", _step_text(sc)),
+        ("threads", _threads_text(sw.threads)),
         ("engagements", f"{sc.n:,} (seed {sc.seed})"),
         ("chunks", f"{sc.n_chunks} of {sc.chunk:,}; shard {sw.shard}: {len(sw.chunks)}"),
         ("finished", f"{len(sw.done)} chunks ({ranges_text([c.id for c in sw.done])})"),
         ("to do", f"{len(sw.todo)} chunks, {todo:,} engagements"),
     ]
     if calib:
-        steps = calib["mean_steps"] * todo
-        rows += [
-            ("calibration", f"{calib['engagements']} engagements: {calib['mean_steps']:,.0f} "
-                            f"steps each, {calib['ns_per_step']:.0f} ns/step, "
-                            f"{calib['engagements_per_s']:.1f} eng/s"),
-            ("estimate", f"{steps:.3g} steps, {_fmt_time(todo / calib['engagements_per_s'])} "
-                         f"wall (+-50%: few engagements)"),
-        ]
+        rows.append(("estimate", _estimate_text(calib, todo)))
+    if fast is not None:
+        rows.append(("with --fast", fast["text"]))
     for k, v in rows:
         t.add_row(f"[bold]{k}[/]", v)
     console.print(t)
@@ -226,6 +289,11 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if sw.by_others:  # claims: another sweep of this directory computed these
+        console.print(
+            f"{len(sw.by_others)} chunks ({sum(c.size for c in sw.by_others):,} engagements) "
+            "were computed by other processes sharing this directory", highlight=False,
+        )
     if tally.unsaved_n:
         console.print(
             f"{tally.unsaved_n:,} engagements of the unfinished chunk were computed but not "
@@ -281,9 +349,21 @@ def _consume(sw: Sweep, stop: StopSignal, tally: _Tally, quiet: bool, plain: boo
 
 def _sampling_text(key: str, value: Any) -> str:
     if key == "adaptive":  # an adaptive round: its plan, not its 100 focus points
+        if not value["points"]:  # round 0: the scenario's own design, nothing focused
+            return f"adaptive round {value['round']} (the scenario's own design, none focused)"
         return (f"adaptive round {value['round']} ({len(value['points'])} focus points, "
                 f"{value['fraction']:g} focused, half-width {value['half_width']:g})")
     return f"{key} {value}"
+
+
+def _manifest_text(manifest: bool, missing: int) -> str:
+    """Whether the sweep finished, said so that it cannot contradict the chunk count."""
+    if not manifest:
+        return "not written: the sweep has not finished"
+    if missing:
+        return (f"written when the sweep finished, but {missing} chunk(s) are missing now: "
+                "rerun the sweep to recompute them")
+    return "written: the sweep finished and every chunk is present"
 
 
 def _kernel_text(k: dict[str, Any]) -> str:
@@ -297,7 +377,8 @@ def _kernel_text(k: dict[str, Any]) -> str:
 
 
 def _print_notes(sw: Sweep) -> None:
-    for line in sw.store.notes:
+    lines = ([sw.kernel_note] if sw.kernel_note else []) + list(sw.store.notes)
+    for line in lines:
         console_err.print(f"note: {line}", highlight=False)
 
 
@@ -320,6 +401,9 @@ def _execute(sw: Sweep, quiet: bool, plain: bool, log_every: float,
                 highlight=False,
             )
             return 130
+    for line in getattr(sw.store, "finalize_set_aside", []):  # found before the manifest
+        console_err.print(f"[yellow]damaged chunk set aside before the manifest:[/] {line}; "
+                          "rerun the same command to recompute it", highlight=False)
     _print_summary(sw, tally, stop)
     return stop.exit_code if sw.interrupted else 0
 
@@ -345,7 +429,11 @@ def sweep(
     target_ci: TargetCiOpt = 0.05,
     regret: RegretOpt = 0.01,
     kernel: KernelOpt = None,
+    fast: FastOpt = False,
     log_every: LogEveryOpt = 30.0,
+    tls_ca_file: TlsCaOpt = None,
+    tls_cert: TlsCertOpt = None,
+    tls_key: TlsKeyOpt = None,
 ) -> None:
     """Run a scenario into a partitioned Parquet dataset; rerun the same command to resume.
 
@@ -354,27 +442,35 @@ def sweep(
     `stoop sweep configs/quick.toml --local-cluster 4 --threads 2` (Dask; --threads per worker).
     """
     _check_executor(scheduler, local_cluster, return_tables, shard)
-    scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel)
+    tls = {"ca_file": tls_ca_file, "cert": tls_cert, "key": tls_key}
+    if scheduler is None and any(tls.values()):
+        flag = next(f"--tls-{k.replace('_', '-')}" for k, v in tls.items() if v)
+        raise ConfigError(flag, next(v for v in tls.values() if v),
+                          "only with --scheduler tls://HOST:PORT")
+    scenario = resolve_scenario(config, n, prey, seed, out, chunk, kernel, fast)
     sh = Shard.parse(shard) if shard is not None else Shard()
     if threads is not None and threads < 1:
         raise ConfigError("--threads", threads, "an integer >= 1")
     if adaptive:
-        other = shard or scheduler or local_cluster or dry_run
+        other = shard or scheduler or local_cluster
         code = _execute_adaptive(scenario, threads, fresh, quiet, log_every, rounds, target_ci,
-                                 regret, other=other)
+                                 regret, other=other, dry_run=dry_run)
         if code:
             raise typer.Exit(code)
         return
     if dry_run:
+        _compiling_note(scenario.kernel)
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh, dry_run=True)
-        calib = calibrate(scenario, threads=threads) if sw.todo else None
+        calib = calibrate(sw.scenario, threads=threads) if sw.todo else None
         _print_notes(sw)
-        _print_plan(sw, calib)
+        _print_plan(sw, calib, _fast_estimate(sw, threads) if sw.todo else None)
         return
     if scheduler is not None or local_cluster is not None:
         code = _execute_dask(scenario, threads, fresh, quiet, log_every, scheduler,
-                             local_cluster, return_tables)
+                             local_cluster, return_tables, tls)
     else:
+        if not quiet:
+            _compiling_note(scenario.kernel)
         sw = Sweep(scenario, threads=threads, shard=sh, fresh=fresh)
         if not quiet:
             _print_plan(sw, None)
@@ -383,16 +479,50 @@ def sweep(
         raise typer.Exit(code)
 
 
+def _compiling_note(kernel: str) -> None:
+    """Say so before a kernel compiles (minutes on two cores): a silent wait reads as a hang."""
+    from stoop.fingerprint import kernel_id
+
+    if kernel_id(kernel, compute=False) is None:
+        console_err.print(f"compiling the {kernel} kernel (first run only: it is cached) ...",
+                          highlight=False)
+
+
+def _fast_estimate(sw: Sweep, threads: int | None) -> dict[str, Any] | None:
+    """What `--fast` would take, timed like the plan's estimate; None when it is on."""
+    sc = sw.scenario
+    if sc.model.integration.adaptive:
+        return None
+    try:
+        fast = fast_scenario(sc)
+    except ConfigError as exc:
+        return {"text": f"not valid here ({exc.allowed})"}
+    calib = calibrate(replace(fast, kernel=sc.kernel), threads=threads)
+    return {"text": _estimate_text(calib, sw.todo_engagements), "calib": calib}
+
+
 def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                       log_every: float, rounds: int, target_ci: float, regret: float,
-                      other: Any) -> int:
+                      other: Any, dry_run: bool = False) -> int:
     """Run the rounds of an adaptive sweep (`stoop.adaptive`), one ordinary sweep each."""
     from stoop import adaptive as ad
 
     if other:
-        raise ConfigError("--adaptive", True, "not with --shard, --scheduler, --local-cluster "
-                          "or --dry-run: rounds depend on the rounds before them")
+        raise ConfigError("--adaptive", True, "not with --shard, --scheduler or "
+                          "--local-cluster: rounds depend on the rounds before them")
     settings = ad.AdaptiveSettings(rounds=rounds, target_ci=target_ci, regret=regret)
+    if dry_run or not quiet:
+        _compiling_note(scenario.kernel)
+        calib = calibrate(scenario, threads=threads, budget_s=3.0 if dry_run else 1.0)
+        per = scenario.n / calib["engagements_per_s"]
+        console.print(
+            f"adaptive plan: {scenario.kernel} kernel, step {_step_text(scenario)}, threads "
+            f"{_threads_text(threads)}; up to {rounds} rounds of {scenario.n:,} engagements, "
+            f"about {_fmt_time(per)} each ({calib['engagements_per_s']:,.1f} eng/s timed on "
+            f"round 0's uniform plan; focused rounds differ), at most {_fmt_time(rounds * per)}"
+            " (it stops when converged)", highlight=False)
+        if dry_run:
+            return 0
     codes = []
 
     def run_round(sc: Scenario) -> bool:
@@ -410,7 +540,10 @@ def _execute_adaptive(scenario: Scenario, threads: int | None, fresh: bool, quie
             f"round {r}: {post.n_rows:,} rows; optimum N {x[0]:.3g}, altitude {x[1]:.0f} m, "
             f"distance {x[2]:.0f} m; max P {post.p_hat:.3f}, 95 % [{lo:.3f}, {hi:.3f}] "
             f"(width {hi - lo:.3f}, target {target_ci:g}); argmax draws agreeing "
-            f"{post.agree_share:.0%}, median regret {post.regret:.3f} (target {regret:g})"
+            f"{post.agree_share:.0%}, "
+            + (f"median regret {post.regret:.3f} (target {regret:g})" if post.regret == post.regret
+               else "median regret not computed (the fitted optimum is not supported by the "
+                    "raw catch rate around it)")
             + ("  [green]converged[/]" if post.converged(settings) else ""),
             highlight=False,
         )
@@ -447,11 +580,11 @@ def _check_executor(scheduler: str | None, local_cluster: int | None, return_tab
 
 def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
                   log_every: float, scheduler: str | None, local_cluster: int | None,
-                  return_tables: bool) -> int:
+                  return_tables: bool, tls: dict[str, str | None] | None = None) -> int:
     """Render a sweep on a Dask cluster (`stoop.distributed.cluster_sweep` does the work)."""
     try:
         return _run_dask(scenario, threads, fresh, quiet, log_every, scheduler, local_cluster,
-                         return_tables)
+                         return_tables, tls or {})
     except StoopError:
         raise
     except (Exception, CancelledError) as exc:  # the cluster went away under the run
@@ -468,12 +601,16 @@ def _execute_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: b
 
 def _run_dask(scenario: Scenario, threads: int | None, fresh: bool, quiet: bool,
               log_every: float, scheduler: str | None, local_cluster: int | None,
-              return_tables: bool) -> int:
+              return_tables: bool, tls: dict[str, str | None]) -> int:
     from stoop import distributed as sd
 
+    security = sd.tls_security(scheduler, **tls)
+    warning = sd.plain_tcp_warning(scheduler) if scheduler else None
+    if warning:
+        console_err.print(f"[yellow]warning:[/] {warning}", highlight=False)
     with sd.cluster_sweep(scenario, threads=threads, fresh=fresh, scheduler=scheduler,
-                          local_cluster_workers=local_cluster,
-                          return_tables=return_tables) as dsw:
+                          local_cluster_workers=local_cluster, return_tables=return_tables,
+                          security=security) as dsw:
         sw = dsw.sweep
         if not quiet:
             _print_plan(sw, None)
@@ -529,9 +666,11 @@ def worker(
 def info(
     directory: Annotated[Path, typer.Argument(help="A results directory (any level).")],
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output.")] = False,
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="Read the footers only; skip checking every chunk's checksum.")] = False,
 ) -> None:
     """What a results directory holds: scenarios, rows, finished and missing chunks, provenance."""
-    res = open_results(directory, require_files=False)
+    res = open_results(directory, require_files=False, verify=not quick)
     if not res.scenarios:
         raise DataError(f"{directory}: no stoop scenario directories (no _scenario.json) found")
     infos = [s.description for s in res.scenarios]
@@ -544,7 +683,8 @@ def info(
         ident = d["identity"]
         cfg = ident["config"]
         t = Table(title=f"{ident['name']}", show_header=False, box=None)
-        status = "complete" if not d["missing"] else f"{len(d['missing'])} chunks missing"
+        k = len(d["missing"])
+        status = "complete" if not k else f"{k} chunk{'s' if k != 1 else ''} missing"
         rows = [
             ("directory", d["directory"]),
             ("partition", ident["partition"]),
@@ -560,7 +700,9 @@ def info(
             ("created", f"{ident['created']} by stoop {ident['stoop_version']} "
                         f"(git {ident['git_commit'] or 'unknown'})"),
             ("written on", ", ".join(d["hosts"]) or "-"),
-            ("manifest", "yes" if d["manifest"] else "no (incomplete)"),
+            ("manifest", _manifest_text(bool(d["manifest"]), len(d["missing"]))),
+            ("checked", "every chunk's contents against its checksum" if d["verified"]
+             else "footers only (--quick): contents not checked"),
         ]
         for e in ident.get("extended", []):
             rows.append(("extended", f"from n = {e['n']:,} on {e['at']}"))
@@ -570,6 +712,11 @@ def info(
         if d["quarantined"]:
             rows.append(("quarantined", f"{len(d['quarantined'])} file(s) set aside in "
                                         "_quarantine/ (see its log.jsonl)"))
+        for cl in d.get("claims", []):
+            rows.append(("claimed", f"chunk {cl['chunk']} by {cl.get('host')} pid "
+                                    f"{cl.get('pid')}, {cl['age_s']:.0f} s since its last "
+                                    "heartbeat" + (" (owner gone: the next sweep takes it "
+                                                   "over)" if cl["gone"] else "")))
         if d["temporaries"]:
             rows.append(("temporaries", f"{len(d['temporaries'])} (a run is active or was killed)"))
         for k, v in rows:

@@ -19,6 +19,8 @@ from stoop._jit import JIT, njit
 from stoop.codes import CATCH, ERROR, NEAR_MISS, TARGET_PREY, TIMEOUT
 from stoop.kernels.contract import (
     C_NSTEPS,
+    C_REACT,
+    DELAY_COLUMNS,
     N_OUT,
     N_REC,
     NB,
@@ -62,7 +64,7 @@ def _record(rec, row, t, falcon, prey_):
 
 
 @njit(**JIT)
-def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
+def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf, react):
     """Simulate one engagement; fill `out` (N_OUT floats); return (outcome, steps, rows).
 
     Kick-drift-kick with one force evaluation per step (MODEL §2): v½ = v + ½ a h,
@@ -70,6 +72,13 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     and uses v½ as the falcon's velocity; the catch test uses the closest approach of the
     linear relative motion within the step. `strategy` is (N, altitude, distance, azimuth,
     index); `fp`, `pp` the packed species as tuples (contract.species_tuple).
+
+    `react` is the prey's reaction interval (`prey.reaction_interval`, s) or None, the
+    baseline, where the prey reacts every step. None is a type of its own to numba: the
+    branch on it is pruned when `_engage` is compiled, and the baseline's specialization is
+    the code of before the key existed. (A branch on a value in its place, one select or
+    `if` around the prey's command, made LLVM fuse other multiply-adds in the `trace`
+    build: its rows moved by an ulp, tests/test_compat.py.)
     """
     s = settings(cfg)
     n_gain, index = strategy[0], np.int64(strategy[4])
@@ -83,8 +92,9 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
     st_ctl = stream_key(seed, index, STREAM_CONTROL)
     wf = wp = accf = accp = 0.0
     acmd_f = (0.0, 0.0, 0.0)
-    next_sample, head = stage.first_sample_time(s, sample), 0
-    next_react = s.react  # the prey reacted at t = 0 (its start command)
+    next_sample = stage.first_sample_time(s, sample)
+    line = (0, 0)  # the delay line's (samples written, index of the one read)
+    next_react = react  # the prey reacted at t = 0 (its start command)
     # the step h: dt_far until the birds first come closer than switch_d, then dt
     far, h, t_base, n_base = s.adaptive, s.dt_far, 0.0, 0
     best = (math.inf, math.nan, math.nan, math.nan)
@@ -124,8 +134,8 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
         speed_f = norm(vfh)
         exf = scale(vfh, 1.0 / speed_f)
         if s.continuous:
-            acmd_f, head, st_vis = stage.delayed_command(
-                s, xi, n_gain, n, r1, vfh, vph, acmd_f, delay_buf, head, st_vis
+            acmd_f, line, st_vis = stage.delayed_command(
+                s, xi, n_gain, t, r1, vfh, vph, acmd_f, delay_buf, line, st_vis
             )
         elif stage.sample_due(t, next_sample, h):
             acmd_f, sample, next_sample, st_vis = stage.held_command(
@@ -135,10 +145,15 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
             fp, s, acmd_f, vfh, speed_f, exf, ezf, wf, accf, lf, mf, cl_prev, h, st_ctl
         )
         if s.target == TARGET_PREY:
-            reacts, next_react = stage.prey_reacts(t, next_react, h, s.react)
-            vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
-                pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd_p, reacts
-            )
+            if react is None:  # the baseline: numba prunes the other branch at compile time
+                vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
+                    pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl
+                )
+            else:
+                reacts, next_react = stage.prey_reacts(t, next_react, h, react)
+                vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step_reacting(
+                    pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd_p, reacts
+                )
         else:
             vp = s.target_v
         if not stage.state_finite(xf, vf, ezf, xp, vp, ezp, wf, wp):
@@ -164,25 +179,30 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf):
 
 
 @njit(**JIT)
-def _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows):
+def _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows, react):
     rec = np.empty((0, N_REC))
-    buf = np.empty((delay_rows, 9))
+    buf = np.empty((delay_rows, DELAY_COLUMNS))
     strategy = (strat[i, 0], strat[i, 1], strat[i, 2], strat[i, 3], strat[i, 4])
-    oc, steps, _ = _engage(fp, pp, cfg, strategy, seed, out_f[i], rec, 0, buf)
+    oc, steps, _ = _engage(fp, pp, cfg, strategy, seed, out_f[i], rec, 0, buf, react)
     out_o[i] = oc
     out_n[i] = steps
 
 
 @njit(**dict(JIT, parallel=True))
-def _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows):
+def _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows, react):
     for i in prange(strat.shape[0]):
-        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows)
+        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows, react)
 
 
 @njit(**JIT)
-def _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows):
+def _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, delay_rows, react):
     for i in range(strat.shape[0]):
-        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows)
+        _engage_row(fp, pp, cfg, strat, seed, i, out_f, out_o, out_n, delay_rows, react)
+
+
+def _reaction(cfg: np.ndarray) -> float | None:
+    """`_engage`'s `react`: the reaction interval, or None (every step, the baseline)."""
+    return float(cfg[C_REACT]) if cfg[C_REACT] > 0.0 else None
 
 
 def run_batch(
@@ -194,12 +214,12 @@ def run_batch(
 ) -> np.ndarray:
     """stoop.kernel.run_batch through the scalar kernel (`parallel=False`: the serial twin)."""
     fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
-    rows = delay_rows(cfg)
+    rows, react = delay_rows(cfg), _reaction(cfg)
     if parallel and strat.shape[0] > 1:
         with batch_threads(threads):
-            _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
+            _batch_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows, react)
     else:
-        _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows)
+        _batch_serial(fp, pp, cfg, strat, seed, out_f, out_o, out_n, rows, react)
     return result_rows(strategies, out_f, out_o, out_n)
 
 
@@ -228,7 +248,7 @@ def trace(
     strategy = (float(N), float(altitude), float(distance), float(azimuth), float(index))
     oc, steps, rows = _engage(
         species_tuple(fp), species_tuple(pp), cfg, strategy, int(seed), out[0], rec,
-        int(every), np.empty((delay_rows(cfg), 9)),
+        int(every), np.empty((delay_rows(cfg), DELAY_COLUMNS)), _reaction(cfg),
     )
     one = np.zeros(1, STRATEGY_DTYPE)
     one["index"], one["N"], one["altitude"] = index, N, altitude

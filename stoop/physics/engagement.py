@@ -176,28 +176,40 @@ def goes_fine(far, r1, switch_d):
 
 
 @njit(**INLINE)
-def delayed_command(s, xi, n_gain, n, r1, vfh, vph, acmd, buf, head, st_vis):
-    """Continuous vision with a delay line of n_delay steps (MODEL §6): the command from
-    the sample taken τ ago, once the line has filled; with n_delay = 0, no delay.
+def delayed_command(s, xi, n_gain, t, r1, vfh, vph, acmd, buf, line, st_vis):
+    """Continuous vision through a delay line (MODEL §6): a sample every step, and the
+    command from the newest sample taken at least τ ago: exactly τ ago at a fixed step; at
+    the range-adaptive step the last coarse sample at or before t - τ, until the fine ones
+    reach back τ. With no sample that old yet, a* is held (0 before the first); with
+    n_delay = 0, no delay.
 
-    Returns (a*, next head, vision stream).
+    `buf` rows are (t, λ, r̃, v_d), a ring; `line` is (samples written, index of the one
+    read). Returns (a*, line, vision stream).
     """
     rt, st_vis = vision.noisy_line_of_sight(r1, xi, st_vis)
     vd = vfh if s.noise == NOISE_OWN_VELOCITY else sub(vfh, vph)
     lam = vision.line_of_sight_rate(rt, vd)
     if s.n_delay == 0:
-        return guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh), head, st_vis
-    slot = head % s.n_delay
-    if n + 1 > s.n_delay:
-        lam_d = (buf[slot, 0], buf[slot, 1], buf[slot, 2])
-        rt_d = (buf[slot, 3], buf[slot, 4], buf[slot, 5])
-        vd_d = (buf[slot, 6], buf[slot, 7], buf[slot, 8])
-        acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam_d, rt_d, vd_d, vfh)
+        return guidance.guidance_command(s.law, n_gain, s.pursuit, lam, rt, vd, vfh), line, st_vis
+    written, read = line
+    size = buf.shape[0]
+    slot = written % size
+    buf[slot, 0] = t
     for k in range(3):
-        buf[slot, k] = lam[k]
-        buf[slot, 3 + k] = rt[k]
-        buf[slot, 6 + k] = vd[k]
-    return acmd, head + 1, st_vis
+        buf[slot, 1 + k] = lam[k]
+        buf[slot, 4 + k] = rt[k]
+        buf[slot, 7 + k] = vd[k]
+    written += 1
+    due = t - s.tau + 1e-6 * s.dt  # sample times are step ends: exact to rounding
+    while read + 1 < written and buf[(read + 1) % size, 0] <= due:
+        read += 1
+    old = read % size
+    if buf[old, 0] <= due:
+        lam_d = (buf[old, 1], buf[old, 2], buf[old, 3])
+        rt_d = (buf[old, 4], buf[old, 5], buf[old, 6])
+        vd_d = (buf[old, 7], buf[old, 8], buf[old, 9])
+        acmd = guidance.guidance_command(s.law, n_gain, s.pursuit, lam_d, rt_d, vd_d, vfh)
+    return acmd, (written, read), st_vis
 
 
 @njit(**INLINE)
@@ -229,12 +241,39 @@ def prey_reacts(t, next_react, h, react):
 
 
 @njit(**INLINE)
-def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, reacts):
-    """The prey's forcing at t, its forces, roll and second half kick (MODEL §7, Eq 4-8).
+def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl):
+    """The prey's forcing at t, its forces, roll and second half kick (MODEL §7, Eq 4-8),
+    reacting every step (the baseline: no `prey.reaction_interval`).
 
-    `forcing` is (heading, side, q, next switch, forcing stream); the forcing (its jinking
-    switches and a*) is evaluated only when the prey `reacts`, else `acmd` is held.
-    Returns (v, a, e_z', ω, ω̇, L, mode, a*, forcing)."""
+    `forcing` is (heading, side, q, next switch, forcing stream); returns (v, a, e_z', ω,
+    ω̇, L, mode, a*, forcing)."""
+    heading, side, q_jink, t_switch, st_prey = forcing
+    speed = norm(vph)
+    exp_ = scale(vph, 1.0 / speed)
+    ezp = carry_frame(ezp, exp_)
+    if s.motion == MOTION_JINKING:
+        q_jink, st_prey, t_switch = prey.jink_step(
+            q_jink, st_prey, t, t_switch, s.switch_rate, s.coef[7], s.coef[8]
+        )
+    acmd = prey.prey_command(
+        pp, s.coef, s.motion, s.mode_rule, t, xp[2], exp_, cross(ezp, exp_), speed, heading,
+        side, q_jink, prey.smooth_turn,
+    )
+    vp, ap, ezp, wp, accp, lp, mp, _, _ = bird_step(
+        pp, acmd, vph, speed, exp_, ezp, wp, s.mode_rule, s.fwd, h, 0.0, 0.0, st_ctl,
+        libm.atan2, libm.cbrt, libm.sincos,
+    )
+    return vp, ap, ezp, wp, accp, lp, mp, acmd, (heading, side, q_jink, t_switch, st_prey)
+
+
+@njit(**INLINE)
+def prey_step_reacting(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, reacts):
+    """`prey_step` with a reaction interval (MODEL §7): the forcing (its jinking switches
+    and a*) is evaluated only when the prey `reacts`, else `acmd` is held.
+
+    A copy of `prey_step`, not a branch in it: the scalar kernel compiles this one only for
+    a scenario with the key (stoop.kernels.scalar), so that the baseline's code, and with it
+    the last bits of its traces, stays what it was before the key existed."""
     heading, side, q_jink, t_switch, st_prey = forcing
     speed = norm(vph)
     exp_ = scale(vph, 1.0 / speed)
