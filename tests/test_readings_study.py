@@ -55,7 +55,9 @@ def test_fast_rows_sweep_on_the_fast_path(tmp_path: Path) -> None:
     for r in fast:
         sw, pr = plan.sweep_scenario(r), plan.scenario(r)
         assert sw.kernel == "lanes" and sw.model.integration.adaptive and sw.n == 50000
-        assert pr.kernel == "scalar" and not pr.model.integration.adaptive
+        # the profiles: the fixed step (run_profile runs them through the scalar kernel,
+        # whatever the scenario's default kernel)
+        assert not pr.model.integration.adaptive
         assert sw.model.flight == pr.model.flight and sw.model.guidance == pr.model.guidance
         assert sw.model.prey_motion == pr.model.prey_motion
         names.add(sw.name)

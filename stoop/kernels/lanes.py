@@ -22,7 +22,9 @@ Scope (`check_model`): the code mode rule, full dynamics, prey target, constant 
 coefficients; straight, smooth or jinking prey (the smooth turn's sin and pow by libm, per
 lane in a scalar pass); sample-and-hold or continuous vision (its delay line per lane, in
 the scalar pass), any χ (the falcon's step with the control error a lane loop of its own),
-fixed or range-adaptive step. Anything else raises ConfigError; `trace` stays scalar.
+fixed or range-adaptive step; both roll moments, either sampling phase and the prey's
+reaction interval (a per-lane test in the scalar pass, a select in the vector stage).
+Anything else raises ConfigError; `trace` stays scalar.
 """
 
 from __future__ import annotations
