@@ -64,7 +64,8 @@ def test_stream_is_a_pure_function_of_its_key() -> None:
 
 def test_stream_constants_distinct() -> None:
     streams = [v for k, v in vars(rng).items() if k.startswith("STREAM_")]
-    assert len(streams) == len(set(streams)) == 5
+    # strategy, prey init, prey forcing, vision, control, sample phase (MODEL §9)
+    assert len(streams) == len(set(streams)) == 6
 
 
 def test_known_values_pin_the_generator() -> None:
