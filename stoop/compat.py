@@ -43,6 +43,11 @@ EQUIVALENT: dict[str, str] = {
     # issue #20: the set grew the case "adaptive_continuous" (appended: the other cases keep
     # their indices); the scalar kernel's rows of the older set are unchanged
     "scalar-1213e2fe4d92aecd": "scalar-803dadabc6e97856",
+    # issue #22: the set grew (after issue #20's case) by the cases of flight.roll_moment,
+    # guidance.sample_phase and prey.reaction_interval; every row of the older sets is
+    # unchanged, in both kernels (the lanes kernel as loaded from numba's cache)
+    "scalar-9feaf56c47b713b2": "scalar-803dadabc6e97856",
+    "lanes-296433e14cb2cf27": "lanes-99b68fb53d13e125",
 }
 
 

@@ -95,6 +95,28 @@ def test_equivalent_entry_reproduces_the_older_fixture(new: str, old: str) -> No
         assert stored[k].tobytes() == current[k].tobytes(), k
 
 
+FINGERPRINTS = sorted(DATA.glob("fingerprint-*.npz"))
+
+
+@pytest.mark.parametrize("path", FINGERPRINTS, ids=[p.stem for p in FINGERPRINTS])
+def test_every_equivalent_fixture_reproduced(path: Path) -> None:
+    """Every stored fingerprint set of an identity this kernel is accepted for (directly or
+    through a chain of EQUIVALENT entries) is reproduced by it, row for row, byte for byte:
+    a chain is only as good as its links against the kernel of today."""
+    from stoop import fingerprint
+
+    old = path.stem.removeprefix("fingerprint-")
+    kind = old.split("-")[0]
+    if not compat.equivalent(old, kernel_id(kind)):
+        pytest.skip(f"{old} is not accepted for this kernel {kernel_id(kind)}")
+    stored = np.load(path)
+    current = fingerprint.results(kind)
+    names = [k for k in stored.files if k != "identity"]
+    assert names and set(names) <= set(current)
+    for k in names:
+        assert stored[k].tobytes() == current[k].tobytes(), k
+
+
 def test_equivalence_is_symmetric_and_transitive(monkeypatch) -> None:
     a, b, c, d = "scalar-" + "a" * 16, "scalar-" + "b" * 16, "scalar-" + "c" * 16, "x-d"
     monkeypatch.setattr(compat, "EQUIVALENT", {a: b, b: c})
