@@ -43,10 +43,16 @@ EQUIVALENT: dict[str, str] = {
     # issue #20: the set grew the case "adaptive_continuous" (appended: the other cases keep
     # their indices); the scalar kernel's rows of the older set are unchanged
     "scalar-1213e2fe4d92aecd": "scalar-803dadabc6e97856",
-    # issue #24: the set grew the prey-evasion cases (appended); every engagement of the
-    # set before them is bit-identical in both kernels
-    "scalar-464c62259064e7f2": "scalar-1213e2fe4d92aecd",
-    "lanes-c44498a410ebf266": "lanes-99b68fb53d13e125",
+    # issue #22: the set grew (after issue #20's case) by the cases of flight.roll_moment,
+    # guidance.sample_phase and prey.reaction_interval; every row of the older sets is
+    # unchanged, in both kernels (the lanes kernel as loaded from numba's cache)
+    "scalar-9feaf56c47b713b2": "scalar-803dadabc6e97856",
+    "lanes-296433e14cb2cf27": "lanes-99b68fb53d13e125",
+    # issue #24: the set grew (after issue #22's cases) by the prey-evasion cases; every
+    # row of the older sets is unchanged, in both kernels (the lanes kernel as loaded from
+    # numba's cache)
+    "scalar-20e5148588099c66": "scalar-9feaf56c47b713b2",
+    "lanes-257fd8a7a94b9896": "lanes-296433e14cb2cf27",
 }
 
 

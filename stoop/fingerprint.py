@@ -114,6 +114,18 @@ def _cases() -> list[Case]:
         # continuous delay line at the range-adaptive step (coarse samples held, MODEL §6)
         Case("adaptive_continuous",
              _m(integration=ADAPTIVE, guidance=Guidance(delay="continuous", tau=0.01)), n=10),
+        # issue #22's readings, appended: the cases above keep their indices and rows
+        Case("roll_moment_eq89", _m(flight=Flight(roll_moment="eq89"))),
+        Case("roll_moment_eq89_fast", _m("smooth", flight=Flight(roll_moment="eq89"),
+                                         start=Start(falcon_speed=60.0))),
+        Case("sample_phase_random", _m(guidance=Guidance(sample_phase="random")), n=4),
+        Case("sample_phase_random_adaptive",
+             _m("straight", integration=ADAPTIVE, guidance=Guidance(sample_phase="random"))),
+        Case("reaction_interval", _m(prey_motion=PreyMotion(motion="jinking",
+                                                            reaction_interval=0.0137))),
+        Case("reaction_interval_smooth_adaptive",
+             _m(prey_motion=PreyMotion(motion="smooth", reaction_interval=0.013),
+                integration=ADAPTIVE)),
         # issue #24, appended: the prey's evasion (stoop's own), each tactic; starts inside
         # and outside the detection (and gambit) distance, onsets by delay and by distance
         Case("evasion_break", _m(prey_motion=_evasive("jinking", "break")), n=4),

@@ -174,6 +174,67 @@ def test_oracle_agrees_on_a_gambit_that_waits_for_its_distance() -> None:
     assert_match(model, case)
 
 
+# ------------------------------------------------------- evasion and the reaction interval
+
+
+def test_reaction_interval_holds_the_forcing_not_the_evasion() -> None:
+    """docs/model.md §7.1: `prey.reaction_interval` holds the forcing's a* between the
+    prey's reactions (k Δ, Δ = 13.7 ms), and the evasion runs on its own clock: onset at
+    t_d + evasion_delay = 30 ms (between the reactions at 27.4 and 41.1 ms, not moved to
+    either), and from then on a new evasive a* every step. The oracle, which forms the
+    evasive command every step, agrees column by column."""
+    from tests.test_reference import Case, assert_match, model_for
+
+    pm = _evasive("break", detection_distance=50.0, evasion_delay=0.03,
+                  reaction_interval=0.0137)
+    model = model_for("jinking", prey_motion=pm)
+    case = Case()
+    _, rec, ev = trace(model, case.N, case.altitude, case.distance, case.azimuth,
+                       seed=case.seed, index=case.index, every=1, events=True)
+    assert ev["t_detect"] == pytest.approx(1e-4)
+    assert ev["t_evade"] == pytest.approx(0.0301, abs=1e-9)  # the first step end ≥ 30 ms
+    t = rec[:, C["t"]]
+    acmd = rec[:, [C[f"prey_acmd_{k}"] for k in "xyz"]]
+    held = (t > 0.0138) & (t < 0.0273)  # between two reactions, before onset: one a*
+    assert held.sum() > 100 and np.all(acmd[held] == acmd[held][0])
+    after = np.flatnonzero(t >= ev["t_evade"] - 1e-9)[:-1]  # the last row: the end record
+    assert len(after) > 1000
+    assert np.all(np.any(acmd[after[1:]] != acmd[after[:-1]], axis=1))  # new every step
+    assert_match(model, case)
+
+
+@pytest.mark.parametrize("kernel", ["scalar", "lanes"])
+def test_an_evading_prey_is_not_held_by_the_reaction_interval(kernel: str) -> None:
+    """A prey that evades from its first step (every start within 40 m of the falcon,
+    detection at 50 m, no delay) never flies its forcing after t = 0, so its rows must not
+    depend on `prey.reaction_interval`: with Δ = 70 ms they are those without it (to
+    1e-12: the scalar kernel compiles a reaction interval into code of its own, whose
+    roundings may differ). Were the evasive command held for Δ, the prey would fly one
+    break direction for 70 ms and the rows would differ at the metre scale."""
+    s = draw_strategies(Ranges(altitude=(10.0, 25.0), distance=(5.0, 25.0)), 31, 0, 8)
+    it = Integration(dt=1e-4, t_max=1.5)
+    pm = _evasive("break", detection_distance=50.0, evasion_delay=0.0)
+    base = run_batch(Model(integration=it, prey_motion=pm), s, 31, kernel=kernel)
+    held = run_batch(Model(integration=it, prey_motion=replace(pm, reaction_interval=0.07)),
+                     s, 31, kernel=kernel)
+    assert np.array_equal(base["outcome"], held["outcome"])
+    assert np.array_equal(base["n_steps"], held["n_steps"])
+    for k in ("t_end", "min_distance", "falcon_speed_at_min", "prey_speed_at_min"):
+        np.testing.assert_allclose(held[k], base[k], rtol=1e-12, err_msg=k)
+
+
+def test_info_text_names_the_evasions_own_clock() -> None:
+    """`stoop info`'s evasion line says which clock each command keeps (§7.1)."""
+    from stoop.model import evasion_of
+
+    both = scenario_from_dict({"name": "a", "n": 10, "prey": {
+        "evasion": "break", "reaction_interval": 0.07}}).resolved()
+    assert ("the forcing reacts every 0.07 s until then, the evasive command every step"
+            in evasion_of(both))
+    alone = scenario_from_dict({"name": "a", "n": 10, "prey": {"evasion": "break"}})
+    assert "reacts every" not in evasion_of(alone.resolved())
+
+
 # ------------------------------------------------------------------ earlier detection helps
 
 

@@ -32,6 +32,8 @@ from stoop.codes import (
     MOTION_CODES,
     NEAR_MISS_CODES,
     NOISE_CODES,
+    PHASE_RANDOM,
+    SAMPLE_PHASE_CODES,
     TARGET_CODES,
 )
 from stoop.model import Model
@@ -45,9 +47,10 @@ from stoop.species import pack_species
     C_CATCH_R, C_NM_R, C_NM_COS, C_RULE, C_ORIG_R, C_VF0, C_VP0, C_HE,
     C_DYN, C_TARGET, C_TVX, C_TVY, C_TVZ, C_SWITCH_RATE, C_DELAY_STEPS, C_FORWARD,
     C_MODE_RULE, C_NOISE, C_XI_TIME, C_DT_FAR, C_SWITCH_D, C_T_MAX,
+    C_REACT, C_PHASE,
     C_EVASION, C_DETECT_D, C_EVADE_DELAY, C_GAMBIT_D,
-) = range(44)
-N_CFG = 44
+) = range(46)
+N_CFG = 46
 
 #: m/s, more than falcon and prey ever close at (their terminal dives, 123 + 52 m/s):
 #: the range-adaptive step's margin ahead of the prey's detection distance (pack_model).
@@ -85,6 +88,8 @@ Settings = namedtuple(
         "ideal", "target", "target_v",  # closed-form checks: point mass, fixed targets
         "fwd", "mode_rule",  # forward force on (1.0) or off; the mode rule (§4.4)
         "adaptive", "dt_far", "switch_d", "t_max",  # the range-adaptive step (§2)
+        "react",  # the prey's reaction interval, s; 0: it reacts every step (§7)
+        "phase_random",  # the sampling clock's phase drawn per engagement (§6)
         # the prey's evasion (stoop's own, §7): tactic code, detection distance, delay,
         # gambit distance
         "evasion", "detect_d", "evade_delay", "gambit_d",
@@ -106,6 +111,7 @@ def settings(cfg):
         cfg[C_DYN] == DYNAMICS_IDEAL, int(cfg[C_TARGET]), (cfg[C_TVX], cfg[C_TVY], cfg[C_TVZ]),
         cfg[C_FORWARD], int(cfg[C_MODE_RULE]),
         cfg[C_DT_FAR] != cfg[C_DT], cfg[C_DT_FAR], cfg[C_SWITCH_D], cfg[C_T_MAX],
+        cfg[C_REACT], cfg[C_PHASE] == PHASE_RANDOM,
         int(cfg[C_EVASION]), cfg[C_DETECT_D], cfg[C_EVADE_DELAY], cfg[C_GAMBIT_D],
     )
 
@@ -148,6 +154,8 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cfg[C_DT_FAR] = it.dt_far if it.adaptive else it.dt
     cfg[C_SWITCH_D] = it.switch_distance if it.adaptive else 0.0
     cfg[C_T_MAX] = it.t_max
+    cfg[C_REACT] = pm.reaction_interval or 0.0
+    cfg[C_PHASE] = SAMPLE_PHASE_CODES[g.sample_phase]
     cfg[C_EVASION] = EVASION_CODES[pm.evasion]
     cfg[C_DETECT_D] = pm.detection_distance
     cfg[C_EVADE_DELAY] = pm.evasion_delay
@@ -159,8 +167,8 @@ def pack_model(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         early = pm.detection_distance + CLOSING_SPEED_BOUND * it.dt_far
         cfg[C_SWITCH_D] = max(cfg[C_SWITCH_D], early)
     falcon, prey_ = model.flown_species()
-    fp = pack_species(falcon, model.atmosphere)
-    pp = pack_species(prey_, model.atmosphere)
+    fp = pack_species(falcon, model.atmosphere, model.flight.roll_moment)
+    pp = pack_species(prey_, model.atmosphere, model.flight.roll_moment)
     return fp, pp, cfg
 
 
