@@ -22,6 +22,8 @@ A scenario file maps onto `stoop.model.Model` section by section::
     [species.falcon], [species.prey]  any Species field, plus `base` (a built-in
                     species to start from) and `load_factor_cap_at_speed`,
                     `roll_acc_cap_at_speed` (caps at the envelope value at that speed)
+    [sensitivity]   the factors of `stoop sensitivity` (stoop.sensitivity.spec); not
+                    part of the scenario, its resolved config or its hash
 
 Every error is a `ConfigError` naming the key, the value and what is allowed, and is
 raised before anything is written.
@@ -68,6 +70,7 @@ RUN_KEYS = ("name", "n", "seed", "chunk", "out", "kernel")
 SECTIONS = (
     "run", "sampling", "prey", "guidance", "flight", "integration", "termination", "start",
     "model", "atmosphere", "species",
+    "sensitivity",  # read by `stoop sensitivity` (stoop.sensitivity); a sweep ignores it
 )
 SPECIES_ROLES = {"falcon": FALCON, "prey": STARLING}
 CAP_AT_SPEED = {
@@ -499,6 +502,23 @@ def replace_integration(scenario: Scenario, **changes: Any) -> Scenario:
     model = dataclasses.replace(m, integration=dataclasses.replace(m.integration, **changes))
     kernel = "auto" if scenario.kernel_default else scenario.kernel
     return dataclasses.replace(scenario, model=model, kernel=kernel)
+
+
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """`scenario` with dotted-key overrides (``"species.prey.f"``, ``"guidance.tau"``),
+    rebuilt from its resolved config so that every check runs; a default kernel is chosen
+    afresh for the new model (lanes where it computes it)."""
+    raw = scenario.resolved()
+    raw.pop("derived", None)
+    if scenario.kernel_default:
+        raw["run"].pop("kernel", None)
+    for k, v in overrides.items():
+        *path, key = k.split(".")
+        table = raw
+        for part in path:
+            table = table.setdefault(part, {})
+        table[key] = v
+    return scenario_from_dict(raw)
 
 
 #: The run keys of the shipped baselines (configs/baseline-<prey>.toml).
