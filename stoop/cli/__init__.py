@@ -10,8 +10,10 @@ from __future__ import annotations
 import errno
 import sys
 
+from rich.markup import escape
+
 # Importing the command modules registers their commands on `app`.
-from stoop.cli import analyze, physics, reproduce, sweep  # noqa: F401
+from stoop.cli import analyze, physics, reproduce, sensitivity, sweep  # noqa: F401
 from stoop.cli._app import app, console_err
 from stoop.errors import StoopError
 
@@ -27,7 +29,8 @@ def main() -> None:
     try:
         app()
     except StoopError as exc:
-        console_err.print(f"[bold red]error:[/] {exc}", highlight=False)
+        # escaped: a message may name a TOML table ("[guidance]"), which rich would eat
+        console_err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
         sys.exit(getattr(exc, "exit_code", 2))
     except OSError as exc:
         what = f" {exc.filename}" if exc.filename else ""
