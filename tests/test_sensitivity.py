@@ -62,6 +62,8 @@ def test_ishigami_sobol_indices_recovered(tmp_path):
         for k, true in (("S1", s1[i]), ("ST", st[i])):
             err = abs(rows[name][k] - true)
             assert err < 0.06 and err < 1.5 * rows[name][f"{k}_conf"], (name, k, rows[name])
+    png = plot_tornado(doc, tmp_path / "sobol.png", outputs=("y",))  # the Sobol panel
+    assert png.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_morris_linear_function_exact(tmp_path):
