@@ -54,7 +54,10 @@ def table(doc: dict) -> str:
     if s:
         lines += ["", f"Two threads against one, lanes kernel, {s['engagements']} jinking "
                   f"engagements with `--fast`, median of {s['repeat']}: "
-                  f"{s['speedup_2_threads']:.2f}x (load {s['load'][0]} / {s['load'][1]})."]
+                  f"{s['speedup_2_threads']:.2f}x (load {s['load'][0]} / {s['load'][1]})"
+                  + (f"; two independent single-thread processes on the same halves, this "
+                     f"machine's own ceiling for two workers: {s['speedup_2_processes']:.2f}x."
+                     if "speedup_2_processes" in s else ".")]
     st = doc.get("stops")
     if st and st.get("killed"):
         lines += ["", f"A stop (SIGTERM at a random moment, {len(st['killed'])} trials that "
