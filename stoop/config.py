@@ -533,13 +533,15 @@ def replace_integration(scenario: Scenario, **changes: Any) -> Scenario:
     return dataclasses.replace(scenario, model=model, kernel=kernel)
 
 
-def with_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any],
+                   rechoose_kernel: bool = True) -> Scenario:
     """`scenario` with dotted-key overrides (``"species.prey.f"``, ``"guidance.tau"``),
-    rebuilt from its resolved config so that every check runs; a default kernel is chosen
-    afresh for the new model (lanes where it computes it)."""
+    rebuilt from its resolved config so that every check runs; with `rechoose_kernel`, a
+    default kernel is chosen afresh for the new model (lanes where it computes it),
+    otherwise the scenario's kernel is kept."""
     raw = scenario.resolved()
     raw.pop("derived", None)
-    if scenario.kernel_default:
+    if rechoose_kernel and scenario.kernel_default:
         raw["run"].pop("kernel", None)
     for k, v in overrides.items():
         *path, key = k.split(".")

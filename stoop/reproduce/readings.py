@@ -230,20 +230,13 @@ def run_profile(sc: Scenario, block: str, azimuths: int, threads: int | None) ->
 
 
 def scenario_with(sc: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """`sc` with dotted-key overrides of its model (via the resolved config, so checked)."""
+    """`sc` with dotted-key overrides of its model (via the resolved config, so checked),
+    on the kernel it already has."""
     if not overrides:
         return sc
-    from stoop.config import scenario_from_dict
+    from stoop.config import with_overrides
 
-    raw = sc.resolved()
-    raw.pop("derived", None)
-    for k, v in overrides.items():
-        *path, key = k.split(".")
-        table = raw
-        for part in path:
-            table = table.setdefault(part, {})
-        table[key] = v
-    return scenario_from_dict(raw)
+    return with_overrides(sc, overrides, rechoose_kernel=False)
 
 
 @dataclass
