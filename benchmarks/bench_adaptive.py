@@ -49,21 +49,11 @@ REGRET = 0.01
 WIDTH = 0.05
 
 
-def needed(ns: list[int], ok: list[bool]) -> int | None:
-    """The first n from which `ok` holds at every later checkpoint (None: never)."""
-    out = None
-    for n, good in zip(ns, ok, strict=True):
-        if good and out is None:
-            out = n
-        elif not good:
-            out = None
-    return out
-
-
 def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
               max_uniform: int) -> dict:
     from stoop import adaptive as ad
     from stoop.analysis.dataset import ScenarioData
+    from stoop.analysis.regret import first_sustained
     from stoop.config import scenario_from_dict
     from stoop.design import draw
 
@@ -100,8 +90,9 @@ def synthetic(surface, name: str, seeds: list[int], n_round: int, rounds: int,
         run = {"seed": seed, "adaptive": ada, "uniform": uni, "wall_s": time.perf_counter() - t0}
         for key, rows in (("adaptive", ada), ("uniform", uni)):
             ns = [r["n"] for r in rows]
-            run[f"{key}_needed_regret"] = needed(ns, [r["regret"] <= REGRET for r in rows])
-            run[f"{key}_needed_width"] = needed(ns, [r["ci_width"] < WIDTH for r in rows])
+            ok = [r["regret"] <= REGRET for r in rows]
+            run[f"{key}_needed_regret"] = first_sustained(ns, ok)
+            run[f"{key}_needed_width"] = first_sustained(ns, [r["ci_width"] < WIDTH for r in rows])
         runs.append(run)
         print(f"{name} seed {seed}: adaptive regret<= {REGRET} at "
               f"{run['adaptive_needed_regret']}, width< {WIDTH} at {run['adaptive_needed_width']};"
@@ -248,54 +239,13 @@ class Engine:
         return ScenarioData({"s": label}, X, catch, speed, ranges, "config")
 
 
-def analyze_optimum(fs, n_grid: int = 61) -> dict:
-    """The global optimum exactly as `stoop analyze` computes it from the fit `fs`
-    (optima.analyze_scenario: 61-point grid argmax, continuous refinement, 95 % interval)."""
-    from stoop.analysis.gam import predict_interval
-    from stoop.analysis.optima import refine
-
-    axes = [np.linspace(lo, hi, n_grid) for lo, hi in fs.box]
-    eta = fs.basis.grid_eta(fs.fit.beta, axes)
-    i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
-    x = refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
-    p, lo, hi = (float(v[0]) for v in predict_interval(fs.basis.matrix(x[None, :]), fs.fit,
-                                                        logit=True))
-    return {"x_model": x, "optimum": fs.scales.inverse(x).tolist(), "p": p, "ci": [lo, hi],
-            "ci_width": hi - lo}
-
-
-class Reference:
-    """A large independent uniform fit: P_ref and the regret of a candidate under it."""
-
-    def __init__(self, fs) -> None:
-        self.fs = fs
-        self.opt = analyze_optimum(fs)
-
-    def _row(self, x_real: np.ndarray) -> np.ndarray:
-        u = self.fs.scales.forward(np.asarray(x_real, float)[None, :])
-        return np.asarray(self.fs.basis.matrix(u).todense()).ravel()
-
-    def regret(self, x_real) -> tuple[float, float]:
-        """(P_ref(x*_ref) − P_ref(x̂), its posterior standard error under the reference).
-
-        The se is the delta method on the difference of the two fitted P (both from the
-        same coefficients, so their covariance enters)."""
-        from scipy.special import expit
-
-        a = np.asarray(self.fs.basis.matrix(self.opt["x_model"][None, :]).todense()).ravel()
-        b = self._row(x_real)
-        beta, V = self.fs.fit.beta, self.fs.fit.cov
-        pa, pb = expit(a @ beta), expit(b @ beta)
-        g = pa * (1 - pa) * a - pb * (1 - pb) * b
-        return float(pa - pb), float(np.sqrt(max(g @ V @ g, 0.0)))
-
-
 def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int],
                      n_round: int, rounds: int, fill: str | None) -> dict:
     """Engagements to (a) regret ≤ δ under the reference and (b) max-P interval < 0.05."""
     from stoop import adaptive as ad
     from stoop.analysis.gam import single_threaded_blas
     from stoop.analysis.optima import fit_surface
+    from stoop.analysis.regret import ReferenceFit, first_sustained, grid_optimum
 
     s = ad.AdaptiveSettings(rounds=rounds)
     t0 = time.perf_counter()
@@ -319,9 +269,9 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
 
     # the reference: its fit, its own interval and how far it resolves a regret
     with single_threaded_blas():
-        ref = Reference(fit_surface(eng.data(Xr, cr, vr, "ref"), s.analysis))
+        ref = ReferenceFit(fit_surface(eng.data(Xr, cr, vr, "ref"), s.analysis))
         h = ref_n // 2
-        halves = [Reference(fit_surface(eng.data(Xr[sl], cr[sl], vr[sl], "half"), s.analysis))
+        halves = [ReferenceFit(fit_surface(eng.data(Xr[sl], cr[sl], vr[sl], "half"), s.analysis))
                   for sl in (slice(0, h), slice(h, ref_n))]
     split = [halves[1].regret(halves[0].opt["optimum"]), halves[0].regret(halves[1].opt["optimum"])]
     out: dict = {
@@ -340,7 +290,7 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
 
     def score(d) -> dict:
         with single_threaded_blas():
-            o = analyze_optimum(fit_surface(d, s.analysis))
+            o = grid_optimum(fit_surface(d, s.analysis))
         r, se = ref.regret(np.array(o["optimum"]))
         return {"n": d.n_rows, "optimum": o["optimum"], "p": o["p"], "ci": o["ci"],
                 "ci_width": o["ci_width"], "regret": r, "regret_se": se}
@@ -369,8 +319,9 @@ def jinking_criteria(eng: Engine, ref_n: int, max_uniform: int, seeds: list[int]
         for key, rows in (("adaptive", ada), ("uniform", uni)):
             ns = [r["n"] for r in rows]
             for dl in JINK_REGRETS:
-                run[f"{key}_needed_regret_{dl}"] = needed(ns, [r["regret"] <= dl for r in rows])
-            run[f"{key}_needed_width"] = needed(ns, [r["ci_width"] < WIDTH for r in rows])
+                ok = [r["regret"] <= dl for r in rows]
+                run[f"{key}_needed_regret_{dl}"] = first_sustained(ns, ok)
+            run[f"{key}_needed_width"] = first_sustained(ns, [r["ci_width"] < WIDTH for r in rows])
         out["runs"].append(run)
         print(f"jinking seed {seed}: " + ", ".join(
             f"{k}={v}" for k, v in run.items() if "needed" in k or k == "adaptive_stops_at"),

@@ -20,9 +20,9 @@ Designs, on the reference's own model, kernel and step (read from its directory'
 
 Per design: the engagements needed for (a) regret ≤ `--regret` (0.01), (b) a 95 % interval
 of max P narrower than `--width` (0.05), and (c) both at once, each the first checkpoint
-from which the criterion holds at every later one (`needed`); medians over seeds and the
-ratio uniform / adaptive. Kernel rows are cached on disk by their inputs (`--cache`), so
-a stopped run resumes. Writes the section ``against_reference`` of
+from which the criterion holds at every later one (stoop.analysis.regret.first_sustained);
+medians over seeds and the ratio uniform / adaptive. Kernel rows are cached on disk by
+their inputs (`--cache`), so a stopped run resumes. Writes the section ``against_reference`` of
 benchmarks/results/adaptive.json (the file's other sections, benchmarks/bench_adaptive.py's,
 are kept) and prints a table.
 
@@ -50,8 +50,9 @@ sys.path.insert(0, str(ROOT))
 from stoop import adaptive as ad  # noqa: E402
 from stoop.analysis.dataset import ScenarioData  # noqa: E402
 from stoop.analysis.dataset import load_scenario as load_rows  # noqa: E402
-from stoop.analysis.gam import predict_interval, single_threaded_blas  # noqa: E402
-from stoop.analysis.optima import Settings, fit_surface, refine  # noqa: E402
+from stoop.analysis.gam import single_threaded_blas  # noqa: E402
+from stoop.analysis.optima import Settings, fit_surface  # noqa: E402
+from stoop.analysis.regret import ReferenceFit, first_sustained, grid_optimum  # noqa: E402
 from stoop.codes import CATCH, ERROR  # noqa: E402
 from stoop.config import Scenario, load_scenario  # noqa: E402
 from stoop.design import draw  # noqa: E402
@@ -70,54 +71,10 @@ CHECKPOINTS = (4_000, 8_000, 12_000, 16_000, 20_000, 30_000, 40_000, 60_000, 80_
 BLOCK = 10_000
 
 
-def needed(ns: Sequence[int], ok: Sequence[bool]) -> int | None:
-    """The first n from which `ok` holds at every later checkpoint (None: never)."""
-    out = None
-    for n, good in zip(ns, ok, strict=True):
-        if good and out is None:
-            out = n
-        elif not good:
-            out = None
-    return out
-
-
 def median_needed(vals: Sequence[int | None]) -> float | None:
     """Median over seeds, "never" counted as more than any n; None when that is the median."""
     m = float(np.median(sorted(np.inf if v is None else v for v in vals)))
     return m if np.isfinite(m) else None
-
-
-def optimum(fs) -> dict:
-    """The global optimum as `stoop analyze` computes it from the fit `fs` (grid argmax of
-    the default 61-point grid, refined, with its 95 % interval)."""
-    axes = [np.linspace(lo, hi, 61) for lo, hi in fs.box]
-    eta = fs.basis.grid_eta(fs.fit.beta, axes)
-    i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
-    x = refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
-    p, lo, hi = (float(v[0]) for v in predict_interval(fs.basis.matrix(x[None, :]), fs.fit,
-                                                        logit=True))
-    return {"x_model": x, "optimum": fs.scales.inverse(x).tolist(), "p": p, "ci": [lo, hi],
-            "ci_width": hi - lo}
-
-
-class Reference:
-    """P_ref of a large uniform fit, and the regret of a candidate optimum under it."""
-
-    def __init__(self, fs) -> None:
-        self.fs = fs
-        self.opt = optimum(fs)
-
-    def regret(self, x_real: Sequence[float]) -> tuple[float, float]:
-        """(P_ref(x*_ref) − P_ref(x̂), its delta-method standard error)."""
-        from scipy.special import expit
-
-        fs = self.fs
-        a = np.asarray(fs.basis.matrix(self.opt["x_model"][None, :]).todense()).ravel()
-        u = fs.scales.forward(np.asarray(x_real, float)[None, :])
-        b = np.asarray(fs.basis.matrix(u).todense()).ravel()
-        pa, pb = expit(a @ fs.fit.beta), expit(b @ fs.fit.beta)
-        g = pa * (1 - pa) * a - pb * (1 - pb) * b
-        return float(pa - pb), float(np.sqrt(max(g @ fs.fit.cov @ g, 0.0)))
 
 
 def open_reference(root: Path, name: str, config: Path | None,
@@ -208,10 +165,10 @@ def run(args: argparse.Namespace) -> dict:
     settings = Settings(bins=args.bins, n_splines=args.splines)
     s = ad.AdaptiveSettings(rounds=args.rounds, analysis=settings)
     with single_threaded_blas():
-        ref = Reference(fit_surface(rows, settings))
+        ref = ReferenceFit(fit_surface(rows, settings))
         perm = np.random.default_rng(args.split_seed).permutation(rows.n_rows)
         h = rows.n_rows // 2
-        halves = [Reference(fit_surface(_subset(rows, np.sort(ix)), settings))
+        halves = [ReferenceFit(fit_surface(_subset(rows, np.sort(ix)), settings))
                   for ix in (perm[:h], perm[h:])]
     split = [halves[1].regret(halves[0].opt["optimum"]),
              halves[0].regret(halves[1].opt["optimum"])]
@@ -241,7 +198,7 @@ def run(args: argparse.Namespace) -> dict:
 
     def score(d: ScenarioData) -> dict:
         with single_threaded_blas():
-            o = optimum(fit_surface(d, settings))
+            o = grid_optimum(fit_surface(d, settings))
         r, se = ref.regret(o["optimum"])
         return {"n": d.n_rows, "optimum": o["optimum"], "p": o["p"], "ci": o["ci"],
                 "ci_width": o["ci_width"], "regret": r, "regret_se": se}
@@ -261,8 +218,8 @@ def run(args: argparse.Namespace) -> dict:
             reg = [p["regret"] <= args.regret for p in pts]
             wid = [p["ci_width"] < args.width for p in pts]
             run_doc[f"{key}_needed"] = {
-                "regret": needed(ns, reg), "width": needed(ns, wid),
-                "both": needed(ns, [a and b for a, b in zip(reg, wid, strict=True)])}
+                "regret": first_sustained(ns, reg), "width": first_sustained(ns, wid),
+                "both": first_sustained(ns, [a and b for a, b in zip(reg, wid, strict=True)])}
         doc["runs"].append(run_doc)
         print(f"seed {seed}: adaptive {run_doc['adaptive_needed']}, uniform "
               f"{run_doc['uniform_needed']}", flush=True)

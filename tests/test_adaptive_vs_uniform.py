@@ -26,11 +26,8 @@ def _script():
     return mod
 
 
-def test_needed_is_the_first_n_from_which_it_always_holds() -> None:
+def test_median_needed_counts_never_as_more_than_any_n() -> None:
     m = _script()
-    assert m.needed([1, 2, 3, 4], [False, True, False, True]) == 4
-    assert m.needed([1, 2, 3], [True, True, True]) == 1
-    assert m.needed([1, 2], [True, False]) is None
     assert m.median_needed([4, None, 2]) == 4
     assert m.median_needed([None, None, 2]) is None
 

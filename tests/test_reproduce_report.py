@@ -216,3 +216,17 @@ def test_readme_block_from_report_json_and_the_archive(run, tmp_path: Path) -> N
     (docs / "REPORT.md").write_text((rep / "REPORT.md").read_text())
     assert m.main(["--report", str(rep), "--archive"], root=root) == 0
     assert (docs / "REPORT-previous-baseline.md").read_text() == prev
+
+
+def test_table1_notes_name_the_support_check_apart_from_the_wider_box(run) -> None:
+    """The raw rate that checks the fit (the cells around the optimum) and the average over
+    the wider ±10 % box are two different numbers and are named apart in REPORT.md."""
+    _, rep, doc = run
+    text = (rep / "REPORT.md").read_text()
+    e = next(e for e in doc["scenarios"] if e.get("support") and e["support"]["rows"])
+    sup, raw = e["support"], e["raw_near"]
+    cells = "cell" if sup["radius_cells"] == 1 else "cells"
+    assert f"(±{sup['radius_cells']} {cells}, the check against the fit) " \
+           f"{sup['catches']}/{sup['rows']}" in text
+    assert f"wider box ±10 % of each axis around the optimum {raw['catches']}/{raw['rows']}" \
+        in text

@@ -490,6 +490,13 @@ def _support(fs: SurfaceFit, settings: Settings, u: np.ndarray, p_fit: float) ->
     return neighbourhood(fs.cells, fs.mdata.ranges, settings.bins, u, p_fit)
 
 
+def global_argmax(fs: SurfaceFit, axes, eta: np.ndarray) -> np.ndarray:
+    """Table 1's optimum in model coordinates: the argmax of the grid `eta` over `axes`,
+    refined off the grid within the rows' box (`refine`)."""
+    i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
+    return refine(fs.basis, fs.fit.beta, np.array([axes[0][i], axes[1][j], axes[2][k]]), fs.box)
+
+
 def _global_optimum(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes, eta,
                     name: str, warnings: list[str],
                     ) -> tuple[Optimum, np.ndarray, np.ndarray]:
@@ -497,9 +504,7 @@ def _global_optimum(fs: SurfaceFit, data: ScenarioData, settings: Settings, axes
 
     Returns (the optimum in N, its model coordinates, its basis row).
     """
-    i, j, k = np.unravel_index(np.argmax(eta), eta.shape)
-    x0 = np.array([axes[0][i], axes[1][j], axes[2][k]])
-    x = refine(fs.basis, fs.fit.beta, x0, fs.box)
+    x = global_argmax(fs, axes, eta)
     Xopt = fs.basis.matrix(x[None, :])
     p, plo, phi = (
         float(v[0]) for v in predict_interval(Xopt, fs.fit, logit=True, level=settings.level)

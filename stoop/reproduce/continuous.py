@@ -12,14 +12,10 @@ from typing import Any
 
 from stoop.config import Scenario
 from stoop.reproduce import verdict as vd
-from stoop.reproduce.fig6 import claim_lines, plot, tau_claims
+from stoop.reproduce.fig6 import optima_and_claims, plot, tau_claims
 from stoop.reproduce.markdown import (
     Context,
-    missing_row,
-    opt_row,
-    status_head,
     verdict_cell,
-    warning_lines,
 )
 from stoop.reproduce.plan import CONTINUOUS_BASELINE, FIG6_CONTINUOUS, base_params, fig6_params
 from stoop.reproduce.ridge import split_halves
@@ -110,14 +106,7 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
     for stem, rr in sec["point_or_ridge"].items():
         lines += ["Split-halves of the continuous-delay optimum:", "", *ridge_lines(stem, rr),
                   ""]
-    lines += ["Optimum per scenario:", "", *status_head()]
-    for stem in sec["scenarios"]:
-        x = by[stem]
-        lines.append(opt_row(x) if x["status"] == "analysed" else missing_row(x))
-    lines += warning_lines([by[s] for s in sec["scenarios"]])
-    lines += ["", "The paper's τ claims (Fig 6a/e) under the continuous form:", ""]
-    lines += claim_lines(sec["claims"])
-    lines += ["", "Verdict rules:", ""] + [f"- {k}: {v}" for k, v in sec["rules"].items()]
-    if sec.get("figure"):
-        lines += ["", f"![Fig 6 continuous]({sec['figure']})"]
-    lines.append("")
+    lines += ["Optimum per scenario:", ""]
+    lines += optima_and_claims(
+        by, sec, "The paper's τ claims (Fig 6a/e) under the continuous form:",
+        "Fig 6 continuous")

@@ -176,18 +176,28 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
         "Jinking prey. Each scenario is the baseline with one parameter changed "
         "(docs/sweep.md; the paper prints neither its ξ and χ values nor the formula for "
         "χ, so those are docs/model.md §4.5 reconstructions). Global optimum per scenario:",
-        "", *status_head(),
+        "",
     ]
+    lines += optima_and_claims(
+        by, sec, "The paper's claims (Results and Fig 6 caption) and what our fits say:",
+        "Fig 6")
+
+
+def optima_and_claims(by: Mapping[str, dict], sec: dict, claims_head: str,
+                      figure_alt: str) -> list[str]:
+    """A section's table of optima (one row per scenario), its warnings, its claims with
+    their verdicts, the verdict rules and its figure: Fig 6's and its continuous twin's."""
+    lines = [*status_head()]
     for stem in sec["scenarios"]:
         e = by[stem]
         lines.append(opt_row(e) if e["status"] == "analysed" else missing_row(e))
     lines += warning_lines([by[s] for s in sec["scenarios"]])
-    lines += ["", "The paper's claims (Results and Fig 6 caption) and what our fits say:", ""]
-    lines += claim_lines(sec["claims"])
+    lines += ["", claims_head, "", *claim_lines(sec["claims"])]
     lines += ["", "Verdict rules:", ""] + [f"- {k}: {v}" for k, v in sec["rules"].items()]
     if sec.get("figure"):
-        lines += ["", f"![Fig 6]({sec['figure']})"]
+        lines += ["", f"![{figure_alt}]({sec['figure']})"]
     lines.append("")
+    return lines
 
 
 PANELS = (

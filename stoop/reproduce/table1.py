@@ -18,6 +18,20 @@ from stoop.reproduce.plan import BASELINES
 from stoop.reproduce.ridge import split_halves
 
 
+def support_text(sup: dict | None) -> str:
+    """The support check of the optimum (stoop.analysis.support: the raw catch rate in the
+    cube of cells around it against the fitted P) in words."""
+    if not sup or not sup.get("rows"):
+        return "no rows in the cells around the optimum to check the fit against"
+    verdict = ("carries the fit" if sup["supported"] else "excludes the fit")
+    if not sup.get("checkable"):
+        verdict = "too few rows to check the fit"
+    r = sup["radius_cells"]
+    return (f"raw catch rate in the cells around the optimum (±{r} cell{'' if r == 1 else 's'}, "
+            f"the check against the fit) {sup['catches']}/{sup['rows']} = "
+            f"{pct(sup['rate'], sup['rate_lo'], sup['rate_hi'])}: {verdict}")
+
+
 def paper_claims(prey: str) -> dict[str, str]:
     """The paper's point claims of a prey's Table 1 row, by ridge.determined's keys."""
     t = TABLE1[prey]
@@ -219,9 +233,11 @@ def render(doc: dict, sec: dict, lines: list[str]) -> None:
         o = e["optimum"]
         raw = e["raw_near"]
         notes.append(
-            f"{row['prey']}: max P {pct(o['p'], o['p_lo'], o['p_hi'])}; raw catch rate "
-            f"±10 % around the optimum {raw['catches']}/{raw['rows']} = "
-            f"{pct(*raw['rate'])}; resolved: "
+            f"{row['prey']}: max P {pct(o['p'], o['p_lo'], o['p_hi'])}; "
+            f"{support_text(e.get('support'))}; raw catch rate in the wider box ±10 % of each "
+            f"axis around the optimum {raw['catches']}/{raw['rows']} = {pct(*raw['rate'])} "
+            "(an average over a box across which P falls from its maximum: not a check of "
+            "the fit); resolved: "
             f"{'yes' if e['resolution'].get('resolved') else 'no'}"
             + ("" if e['resolution'].get('resolved')
                else f" ({'; '.join(e['resolution'].get('reasons', []))})"))
