@@ -44,6 +44,7 @@ from stoop.analysis.synthetic import (  # noqa: E402
     synthetic_columns,
     write_synthetic,
 )
+from stoop.machine import cpu_model  # noqa: E402
 
 SURFACES = {"CLIFF_INTERIOR": CLIFF_INTERIOR, "RIDGE": RIDGE, "Surface (broad)": Surface()}
 
@@ -83,15 +84,6 @@ def pygam_baseline(n: int, seed: int) -> float:
     t0 = time.perf_counter()
     LogisticGAM(te(0, 1, 2, n_splines=8, lam=1.0), fit_intercept=False).fit(X, cols["catch"])
     return time.perf_counter() - t0
-
-
-def _machine_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        return next(ln.split(":", 1)[1].strip() for ln in out.splitlines()
-                    if ln.startswith("Model name"))
-    except (OSError, StopIteration):
-        return platform.processor()
 
 
 def stoop_surface(surface, cols: dict, smoothing: str) -> dict:
@@ -217,7 +209,7 @@ def main() -> None:
         },
         "surfaces": {"rows": a.surface_rows, "results": shapes},
         "machine": {
-            "model": _machine_model(),
+            "model": cpu_model(),
             "host": platform.node(),
             "cpus": os.cpu_count(),
             "platform": platform.platform(),

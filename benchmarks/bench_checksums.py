@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -36,21 +35,13 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from stoop.config import scenario_from_dict  # noqa: E402
+from stoop.machine import cpu_model  # noqa: E402
 from stoop.plan import plan  # noqa: E402
 from stoop.schema import RESULT_DTYPE  # noqa: E402
 from stoop.store import ParquetStore  # noqa: E402
 from stoop.store import checksum as ck  # noqa: E402
 from stoop.sweep import Sweep, chunk_output, environment, identity  # noqa: E402
 from tests.scenarios import tiny_doc, to_toml  # noqa: E402
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        return next(ln.split(":", 1)[1].strip() for ln in out.splitlines()
-                    if ln.startswith("Model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or "unknown"
 
 
 def synthetic_rows(start: int, stop: int, rng: np.random.Generator) -> np.ndarray:

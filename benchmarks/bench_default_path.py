@@ -41,8 +41,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_kernel import cpu_model  # this directory is sys.path[0]
-
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
@@ -50,6 +48,7 @@ RESULTS = HERE / "results"
 
 from stoop.config import baseline_scenario, fast_scenario  # noqa: E402
 from stoop.fingerprint import kernel_id  # noqa: E402
+from stoop.machine import cpu_model, vector_text  # noqa: E402
 from stoop.sweep import calibrate  # noqa: E402
 
 
@@ -60,12 +59,6 @@ def _load() -> float:
 def _stoop(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-c", "from stoop.cli import main; main()", *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, check=True)
-
-
-def _vector_width() -> str:
-    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-    return "AVX-512 (zmm, 8 doubles)" if "avx512f" in flags else (
-        "AVX2 (ymm, 4 doubles)" if "avx2" in flags else "no AVX2")
 
 
 PATHS = {  # name -> extra CLI flags
@@ -241,7 +234,7 @@ def main() -> None:
     args = ap.parse_args()
     path = RESULTS / "default_path.json"
     doc = json.loads(path.read_text()) if path.exists() else {}
-    doc.update({"machine": {"cpu": cpu_model(), "vector": _vector_width(),
+    doc.update({"machine": {"cpu": cpu_model(), "vector": vector_text(),
                             "cpus": os.cpu_count()},
                 "kernel_id": {"scalar": kernel_id("scalar"), "lanes": kernel_id("lanes")}})
     paths = [p for p in PATHS if not (args.no_scalar and "scalar" in p)]

@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stoop.machine import cpu_model, lscpu, vector_width
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 
@@ -62,17 +64,6 @@ def _subprocess_time(cache_dir: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else platform.processor() or "unknown"."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def machine() -> dict:
     import numba
 
@@ -85,29 +76,6 @@ def machine() -> dict:
         "cpu_count": os.cpu_count(),
         "cpu": cpu_model(),
     }
-
-
-def _lscpu() -> dict:
-    """lscpu's fields (Linux), {} where it is missing."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return {}
-    return {k.strip(): v.strip() for k, _, v in (ln.partition(":") for ln in out.splitlines())}
-
-
-def vector_width() -> int:
-    """Widest SIMD register of the CPU in bits (512 AVX-512F, 256 AVX2, 128 otherwise)."""
-    flags = set(_lscpu().get("Flags", "").split())
-    if not flags:
-        try:
-            for line in Path("/proc/cpuinfo").read_text().splitlines():
-                if line.startswith("flags"):
-                    flags = set(line.split(":", 1)[1].split())
-                    break
-        except OSError:
-            pass
-    return 512 if "avx512f" in flags else 256 if "avx2" in flags else 128
 
 
 def c_build() -> Path | None:
@@ -312,7 +280,7 @@ def main() -> None:
     if exe:
         exe.unlink()
 
-    info = _lscpu()
+    info = lscpu()
     doc = {
         "benchmark": "kernel",
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

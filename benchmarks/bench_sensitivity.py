@@ -28,7 +28,7 @@ import threading
 import time
 from pathlib import Path
 
-from bench_kernel import cpu_model  # this directory is sys.path[0]
+from stoop.machine import cpu_model
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

@@ -36,11 +36,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bench_kernel import cpu_model  # noqa: E402  (this directory is sys.path[0])
-
 from stoop.config import baseline_path, load_scenario  # noqa: E402
 from stoop.fingerprint import kernel_id  # noqa: E402
 from stoop.kernel import run_batch  # noqa: E402
+from stoop.machine import cpu_model  # noqa: E402
 from stoop.sampling import draw_strategies  # noqa: E402
 from stoop.sweep import Sweep  # noqa: E402
 

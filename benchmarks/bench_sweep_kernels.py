@@ -35,9 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_kernel import cpu_model  # this directory is sys.path[0]
-
 from stoop.fingerprint import kernel_id
+from stoop.machine import cpu_model
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"

@@ -191,26 +191,23 @@ def run(out: Path, scale: float, azimuths: int, threads: int | None, stop,
     from stoop.reproduce import run_round_robin
 
     t0 = time.perf_counter()
-    for cond in profile_conditions():  # the cheap part first: minutes
-        if stop():
-            return
-        if load_profile(out, cond, azimuths) is not None:
-            continue
-        doc = run_profile(cond, out, azimuths, threads)
-        profile_path(out, cond).parent.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(profile_path(out, cond), doc)
-        print(f"[{time.perf_counter() - t0:7.0f} s] profile {cond.name}: "
-              f"{doc['catches']}/{doc['n']} caught ({doc['wall_s']:.1f} s)", flush=True)
-    for cond in n_profile_conditions():
-        if stop():
-            return
-        if load_n_profile(out, cond, azimuths) is not None:
-            continue
-        doc = run_n_profile(cond, out, azimuths, threads)
-        n_profile_path(out, cond).parent.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(n_profile_path(out, cond), doc)
-        print(f"[{time.perf_counter() - t0:7.0f} s] N profile {cond.name}: "
-              f"{doc['catches']} of {doc['n']} ({doc['wall_s']:.1f} s)", flush=True)
+    blocks = (
+        (profile_conditions(), load_profile, run_profile, profile_path,
+         lambda d: f"profile {d['condition']}: {d['catches']}/{d['n']} caught"),
+        (n_profile_conditions(), load_n_profile, run_n_profile, n_profile_path,
+         lambda d: f"N profile {d['condition']}: {d['catches']} of {d['n']}"),
+    )
+    for conds, load, run_one, path, describe in blocks:  # the cheap part first: minutes
+        for cond in conds:
+            if stop():
+                return
+            if load(out, cond, azimuths) is not None:
+                continue
+            doc = run_one(cond, out, azimuths, threads)
+            path(out, cond).parent.mkdir(parents=True, exist_ok=True)
+            write_json_atomic(path(out, cond), doc)
+            print(f"[{time.perf_counter() - t0:7.0f} s] {describe(doc)} "
+                  f"({doc['wall_s']:.1f} s)", flush=True)
     if not sweeps:
         return
     scen = {c.name: scenario(c, out, scale) for c in sweep_conditions()}

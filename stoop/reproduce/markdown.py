@@ -14,6 +14,7 @@ import numpy as np
 
 from stoop.analysis.optima import edge_side
 from stoop.config import Scenario
+from stoop.machine import cpu_model, describe, vector_width
 from stoop.paper import difference_text, paper_range
 from stoop.reproduce.data import raw_near
 from stoop.stats import wilson
@@ -44,26 +45,15 @@ def range_difference(value: float | None, text: str) -> str:
     return difference_text(value, *r)
 
 
-def cpu_model() -> str:
-    """The CPU model as `lscpu` names it ("Model name", read from /proc/cpuinfo)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "?"
-
-
 def machine() -> str:
-    """CPU model, core count and platform of this machine."""
-    return f"{cpu_model()}, {os.cpu_count()} cores, {platform.platform()}"
+    """CPU model, vector width, core count and platform of this machine."""
+    return describe()
 
 
 def machine_info() -> dict:
     """`machine` as report.json records it."""
-    return {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
-            "text": machine()}
+    return {"cpu": cpu_model(), "vector_bits": vector_width(), "cores": os.cpu_count(),
+            "platform": platform.platform(), "text": machine()}
 
 
 @dataclass
