@@ -37,8 +37,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import signal
 import sys
 import time
@@ -55,6 +53,7 @@ from stoop.compat import equivalent  # noqa: E402
 from stoop.config import Scenario, fast_scenario, load_scenario  # noqa: E402
 from stoop.fingerprint import kernel_id  # noqa: E402
 from stoop.kernel import run_batch  # noqa: E402
+from stoop.machine import describe  # noqa: E402
 from stoop.paper import TABLE1  # noqa: E402
 from stoop.sampling import strategies_from_arrays  # noqa: E402
 from stoop.stats import wilson  # noqa: E402
@@ -197,7 +196,7 @@ def run(out: Path, scale: float, azimuths: int, threads: int | None, stop,
         (n_profile_conditions(), load_n_profile, run_n_profile, n_profile_path,
          lambda d: f"N profile {d['condition']}: {d['catches']} of {d['n']}"),
     )
-    for conds, load, run_one, path, describe in blocks:  # the cheap part first: minutes
+    for conds, load, run_one, path, say in blocks:  # the cheap part first: minutes
         for cond in conds:
             if stop():
                 return
@@ -206,7 +205,7 @@ def run(out: Path, scale: float, azimuths: int, threads: int | None, stop,
             doc = run_one(cond, out, azimuths, threads)
             path(out, cond).parent.mkdir(parents=True, exist_ok=True)
             write_json_atomic(path(out, cond), doc)
-            print(f"[{time.perf_counter() - t0:7.0f} s] {describe(doc)} "
+            print(f"[{time.perf_counter() - t0:7.0f} s] {say(doc)} "
                   f"({doc['wall_s']:.1f} s)", flush=True)
     if not sweeps:
         return
@@ -233,6 +232,7 @@ def _fit(sc: Scenario) -> dict:
         "n_rows": res.n_rows, "n_catch": res.n_catch, "N": o.N, "altitude": o.altitude,
         "distance": o.distance, "p": o.p, "p_lo": o.p_lo, "p_hi": o.p_hi,
         "intercept_speed": o.intercept_speed, "raw_near": [rows, catches],
+        "support": None if o.support is None else o.support.as_dict(),
         "resolved": bool(res.resolution.get("resolved")),
         "region": None if o.region is None else o.region.as_dict(),
     }
@@ -254,17 +254,7 @@ def collect(out: Path, scale: float, azimuths: int) -> dict:
     return {"sweeps": sweeps, "profiles": profiles, "n_profiles": n_profiles,
             "scale": scale, "azimuths": azimuths,
             "kernel": {k: kernel_id(k) for k in ("lanes",)},
-            "machine": _machine()}
-
-
-def _machine() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"{line.split(':', 1)[1].strip()}, {os.cpu_count()} CPUs"
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+            "machine": describe()}
 
 
 def _pct(x: float | None) -> str:
@@ -282,8 +272,12 @@ def _sweep_row(name: str, s: dict) -> str:
 
     shape = "" if reg.get("connected", True) else f" ({reg.get('components')} pieces)"
     res = "" if s["resolved"] else " (not resolved)"
-    rows, catches = s["raw_near"]
-    raw = f"{_pct(catches / rows)} of {rows}" if rows else "—"
+    sup = s.get("support") or {}
+    raw = "—"
+    if sup.get("rows"):
+        check = ("carries the fit" if sup["supported"] else "excludes the fit") \
+            if sup["checkable"] else "too few rows to check"
+        raw = f"{sup['catches']}/{sup['rows']} = {_pct(sup['rate'])}: {check}"
     paper = {True: "yes", False: "no"}.get(s["paper_in_region"], "—")
     return (f"| {name} | {s['n_rows']:,} | {_pct(s['p'])} [{_pct(s['p_lo'])}, {_pct(s['p_hi'])}]"
             f"{res} | {s['N']:.1f} / {s['altitude']:.0f} / {s['distance']:.0f} | "
@@ -306,11 +300,12 @@ def markdown(doc: dict, command: str) -> str:
         "max P: the fitted optimum's P(catch) with its 95 % interval (%); N* / altitude* / "
         "distance*: where the GAM puts it; region: the near-optimal region (every strategy "
         "whose fitted P is within the optimum's interval), per axis; raw: the catch rate of "
-        "the rows within ±10 % of each axis range around the optimum; paper's optimum in "
+        "the rows in the cells around the optimum (stoop analyze's check of the fit: its "
+        "Wilson interval must hold the fitted P); paper's optimum in "
         "region: whether N 2.8, 1500 m, 641 m lies within the region's range on every axis.",
         "",
-        "| prey | rows | max P (%) | N* / alt* / dist* | near-optimal region | raw (%) | "
-        "paper's optimum in region |",
+        "| prey | rows | max P (%) | N* / alt* / dist* | near-optimal region "
+        "| raw around the optimum (%) | paper's optimum in region |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, s in doc["sweeps"].items():

@@ -51,6 +51,7 @@ def test_report_json_has_every_scenario_with_the_issue_fields(run) -> None:
     by = _by(doc)
     assert set(by) == set(rp.needed(["table1", "continuous", "paired"]))
     assert doc["machine"]["cpu"] and doc["machine"]["cores"] >= 1
+    assert doc["machine"]["vector_bits"] in (128, 256, 512)  # every figure names its vectors
     assert doc["compute"]["core_hours"] > 0 and doc["compute"]["wall_s"] > 0
     for name, e in by.items():
         assert e["rows"] == e["planned_rows"] == rp.n_for(name, 20), name
