@@ -151,7 +151,7 @@ def bird_lanes(p, S0, dt, steps):
         for j in range(W):
             S[r, j] = S0[r, j]
     for _ in range(steps):
-        lanes._bird_step(p, S, F0, 1.0)
+        lanes._bird_step(p, S, F0, 1.0, p, (0.0,) * 9, MOTION_JINKING, False)
         for j in range(W):  # the next step starts from this one's e_z' and ω
             for k in range(3):
                 S[R_EZ + k, j] = S[R_OUT + 6 + k, j]
@@ -197,9 +197,11 @@ def step_lanes(fp, pp, coef, S0, steps):
     for r in range(NS):
         for j in range(W):
             S[r, j] = S0[r, j]
+    U = np.zeros((lanes.NU, W), np.uint64)  # unused at χ = 0
+    L = np.zeros((lanes.NL, W))  # no evasion
     for _ in range(steps):
         lanes._drift_stage(S, -1.0)  # no catch
-        lanes._force_stage(fp, pp, S, 1.0, coef, MOTION_JINKING)
+        lanes._force_stage(fp, pp, S, U, 1.0, coef, MOTION_JINKING, 0.0, L, False)
     return S
 
 
