@@ -151,7 +151,7 @@ def bird_lanes(p, S0, dt, steps):
         for j in range(W):
             S[r, j] = S0[r, j]
     for _ in range(steps):
-        lanes._bird_step(p, S, F0, 1.0, p, (0.0,) * 9, MOTION_JINKING, False)
+        lanes._bird_step(p, S, F0, 1.0)
         for j in range(W):  # the next step starts from this one's e_z' and ω
             for k in range(3):
                 S[R_EZ + k, j] = S[R_OUT + 6 + k, j]

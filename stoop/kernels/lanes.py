@@ -206,44 +206,25 @@ def _drift_stage(S, catch_r):
 
 
 @njit(**LANE)
-def _prey_inputs(S, i):
-    """What lane i's prey command reads (`_prey_command`'s `inputs`)."""
-    return (S[G_TURN, i], S[P0 + B_X + 2, i], _get3(S, P0 + R_EX, i), _get3(S, P0 + R_EZ, i),
-            S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
-            _get3(S, P0 + R_ACMD, i), S[G_HOLD, i] != 0.0)
-
-
-@njit(**LANE)
-def _prey_command(pp, coef, motion, inputs):
-    """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7) from a lane's
-    `_prey_inputs`, or between reactions the held one (a select). It takes no array: an
-    inlined function that branches and takes S leaves numba's reference counting of S
-    inside the lane loop, a call that stops LLVM's vectoriser (docs/kernels.md)."""
-    turn, z, ex, ez, speed, heading, side, q, held, hold = inputs
+def _prey_command(S, i, pp, coef, motion):
+    """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7)."""
+    ex, ez = _get3(S, P0 + R_EX, i), _get3(S, P0 + R_EZ, i)
     # smooth: the turn factor computed before, in place of t (prey.given_turn)
-    a = prey.prey_command(pp, coef, motion, MODE_RULE_CODE, turn, z, ex, cross(ez, ex), speed,
-                          heading, side, q, prey.given_turn)
-    return (held[0] if hold else a[0], held[1] if hold else a[1], held[2] if hold else a[2])
+    a = prey.prey_command(
+        pp, coef, motion, MODE_RULE_CODE, S[G_TURN, i], S[P0 + B_X + 2, i], ex, cross(ez, ex),
+        S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
+        prey.given_turn,
+    )
+    held = _get3(S, P0 + R_ACMD, i)  # a select: between reactions the command is held
+    hold = S[G_HOLD, i] != 0.0
+    _put3(S, P0 + R_ACMD, i, (held[0] if hold else a[0], held[1] if hold else a[1],
+                              held[2] if hold else a[2]))
 
 
 @njit(**LANE)
-def _prey_commands(pp, S, coef, motion):
-    """`_prey_command` of every lane, in a loop of its own (χ > 0: the falcon's step with
-    the control error is one of its own too)."""
-    for i in range(W):
-        _put3(S, P0 + R_ACMD, i, _prey_command(pp, coef, motion, _prey_inputs(S, i)))
-
-
-@njit(**LANE)
-def _bird_step(p, S, b, fwd_on, pp, coef, motion, command):
+def _bird_step(p, S, b, fwd_on):
     """flight.bird_step (χ = 0, code mode rule) for the W lanes of bird block b, with
-    stoop.kernels.lanemath's transcendentals: inlined, the lane loop is call-free and vectorises.
-
-    `command` (a constant at each call): the same loop also forms the prey's command
-    (`_prey_command`, its species pp, its c1..c9 and motion). The falcon's step reads
-    nothing the command writes; alone, the command's loop is short enough for LLVM to
-    unroll it fully, and unrolled it stays scalar; in the falcon's loop it is vectorised
-    with it (docs/kernels.md)."""
+    stoop.kernels.lanemath's transcendentals: inlined, the lane loop is call-free and vectorises."""
     o = b + R_OUT
     for i in range(W):
         v, a, ez, omega, _, _, _, _, _ = bird_step(
@@ -256,8 +237,6 @@ def _bird_step(p, S, b, fwd_on, pp, coef, motion, command):
         _put3(S, o + 3, i, a)
         _put3(S, o + 6, i, ez)
         S[o + 9, i] = omega
-        if command:
-            _put3(S, P0 + R_ACMD, i, _prey_command(pp, coef, motion, _prey_inputs(S, i)))
 
 
 @njit(**LANE)
@@ -286,25 +265,24 @@ def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
     """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω.
     `evading`: some lane evades this step (`_evade`), and flies its evasive a* instead."""
     # the motion a constant in each loop: its other commands fold away
-    if chi > 0.0:
-        if motion == MOTION_JINKING:
-            _prey_commands(pp, S, coef, MOTION_JINKING)
-        elif motion == MOTION_SMOOTH:
-            _prey_commands(pp, S, coef, MOTION_SMOOTH)
-        else:
-            _prey_commands(pp, S, coef, MOTION_STRAIGHT)
-        _falcon_step_chi(fp, S, U, fwd_on, chi)
-    elif motion == MOTION_JINKING:
-        _bird_step(fp, S, F0, fwd_on, pp, coef, MOTION_JINKING, True)
+    if motion == MOTION_JINKING:
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_JINKING)
     elif motion == MOTION_SMOOTH:
-        _bird_step(fp, S, F0, fwd_on, pp, coef, MOTION_SMOOTH, True)
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_SMOOTH)
     else:
-        _bird_step(fp, S, F0, fwd_on, pp, coef, MOTION_STRAIGHT, True)
+        for i in range(W):
+            _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
     if evading:  # a loop of its own: without evasion, the steps' loops are as before
         for i in range(W):
             if L[L_EVADE, i] != 0.0:
                 _put3(S, P0 + R_ACMD, i, _get3(L, L_EACMD, i))
-    _bird_step(pp, S, P0, fwd_on, pp, coef, motion, False)
+    if chi > 0.0:
+        _falcon_step_chi(fp, S, U, fwd_on, chi)
+    else:
+        _bird_step(fp, S, F0, fwd_on)
+    _bird_step(pp, S, P0, fwd_on)
     for i in range(W):
         for b in (F0, P0):
             for k in range(3):
