@@ -55,6 +55,7 @@ from stoop.fingerprint import kernel_id  # noqa: E402
 from stoop.kernel import run_batch  # noqa: E402
 from stoop.machine import describe  # noqa: E402
 from stoop.paper import TABLE1  # noqa: E402
+from stoop.reproduce.table1 import support_verdict  # noqa: E402
 from stoop.sampling import strategies_from_arrays  # noqa: E402
 from stoop.stats import wilson  # noqa: E402
 from stoop.store import write_json_atomic  # noqa: E402
@@ -275,9 +276,7 @@ def _sweep_row(name: str, s: dict) -> str:
     sup = s.get("support") or {}
     raw = "—"
     if sup.get("rows"):
-        check = ("carries the fit" if sup["supported"] else "excludes the fit") \
-            if sup["checkable"] else "too few rows to check"
-        raw = f"{sup['catches']}/{sup['rows']} = {_pct(sup['rate'])}: {check}"
+        raw = f"{sup['catches']}/{sup['rows']} = {_pct(sup['rate'])}: {support_verdict(sup)}"
     paper = {True: "yes", False: "no"}.get(s["paper_in_region"], "—")
     return (f"| {name} | {s['n_rows']:,} | {_pct(s['p'])} [{_pct(s['p_lo'])}, {_pct(s['p_hi'])}]"
             f"{res} | {s['N']:.1f} / {s['altitude']:.0f} / {s['distance']:.0f} | "

@@ -357,7 +357,7 @@ def analyze_scenario(data: ScenarioData, settings: Settings | None = None) -> Sc
         warnings.append(f"scenario {name}: catch GAM did not converge at the chosen λ")
     box_real = fs.scales.inverse(np.array(fs.box).T).T
     warnings.extend(_coverage_warnings(name, box_real, data.ranges))
-    axes = [np.linspace(lo, hi, settings.n_grid) for lo, hi in fs.box]
+    axes = fs.grid_axes(settings.n_grid)
     axes_real = [fs.scales.inverse_N(axes[0]), axes[1], axes[2]]
     eta = fs.basis.grid_eta(fs.fit.beta, axes)
     P = expit(eta)

@@ -14,13 +14,11 @@ import numpy as np
 from scipy.special import expit
 
 from stoop.analysis.gam import predict_interval
-from stoop.analysis.optima import SurfaceFit, global_argmax
-
-#: Prediction points per axis of the grid argmax: `stoop analyze`'s default (Settings.n_grid).
-N_GRID = 61
+from stoop.analysis.optima import Settings, SurfaceFit, global_argmax
 
 
-def grid_optimum(fs: SurfaceFit, n_grid: int = N_GRID, level: float = 0.95) -> dict:
+def grid_optimum(fs: SurfaceFit, n_grid: int = Settings.n_grid,
+                 level: float = Settings.level) -> dict:
     """The global optimum of the fit `fs` as `stoop analyze` computes it (grid argmax,
     refined, with its `level` interval of max P): model point, optimum in N, P, interval."""
     axes = fs.grid_axes(n_grid)
@@ -34,7 +32,7 @@ def grid_optimum(fs: SurfaceFit, n_grid: int = N_GRID, level: float = 0.95) -> d
 class ReferenceFit:
     """P_ref of a large uniform fit, and the regret of a candidate optimum under it."""
 
-    def __init__(self, fs: SurfaceFit, n_grid: int = N_GRID) -> None:
+    def __init__(self, fs: SurfaceFit, n_grid: int = Settings.n_grid) -> None:
         self.fs = fs
         self.opt = grid_optimum(fs, n_grid)
 
@@ -64,4 +62,4 @@ def first_sustained(ns: Sequence[int], ok: Sequence[bool]) -> int | None:
     return out
 
 
-__all__ = ["N_GRID", "ReferenceFit", "first_sustained", "grid_optimum"]
+__all__ = ["ReferenceFit", "first_sustained", "grid_optimum"]

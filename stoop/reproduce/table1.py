@@ -18,14 +18,19 @@ from stoop.reproduce.plan import BASELINES
 from stoop.reproduce.ridge import split_halves
 
 
+def support_verdict(sup: dict) -> str:
+    """The verdict of a support check (`Support.as_dict()`) in words."""
+    if not sup.get("checkable"):
+        return "too few rows to check the fit"
+    return "carries the fit" if sup["supported"] else "excludes the fit"
+
+
 def support_text(sup: dict | None) -> str:
     """The support check of the optimum (stoop.analysis.support: the raw catch rate in the
     cube of cells around it against the fitted P) in words."""
     if not sup or not sup.get("rows"):
         return "no rows in the cells around the optimum to check the fit against"
-    verdict = ("carries the fit" if sup["supported"] else "excludes the fit")
-    if not sup.get("checkable"):
-        verdict = "too few rows to check the fit"
+    verdict = support_verdict(sup)
     r = sup["radius_cells"]
     return (f"raw catch rate in the cells around the optimum (±{r} cell{'' if r == 1 else 's'}, "
             f"the check against the fit) {sup['catches']}/{sup['rows']} = "
