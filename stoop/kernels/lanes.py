@@ -55,6 +55,7 @@ from stoop.codes import (
     TIMEOUT,
 )
 from stoop.kernels import lanemath
+from stoop.kernels.atomic import fetch_add
 from stoop.kernels.contract import (
     DELAY_COLUMNS,
     batch_threads,
@@ -480,9 +481,9 @@ def _finish(S, i, row, out_f, out_o, out_n):
 
 
 @njit(**LANE_JIT)
-def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
-    """Engagements first, first + stride, ... through the W lanes, each finished lane
-    refilled at once with the share's next engagement."""
+def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows):
+    """Engagements taken one at a time from the batch's shared `queue` (a counter) into
+    the W lanes, each finished lane refilled at once with the next one not yet taken."""
     fp, pp = _constant_friction(fp), _constant_friction(pp)
     S = np.zeros((NS, W))  # allocated here: constant shape and strides for the vectoriser
     L = np.zeros((NL, W))
@@ -494,17 +495,16 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
     jinking, smooth = s.motion == MOTION_JINKING, s.motion == MOTION_SMOOTH
     evasive = s.evasion != EVASION_NONE
     coef = _coefficients(s.coef)
-    nxt = np.int64(first)  # a prange index is unsigned: uint64 + int64 would be a float
     n = strat.shape[0]
     live = 0
     for i in range(W):
+        nxt = fetch_add(queue, 1)
         if nxt < n:
             _start(fp, pp, s, xi, S, L, U, i, strat, nxt, seed)
             row[i] = nxt
-            nxt += stride
             live += 1
-        else:  # an idle lane flies a copy of the first (first < n, run_batch), unrecorded
-            _start(fp, pp, s, xi, S, L, U, i, strat, first, seed)
+        else:  # an idle lane flies a copy of engagement 0 (n > 0, run_batch), unrecorded
+            _start(fp, pp, s, xi, S, L, U, i, strat, 0, seed)
     while live > 0:
         _drift_stage(S, s.catch_r)
         evading = False
@@ -530,10 +530,10 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
                 continue
             _finish(S, i, row[i], out_f, out_o, out_n)
+            nxt = fetch_add(queue, 1)
             if nxt < n:
                 _start(fp, pp, s, xi, S, L, U, i, strat, nxt, seed)
                 row[i] = nxt
-                nxt += stride
             else:
                 row[i] = -1
                 live -= 1
@@ -543,10 +543,11 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, first, stride, rows):
 def _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, shares, rows):
     """Every call goes through here, serial runs as one share: `_share` has this one
     caller, so one compiled copy of the step (a second caller could be optimised into
-    other last bits, with fastmath's arcp, as measured with a serial twin)."""
-    for k in prange(shares):
-        # an int64 share index: with prange's own index type numba compiled _share twice
-        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, np.int64(k), shares, rows)
+    other last bits, with fastmath's arcp, as measured with a serial twin). The shares
+    take engagements from one queue, so none waits at the end on another's leftovers."""
+    queue = np.zeros(1, np.int64)
+    for _ in prange(shares):
+        _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows)
 
 
 def _ensure_cached() -> None:
@@ -591,20 +592,19 @@ def run_batch(
 ) -> np.ndarray:
     """stoop.kernel.run_batch through the lanes kernel: one RESULT_DTYPE row per strategy.
 
-    Engagements are dealt round-robin into `shares` (default 4 per thread, but no fewer
-    than 4 W engagements per share; handed out one at a time), each share through W
-    lanes; `parallel=False` is one share. A row does not depend on the number of shares.
+    `shares` sets of W lanes (default one per thread, and no more than there are W
+    engagements) take the engagements from one queue; `parallel=False` is one share. A
+    row does not depend on the number of shares, nor on which lane or thread ran it.
     """
     check_model(model)
     fp, pp, cfg, strat, (out_f, out_o, out_n) = prepare_batch(model, strategies, seed)
     n = strat.shape[0]
-    if n == 0:  # no share to run: _share starts its lanes from engagement `first` < n
+    if n == 0:  # no share to run: an idle lane flies a copy of engagement 0
         return result_rows(strategies, out_f, out_o, out_n)
     _ensure_cached()
     with batch_threads(threads) as n_threads:
-        k = (shares or 4 * n_threads) if parallel else 1
-        # at least ~4 W engagements per share unless asked: lanes idle once a share runs dry
-        k = max(1, min(k, -(-n // (W if shares else 4 * W))))
+        # a share more than the threads would only idle lanes at the end of the batch
+        k = max(1, min(shares or n_threads, -(-n // W))) if parallel else 1
         _lanes_parallel(fp, pp, cfg, strat, seed, out_f, out_o, out_n, k, delay_rows(cfg))
     return result_rows(strategies, out_f, out_o, out_n)
 
