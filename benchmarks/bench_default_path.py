@@ -6,7 +6,8 @@ machine named in the JSON, with its load average before and after each part:
 1. **Whole sweeps**: `stoop sweep --prey jinking --n N --quiet` on the default kernel
    (lanes), at the fixed step and with `--fast`, and with `--kernel scalar` at the fixed
    step (the reference path; skipped with --no-scalar), each projected to 10^6
-   engagements (wall x 10^6 / N: the strategies are a uniform sample of the same box).
+   engagements (wall x 10^6 / N: the strategies are a uniform sample of the same box);
+   each path `--repeat-sweeps` times, alternating, the median wall projected.
    An untimed 16-engagement sweep per kernel first, so no compilation is timed.
 2. **The dry-run estimate** of each path against the rate the whole sweep then achieved
    (`stoop.sweep.calibrate`, as `--dry-run` calls it, in this process).
@@ -16,14 +17,16 @@ machine named in the JSON, with its load average before and after each part:
    reported apart.
 4. **Two-thread scaling** of the lanes kernel: `run_batch` on one chunk's worth of
    strategies with 1 and 2 threads, and the same halves in two independent single-thread
-   processes (the machine's own ceiling for two workers), alternating, median of the
+   processes on fixed halves (two workers without the kernel's shared queue of
+   engagements), alternating, median of the
    repeats.
 5. **Compilation**: a cold process (empty cache) and a warm one, per kernel.
 
 Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py` turns it
 into README's run-time table.
 
-Usage: python benchmarks/bench_default_path.py [--n 20000] [--stops 4] [--no-scalar]
+Usage: python benchmarks/bench_default_path.py [--n 20000] [--repeat-sweeps 3] [--stops 4]
+       [--no-scalar]
 """
 
 from __future__ import annotations
@@ -68,8 +71,22 @@ PATHS = {  # name -> extra CLI flags
 }
 
 
-def whole_sweeps(n: int, threads: int, paths: list[str]) -> dict:
-    out = {}
+def _sweep_once(name: str, n: int, threads: int) -> tuple[float, float | None, float]:
+    """One whole sweep of `name`'s path: (wall s, steps/s from its summary, load before)."""
+    load0 = _load()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        done = _stoop("sweep", "--prey", "jinking", "--n", str(n), "--out", tmp, "--quiet",
+                      "--threads", str(threads), *PATHS[name])
+        wall = time.perf_counter() - t0
+    m = re.search(r"([\d.e+]+) steps/s", done.stdout.replace(",", ""))
+    return wall, float(m.group(1)) if m else None, load0
+
+
+def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1) -> dict:
+    """Each path's whole sweep `repeat` times, the paths alternating round by round (this
+    VM's speed drifts by +-20 % between runs minutes apart); the projection uses the median."""
+    out, cal, walls = {}, {}, {name: [] for name in paths}
     for name in paths:
         flags = PATHS[name]
         with tempfile.TemporaryDirectory() as tmp:
@@ -78,27 +95,30 @@ def whole_sweeps(n: int, threads: int, paths: list[str]) -> dict:
         sc = baseline_scenario("jinking", {"n": n, "kernel": kernel})
         sc = fast_scenario(sc) if "--fast" in flags else sc
         t0 = time.perf_counter()
-        cal = calibrate(sc, threads=threads)
-        cal_wall = time.perf_counter() - t0
-        load0 = _load()
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            done = _stoop("sweep", "--prey", "jinking", "--n", str(n), "--out", tmp, "--quiet",
-                          "--threads", str(threads), *flags)
-            wall = time.perf_counter() - t0
+        cal[name] = (calibrate(sc, threads=threads), time.perf_counter() - t0)
+    for _ in range(repeat):
+        for name in paths:
+            walls[name].append(_sweep_once(name, n, threads))
+    for name in paths:
+        wall = statistics.median(w for w, _, _ in walls[name])
         rate = n / wall
-        m = re.search(r"([\d.e+]+) steps/s", done.stdout.replace(",", ""))
+        c, cal_wall = cal[name]
+        steps = [s for _, s, _ in walls[name] if s is not None]
         out[name] = {
-            "n": n, "threads": threads, "wall_s": round(wall, 1),
+            "n": n, "threads": threads, "repeat": repeat, "wall_s": round(wall, 1),
+            "wall_s_runs": [round(w, 1) for w, _, _ in walls[name]],
             "engagements_per_s": round(rate, 2),
             "projected_1e6_h": round(1e6 / rate / 3600, 2),
-            "steps_per_s": float(m.group(1)) if m else None,
-            "dry_run": {"engagements_per_s": round(cal["engagements_per_s"], 2),
-                        "engagements": cal["engagements"],
-                        "rel_error_95": round(cal["rel_error"], 3),
+            "projected_1e6_h_range": [round(n_h, 2) for n_h in
+                                      (1e6 / (n / min(w for w, _, _ in walls[name])) / 3600,
+                                       1e6 / (n / max(w for w, _, _ in walls[name])) / 3600)],
+            "steps_per_s": statistics.median(steps) if steps else None,
+            "dry_run": {"engagements_per_s": round(c["engagements_per_s"], 2),
+                        "engagements": c["engagements"],
+                        "rel_error_95": round(c["rel_error"], 3),
                         "wall_s": round(cal_wall, 1),
-                        "estimate_over_live": round(rate / cal["engagements_per_s"], 3)},
-            "load": [load0, _load()],
+                        "estimate_over_live": round(rate / c["engagements_per_s"], 3)},
+            "load": [walls[name][0][2], _load()],
         }
         print(name, json.dumps(out[name]), flush=True)
     return out
@@ -156,8 +176,8 @@ print(time.perf_counter() - t0)
 
 def _two_processes(n: int) -> float:
     """Wall time of two single-thread processes, each on half of the n engagements,
-    started together once both have loaded the kernel: the machine's own ceiling for two
-    independent workers (no shared memory, no thread pool, no barrier)."""
+    started together once both have loaded the kernel: two independent workers (no shared
+    memory, no thread pool, no barrier, and no shared queue: each waits on its own half)."""
     procs = [subprocess.Popen([sys.executable, "-c", _HALF.format(root=str(ROOT), first=f,
                                                                   n=n // 2)],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -229,6 +249,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--stops", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat-sweeps", type=int, default=3)
     ap.add_argument("--no-scalar", action="store_true")
     ap.add_argument("--only", nargs="*", default=["sweeps", "stops", "scaling", "compile"])
     args = ap.parse_args()
@@ -241,7 +262,7 @@ def main() -> None:
     if "compile" in args.only:
         doc["compile"] = compile_times()
     if "sweeps" in args.only:
-        doc["sweeps"] = whole_sweeps(args.n, args.threads, paths)
+        doc["sweeps"] = whole_sweeps(args.n, args.threads, paths, args.repeat_sweeps)
     if "scaling" in args.only:
         doc["scaling"] = scaling(args.repeat)
         print("scaling", doc["scaling"], flush=True)

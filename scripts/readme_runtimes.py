@@ -22,6 +22,14 @@ def _hm(hours: float) -> str:
     return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
 
 
+def _range(r: dict) -> str:
+    """' (lo-hi, k runs)' when the sweep was repeated: this VM drifts +-20 % run to run."""
+    if r.get("repeat", 1) < 2:
+        return ""
+    lo, hi = r["projected_1e6_h_range"]
+    return f" ({r['repeat']} runs: {_hm(lo)} to {_hm(hi)})"
+
+
 def table(doc: dict) -> str:
     m = doc["machine"]
     lines = [
@@ -42,7 +50,7 @@ def table(doc: dict) -> str:
         d = r["dry_run"]
         lines.append(
             f"| {name} | {flags.get(name, name)} | {r['engagements_per_s']:,.1f} | "
-            f"{_hm(r['projected_1e6_h'])} | {1 / d['estimate_over_live']:.2f} "
+            f"{_hm(r['projected_1e6_h'])}{_range(r)} | {1 / d['estimate_over_live']:.2f} "
             f"(±{d['rel_error_95']:.0%} stated) | {r['load'][0]} / {r['load'][1]} |")
     c = doc.get("compile", {})
     if c:
@@ -55,9 +63,17 @@ def table(doc: dict) -> str:
         lines += ["", f"Two threads against one, lanes kernel, {s['engagements']} jinking "
                   f"engagements with `--fast`, median of {s['repeat']}: "
                   f"{s['speedup_2_threads']:.2f}x (load {s['load'][0]} / {s['load'][1]})"
-                  + (f"; two independent single-thread processes on the same halves, this "
-                     f"machine's own ceiling for two workers: {s['speedup_2_processes']:.2f}x."
+                  + (f"; two independent single-thread processes, each on a fixed half (no "
+                     f"shared queue): {s['speedup_2_processes']:.2f}x."
                      if "speedup_2_processes" in s else ".")]
+    ab = ROOT / "benchmarks" / "results" / "ab_queue.json"
+    if ab.exists():
+        q = json.loads(ab.read_text())
+        lines += ["", "Against the lanes kernel before its shared queue of engagements "
+                  "(`benchmarks/ab_checkouts.py`, the two checkouts alternating on a sweep's "
+                  f"3 s kernel calls, same strategies, same bytes: {q['when'][:10]}), median "
+                  f"of {len(q['rounds'])} rounds: {q['fixed']['a_over_b_median']:.2f}x at the "
+                  f"fixed step, {q['fast']['a_over_b_median']:.2f}x with `--fast`."]
     st = doc.get("stops")
     if st and st.get("killed"):
         lines += ["", f"A stop (SIGTERM at a random moment, {len(st['killed'])} trials that "
