@@ -18,8 +18,7 @@ machine named in the JSON, with its load average before and after each part:
 4. **Two-thread scaling** of the lanes kernel: `run_batch` on one chunk's worth of
    strategies with 1 and 2 threads, and the same halves in two independent single-thread
    processes on fixed halves (two workers without the kernel's shared queue of
-   engagements), alternating, median of the
-   repeats.
+   engagements), alternating, median of the repeats.
 5. **Compilation**: a cold process (empty cache) and a warm one, per kernel.
 
 Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py` turns it
@@ -100,18 +99,17 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1) -> dic
         for name in paths:
             walls[name].append(_sweep_once(name, n, threads))
     for name in paths:
-        wall = statistics.median(w for w, _, _ in walls[name])
+        ws = [w for w, _, _ in walls[name]]
+        wall = statistics.median(ws)
         rate = n / wall
         c, cal_wall = cal[name]
         steps = [s for _, s, _ in walls[name] if s is not None]
         out[name] = {
             "n": n, "threads": threads, "repeat": repeat, "wall_s": round(wall, 1),
-            "wall_s_runs": [round(w, 1) for w, _, _ in walls[name]],
+            "wall_s_runs": [round(w, 1) for w in ws],
             "engagements_per_s": round(rate, 2),
             "projected_1e6_h": round(1e6 / rate / 3600, 2),
-            "projected_1e6_h_range": [round(n_h, 2) for n_h in
-                                      (1e6 / (n / min(w for w, _, _ in walls[name])) / 3600,
-                                       1e6 / (n / max(w for w, _, _ in walls[name])) / 3600)],
+            "projected_1e6_h_range": [round(w * 1e6 / n / 3600, 2) for w in (min(ws), max(ws))],
             "steps_per_s": statistics.median(steps) if steps else None,
             "dry_run": {"engagements_per_s": round(c["engagements_per_s"], 2),
                         "engagements": c["engagements"],

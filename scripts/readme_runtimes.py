@@ -23,7 +23,7 @@ def _hm(hours: float) -> str:
 
 
 def _range(r: dict) -> str:
-    """' (lo-hi, k runs)' when the sweep was repeated: this VM drifts +-20 % run to run."""
+    """' (k runs: lo to hi)' when the sweep was repeated: this VM drifts +-20 % run to run."""
     if r.get("repeat", 1) < 2:
         return ""
     lo, hi = r["projected_1e6_h_range"]
