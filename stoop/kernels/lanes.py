@@ -58,6 +58,7 @@ from stoop.kernels import lanemath
 from stoop.kernels.atomic import fetch_add
 from stoop.kernels.contract import (
     DELAY_COLUMNS,
+    Settings,
     batch_threads,
     delay_rows,
     prepare_batch,
@@ -137,6 +138,13 @@ def _get3(S, r, i):
 def _put3(S, r, i, a):
     """Store the vector a in rows r, r + 1, r + 2 of lane i."""
     S[r, i], S[r + 1, i], S[r + 2, i] = a[0], a[1], a[2]
+
+
+@njit(**LANE)
+def _copy_row(S, src, dst):
+    """Row src of S into row dst, all W lanes."""
+    for i in range(W):
+        S[dst, i] = S[src, i]
 
 
 @njit(**LANE)
@@ -284,13 +292,12 @@ def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
     else:
         _bird_step(fp, S, F0, fwd_on)
     _bird_step(pp, S, P0, fwd_on)
-    for i in range(W):
-        for b in (F0, P0):
-            for k in range(3):
-                S[b + B_V + k, i] = S[b + R_OUT + k, i]
-                S[b + B_A + k, i] = S[b + R_OUT + 3 + k, i]
-                S[b + R_EZ + k, i] = S[b + R_OUT + 6 + k, i]
-            S[b + R_OMEGA, i] = S[b + R_OUT + 9, i]
+    for b in (F0, P0):  # lanes innermost: a row of S is one register of W lanes
+        for k in range(3):
+            _copy_row(S, b + R_OUT + k, b + B_V + k)
+            _copy_row(S, b + R_OUT + 3 + k, b + B_A + k)
+            _copy_row(S, b + R_OUT + 6 + k, b + R_EZ + k)
+        _copy_row(S, b + R_OUT + 9, b + R_OMEGA)
 
 
 @njit(**LANE)
@@ -353,6 +360,35 @@ def _coefficients(c):
     """The prey's c1..c9 as a tuple: constants in the lane loops, where loads from an
     array that might alias S stopped the vectoriser."""
     return (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
+
+
+def _array_free(s):
+    """Settings s with c1..c9 a tuple instead of a slice of cfg: a Settings that holds no
+    array is passed into a lane loop without NRT_incref / NRT_decref (atomic calls, which
+    also kept `_end_stage`'s loop from vectorising). (Plain Python form, for
+    NUMBA_DISABLE_JIT; compiled, `_array_free_jit`.)"""
+    return s._replace(coef=_coefficients(s.coef))
+
+
+@overload(_array_free, inline="always")
+def _array_free_jit(s):
+    fields = ", ".join("_coefficients(s.coef)" if f == "coef" else f"s.{f}"
+                       for f in Settings._fields)
+    scope = {"Settings": Settings, "_coefficients": _coefficients}
+    exec(f"def impl(s):\n    return Settings({fields})", scope)
+    return scope["impl"]
+
+
+@njit(**LANE)
+def _any_due(S, L, jinking):
+    """Whether some lane has a vision sample (sample-and-hold) or, jinking, a switch due
+    in this step: without them, and with the prey reacting every step, the scalar stages
+    have nothing to do. One vector test instead of W branches."""
+    due = False
+    for i in range(W):
+        t = S[G_T, i]
+        due |= stage.sample_due(t, L[L_NEXT, i], S[G_HS, i]) | (jinking & (L[L_TSW, i] <= t))
+    return due
 
 
 # --- scalar stages: per lane, rare -----------------------------------------------------
@@ -490,11 +526,13 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows):
     U = np.zeros((NU, W), np.uint64)
     D = np.zeros((W, rows, DELAY_COLUMNS))  # continuous delay lines, per lane
     row = np.full(W, -1, np.int64)
-    s = settings(cfg)
+    s = _array_free(settings(cfg))  # no array: no reference counting in the lane loops
     xi = vision.error_bound(s.xi, s.tau, s.xi_time, s.noise)
     jinking, smooth = s.motion == MOTION_JINKING, s.motion == MOTION_SMOOTH
     evasive = s.evasion != EVASION_NONE
-    coef = _coefficients(s.coef)
+    # a scalar stage due in every step; else only at a lane's sample or jinking switch
+    every_step = s.continuous or evasive or smooth or s.react > 0.0
+    coef = s.coef
     n = strat.shape[0]
     live = 0
     for i in range(W):
@@ -508,7 +546,8 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows):
     while live > 0:
         _drift_stage(S, s.catch_r)
         evading = False
-        for i in range(W):  # the rare, scalar parts of a step, lane by lane
+        for i in range(W if every_step or _any_due(S, L, jinking) else 0):
+            # the rare, scalar parts of a step, lane by lane
             if row[i] < 0 or S[G_CAUGHT, i] != 0.0:
                 continue
             t = S[G_T, i]
