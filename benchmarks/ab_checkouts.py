@@ -59,6 +59,13 @@ def run(root: str, first: int, n: int) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _commit(root: str) -> str:
+    """The checkout's commit (git rev-parse HEAD), or "unknown" outside git."""
+    done = subprocess.run(["git", "-C", root, "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    return done.stdout.strip() or "unknown"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("a")
@@ -74,7 +81,8 @@ def main() -> None:
         rounds.append({"a": got[args.a], "b": got[args.b]})
         print(json.dumps(rounds[-1]), flush=True)
     doc = {"machine": {"cpu": cpu_model(), "vector": vector_text()},
-           "a": args.a, "b": args.b, "calls_per_step": args.calls, "batch": CALLS,
+           "a": args.a, "b": args.b, "commits": {r: _commit(r) for r in (args.a, args.b)},
+           "calls_per_step": args.calls, "batch": CALLS,
            "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "rounds": rounds}
     for step in CALLS:
         ratios = [x["a"][step]["wall_s"] / x["b"][step]["wall_s"] for x in rounds]

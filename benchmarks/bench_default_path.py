@@ -7,7 +7,9 @@ machine named in the JSON, with its load average before and after each part:
    (lanes), at the fixed step and with `--fast`, and with `--kernel scalar` at the fixed
    step (the reference path; skipped with --no-scalar), each projected to 10^6
    engagements (wall x 10^6 / N: the strategies are a uniform sample of the same box);
-   each path `--repeat-sweeps` times, alternating, the median wall projected.
+   each path `--repeat-sweeps` times, alternating, the median wall projected. With
+   `--baseline`, another checkout's sweep of each path follows each of this one's, and
+   the median ratio of their walls is recorded.
    An untimed 16-engagement sweep per kernel first, so no compilation is timed.
 2. **The dry-run estimate** of each path against the rate the whole sweep then achieved
    (`stoop.sweep.calibrate`, as `--dry-run` calls it, in this process).
@@ -25,7 +27,7 @@ Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py`
 into README's run-time table.
 
 Usage: python benchmarks/bench_default_path.py [--n 20000] [--repeat-sweeps 3] [--stops 4]
-       [--no-scalar]
+       [--no-scalar] [--baseline OTHER_CHECKOUT]
 """
 
 from __future__ import annotations
@@ -58,9 +60,18 @@ def _load() -> float:
     return round(os.getloadavg()[0], 2)
 
 
-def _stoop(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+def _stoop(*args: str, env: dict | None = None, root: Path = ROOT
+           ) -> subprocess.CompletedProcess:
+    """The CLI of the checkout at `root` (this one by default), in a subprocess."""
     cmd = [sys.executable, "-c", "from stoop.cli import main; main()", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, check=True)
+    env = dict(env or os.environ, PYTHONPATH=str(root))
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env, check=True)
+
+
+def _commit(root: Path) -> str:
+    done = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    return done.stdout.strip() or "unknown"
 
 
 PATHS = {  # name -> extra CLI flags
@@ -70,26 +81,33 @@ PATHS = {  # name -> extra CLI flags
 }
 
 
-def _sweep_once(name: str, n: int, threads: int) -> tuple[float, float | None, float]:
+def _sweep_once(name: str, n: int, threads: int, root: Path = ROOT
+                ) -> tuple[float, float | None, float]:
     """One whole sweep of `name`'s path: (wall s, steps/s from its summary, load before)."""
     load0 = _load()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         done = _stoop("sweep", "--prey", "jinking", "--n", str(n), "--out", tmp, "--quiet",
-                      "--threads", str(threads), *PATHS[name])
+                      "--threads", str(threads), *PATHS[name], root=root)
         wall = time.perf_counter() - t0
     m = re.search(r"([\d.e+]+) steps/s", done.stdout.replace(",", ""))
     return wall, float(m.group(1)) if m else None, load0
 
 
-def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1) -> dict:
+def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
+                 baseline: Path | None = None) -> dict:
     """Each path's whole sweep `repeat` times, the paths alternating round by round (this
-    VM's speed drifts by +-20 % between runs minutes apart); the projection uses the median."""
+    VM's speed drifts by +-20 % between runs minutes apart); the projection uses the median.
+    With `baseline` (another checkout), each of its sweeps runs right after this
+    checkout's, and the median of the per-round wall ratios is recorded per path."""
     out, cal, walls = {}, {}, {name: [] for name in paths}
+    base = {name: [] for name in paths}
     for name in paths:
         flags = PATHS[name]
-        with tempfile.TemporaryDirectory() as tmp:
-            _stoop("sweep", "--prey", "jinking", "--n", "16", "--out", tmp, "--quiet", *flags)
+        for root in (ROOT, baseline) if baseline else (ROOT,):
+            with tempfile.TemporaryDirectory() as tmp:
+                _stoop("sweep", "--prey", "jinking", "--n", "16", "--out", tmp, "--quiet",
+                       *flags, root=root)
         kernel = "scalar" if "scalar" in name else "lanes"
         sc = baseline_scenario("jinking", {"n": n, "kernel": kernel})
         sc = fast_scenario(sc) if "--fast" in flags else sc
@@ -98,6 +116,8 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1) -> dic
     for _ in range(repeat):
         for name in paths:
             walls[name].append(_sweep_once(name, n, threads))
+            if baseline:
+                base[name].append(_sweep_once(name, n, threads, baseline)[0])
     for name in paths:
         ws = [w for w, _, _ in walls[name]]
         wall = statistics.median(ws)
@@ -118,6 +138,14 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1) -> dic
                         "estimate_over_live": round(rate / c["engagements_per_s"], 3)},
             "load": [walls[name][0][2], _load()],
         }
+        if baseline:
+            bw = base[name]
+            ratios = [b / w for b, w in zip(bw, ws, strict=True)]
+            out[name]["baseline"] = {
+                "checkout": str(baseline), "commit": _commit(baseline),
+                "wall_s_runs": [round(w, 1) for w in bw],
+                "projected_1e6_h": round(statistics.median(bw) * 1e6 / n / 3600, 2),
+                "ratio_median": round(statistics.median(ratios), 3)}
         print(name, json.dumps(out[name]), flush=True)
     return out
 
@@ -250,6 +278,8 @@ def main() -> None:
     ap.add_argument("--repeat-sweeps", type=int, default=3)
     ap.add_argument("--no-scalar", action="store_true")
     ap.add_argument("--only", nargs="*", default=["sweeps", "stops", "scaling", "compile"])
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="another checkout whose sweeps alternate with this one's")
     args = ap.parse_args()
     path = RESULTS / "default_path.json"
     doc = json.loads(path.read_text()) if path.exists() else {}
@@ -260,7 +290,8 @@ def main() -> None:
     if "compile" in args.only:
         doc["compile"] = compile_times()
     if "sweeps" in args.only:
-        doc["sweeps"] = whole_sweeps(args.n, args.threads, paths, args.repeat_sweeps)
+        doc["sweeps"] = whole_sweeps(args.n, args.threads, paths, args.repeat_sweeps,
+                                     args.baseline)
     if "scaling" in args.only:
         doc["scaling"] = scaling(args.repeat)
         print("scaling", doc["scaling"], flush=True)

@@ -15,6 +15,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- runtimes:begin -->", "<!-- runtimes:end -->"
+#: benchmarks/results/ab_*.json (two checkouts' kernel calls) -> what the older one lacked;
+#: the older ones (ab_queue.json: the shared queue) are in docs/kernels.md
+AB = {"ab_vector_stages.json": "before its vectorised end stage and output copy"}
 
 
 def _hm(hours: float) -> str:
@@ -66,14 +69,27 @@ def table(doc: dict) -> str:
                   + (f"; two independent single-thread processes, each on a fixed half (no "
                      f"shared queue): {s['speedup_2_processes']:.2f}x."
                      if "speedup_2_processes" in s else ".")]
-    ab = ROOT / "benchmarks" / "results" / "ab_queue.json"
-    if ab.exists():
-        q = json.loads(ab.read_text())
-        lines += ["", "Against the lanes kernel before its shared queue of engagements "
-                  "(`benchmarks/ab_checkouts.py`, the two checkouts alternating on a sweep's "
-                  f"3 s kernel calls, same strategies, same bytes: {q['when'][:10]}), median "
-                  f"of {len(q['rounds'])} rounds: {q['fixed']['a_over_b_median']:.2f}x at the "
-                  f"fixed step, {q['fast']['a_over_b_median']:.2f}x with `--fast`."]
+    same_run = []  # the code before, measured beside this one: one paragraph
+    base = {name: r["baseline"] for name, r in doc["sweeps"].items() if "baseline" in r}
+    if base:
+        b0 = next(iter(base.values()))
+        same_run.append(f"The code before (commit {b0['commit'][:7]}), its sweeps alternating "
+                        "with these in the same run: 10^6 projected " + ", ".join(
+                            f"{_hm(b['projected_1e6_h'])} ({name})" for name, b in base.items())
+                        + "; this code is " + ", ".join(
+                            f"{b['ratio_median']:.2f}x" for b in base.values()) + " as fast.")
+    for name, what in AB.items():
+        ab = ROOT / "benchmarks" / "results" / name
+        if ab.exists():
+            q = json.loads(ab.read_text())
+            same_run.append(
+                f"Against the lanes kernel {what} (`benchmarks/ab_checkouts.py`, the two "
+                "checkouts alternating on a sweep's 3 s kernel calls, same strategies, same "
+                f"bytes: {q['when'][:10]}), median of {len(q['rounds'])} rounds: "
+                f"{q['fixed']['a_over_b_median']:.2f}x at the fixed step, "
+                f"{q['fast']['a_over_b_median']:.2f}x with `--fast`.")
+    if same_run:
+        lines += ["", " ".join(same_run)]
     st = doc.get("stops")
     if st and st.get("killed"):
         lines += ["", f"A stop (SIGTERM at a random moment, {len(st['killed'])} trials that "

@@ -7,7 +7,8 @@ benchmarks/lane_simd_probe.py). Each step is
 
 1. `_drift_stage` (vector): kick, drift, closest approach so far, catch, both frames;
 2. per lane, scalar and rare: a vision sample and guidance command every τ
-   (`_sample`, the scalar physics functions), a jinking switch (`prey.jink_step`);
+   (`_sample`, the scalar physics functions), a jinking switch (`prey.jink_step`); a
+   step where no lane has one due skips this pass (`_any_due`, one vector test);
 3. `_force_stage` (vector): the prey's command and both birds' flight step, branch-free
    with stoop.kernels.lanemath's atan2 / cbrt / sincos;
 4. `_end_stage` (vector): finiteness, near miss, timeout as selects;
