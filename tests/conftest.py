@@ -19,6 +19,37 @@ from tests.scenarios import write_tiny
 REPO = Path(stoop.__file__).resolve().parent.parent
 
 
+#: configs/baseline-jinking.toml in a 60 m box for 2 s at dt = 1e-3 (the scripts' tests:
+#: a real jinking sweep in seconds)
+SMALL_JINKING: dict[str, Any] = {
+    "integration.t_max": 2.0, "integration.dt": 1e-3, "sampling.distance": [0.0, 60.0],
+    "sampling.altitude": [0.0, 60.0]}
+
+
+def load_script(name: str):
+    """scripts/<name>.py as a module (scripts/ is not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="session")
+def small_jinking(tmp_path_factory) -> Path:
+    """A results directory: 200 rows of SMALL_JINKING, chunks of 50 (read, never written)."""
+    from stoop.config import load_scenario
+    from stoop.sweep import Sweep
+
+    out = tmp_path_factory.mktemp("small_jinking")
+    sc = load_scenario(REPO / "configs" / "baseline-jinking.toml",
+                       {"n": 200, "chunk": 50, "out": str(out), **SMALL_JINKING})
+    for _ in Sweep(sc, threads=1).run():
+        pass
+    return out
+
+
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     """`stoop ARGS` in a real subprocess (exit codes, stderr), without SLURM variables."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}

@@ -3,27 +3,18 @@ adaptive rounds of 40 against uniform checkpoints 40 and 80 (the logic, not the 
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
-from stoop.config import load_scenario
-from stoop.sweep import Sweep
+from tests.conftest import SMALL_JINKING, load_script
 
-ROOT = Path(__file__).resolve().parent.parent
-OV = {"integration.t_max": 2.0, "integration.dt": 1e-3, "sampling.distance": [0.0, 60.0],
-      "sampling.altitude": [0.0, 60.0]}
-SETS = [a for k, v in OV.items() for a in ("--set", f"{k}={v}")]
+SETS = [a for k, v in SMALL_JINKING.items() for a in ("--set", f"{k}={v}")]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location(
-        "adaptive_vs_uniform", ROOT / "scripts" / "adaptive_vs_uniform.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("adaptive_vs_uniform")
 
 
 def test_median_needed_counts_never_as_more_than_any_n() -> None:
@@ -33,13 +24,8 @@ def test_median_needed_counts_never_as_more_than_any_n() -> None:
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("ref")
-    sc = load_scenario(ROOT / "configs" / "baseline-jinking.toml",
-                       {"n": 200, "chunk": 50, "out": str(out), **OV})
-    for _ in Sweep(sc, threads=1).run():
-        pass
-    return out
+def reference(small_jinking: Path) -> Path:
+    return small_jinking
 
 
 def test_tiny_run_writes_its_section_and_keeps_the_others(reference: Path, tmp_path: Path,

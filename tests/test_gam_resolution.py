@@ -3,40 +3,17 @@ is the fit `stoop analyze` makes at those settings, and its support check adds u
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
 
 from stoop.analysis import Settings, analyze_path
-from stoop.config import load_scenario
-from stoop.sweep import Sweep
-
-ROOT = Path(__file__).resolve().parent.parent
-OV = {"integration.t_max": 2.0, "integration.dt": 1e-3, "sampling.distance": [0.0, 60.0],
-      "sampling.altitude": [0.0, 60.0]}
+from tests.conftest import load_script
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "gam_resolution", ROOT / "scripts" / "gam_resolution.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.fixture(scope="module")
-def results(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("res")
-    sc = load_scenario(ROOT / "configs" / "baseline-jinking.toml",
-                       {"n": 200, "chunk": 100, "out": str(out), **OV})
-    for _ in Sweep(sc, threads=1).run():
-        pass
-    return out
-
-
-def test_each_resolution_is_the_fit_analyze_makes(results: Path) -> None:
-    rows = _script().resolution_rows(results, [4, 5], [8])
+def test_each_resolution_is_the_fit_analyze_makes(small_jinking: Path) -> None:
+    results = small_jinking
+    rows = load_script("gam_resolution").resolution_rows(results, [4, 5], [8])
     assert [(r["splines"], r["bins"]) for r in rows] == [(4, 8), (5, 8)]
     for r in rows:
         assert r["n_rows"] == 200

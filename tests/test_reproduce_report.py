@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from stoop import reproduce as rp
 from stoop.cli import app
 from stoop.reproduce import ridge
+from tests.conftest import load_script
 
 runner = CliRunner()
 
@@ -185,13 +186,7 @@ def test_reference_scenarios_resolve_to_the_reference_path(tmp_path: Path) -> No
 
 
 def _readme_script():
-    import importlib.util
-
-    path = Path(__file__).resolve().parent.parent / "scripts" / "readme_reproduction.py"
-    spec = importlib.util.spec_from_file_location("readme_reproduction", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("readme_reproduction")
 
 
 def test_readme_block_from_report_json_and_the_archive(run, tmp_path: Path) -> None:
