@@ -596,15 +596,20 @@ def _ensure_cached() -> None:
     global _CACHED
     if _CACHED or os.environ.get(_WARMING) or numba.config.DISABLE_JIT:
         return
-    if not os.path.exists(_lanes_parallel._cache._cache_file._index_path):
-        # the child imports this very package, wherever it was imported from
+    index = _lanes_parallel._cache._cache_file._index_path
+    if not os.path.exists(index):
+        # the child imports this very package, wherever it was imported from: run in its
+        # root, since `python -c` puts the working directory first on sys.path, and a
+        # stoop checkout there would be compiled instead (measured: this one then
+        # compiled in-process, with other last bits)
         root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
         env = dict(os.environ, **{_WARMING: "1", "PYTHONPATH": path})
         code = "from stoop.kernels.lanes import warm; warm()"
         done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                              text=True)
-        if done.returncode != 0:  # compiled here instead: the identity tells the bits apart
+                              text=True, cwd=root)
+        if done.returncode != 0 or not os.path.exists(index):
+            # compiled here instead: the identity tells the bits apart
             warnings.warn(f"the lanes kernel could not be compiled into the cache in a "
                           f"subprocess ({done.stderr.strip()[-300:]}); compiling it here",
                           stacklevel=3)
