@@ -48,6 +48,8 @@ for step, B in {calls!r}.items():
         steps += int(out["n_steps"].sum())
         h.update(out.tobytes())
     res[step] = dict(wall_s=wall, steps=steps, digest=h.hexdigest()[:16])
+from stoop.sweep import git_commit
+res["commit"] = git_commit()
 print(json.dumps(res))
 """
 
@@ -59,13 +61,6 @@ def run(root: str, first: int, n: int) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _commit(root: str) -> str:
-    """The checkout's commit (git rev-parse HEAD), or "unknown" outside git."""
-    done = subprocess.run(["git", "-C", root, "rev-parse", "HEAD"], capture_output=True,
-                          text=True)
-    return done.stdout.strip() or "unknown"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("a")
@@ -74,14 +69,15 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=3)
     ap.add_argument("--out", default="ab_checkouts")
     args = ap.parse_args()
-    rounds = []
+    rounds, commits = [], {}
     for r in range(args.rounds):
         order = (args.a, args.b) if r % 2 == 0 else (args.b, args.a)
         got = {root: run(root, r * args.calls, args.calls) for root in order}
+        commits = {root: got[root].pop("commit") for root in order}  # as each records it
         rounds.append({"a": got[args.a], "b": got[args.b]})
         print(json.dumps(rounds[-1]), flush=True)
     doc = {"machine": {"cpu": cpu_model(), "vector": vector_text()},
-           "a": args.a, "b": args.b, "commits": {r: _commit(r) for r in (args.a, args.b)},
+           "a": args.a, "b": args.b, "commits": commits,
            "calls_per_step": args.calls, "batch": CALLS,
            "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "rounds": rounds}
     for step in CALLS:

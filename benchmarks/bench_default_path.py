@@ -60,18 +60,24 @@ def _load() -> float:
     return round(os.getloadavg()[0], 2)
 
 
+def _python(root: Path, code: str, *args: str, env: dict | None = None
+            ) -> subprocess.CompletedProcess:
+    """`python -c code args` on the stoop of the checkout at `root`, in a subprocess."""
+    env = dict(env or os.environ, PYTHONPATH=str(root))
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
+                          text=True, cwd=root, env=env, check=True)
+
+
 def _stoop(*args: str, env: dict | None = None, root: Path = ROOT
            ) -> subprocess.CompletedProcess:
     """The CLI of the checkout at `root` (this one by default), in a subprocess."""
-    cmd = [sys.executable, "-c", "from stoop.cli import main; main()", *args]
-    env = dict(env or os.environ, PYTHONPATH=str(root))
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env, check=True)
+    return _python(root, "from stoop.cli import main; main()", *args, env=env)
 
 
 def _commit(root: Path) -> str:
-    done = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                          text=True)
-    return done.stdout.strip() or "unknown"
+    """The checkout's commit as its own stoop records it (stoop.sweep.git_commit)."""
+    code = "from stoop.sweep import git_commit; print(git_commit())"
+    return _python(root, code).stdout.strip()
 
 
 PATHS = {  # name -> extra CLI flags

@@ -49,8 +49,6 @@ def worker(prey: str, n: int, fast: bool, tmp: Path) -> None:
     import glob
     import time
 
-    import numba
-
     from stoop.config import baseline_scenario, fast_scenario
     from stoop.kernel import run_batch
     from stoop.kernels import lanes
@@ -60,7 +58,10 @@ def worker(prey: str, n: int, fast: bool, tmp: Path) -> None:
     sc = fast_scenario(sc) if fast else sc
     run_batch(sc.model, draw_strategies(sc.ranges, 7, 0, 8), 7, threads=1, kernel="lanes")
     lib = lanes._lanes_parallel.overloads[lanes._lanes_parallel.signatures[0]].library
-    nbc = glob.glob(f"{numba.config.CACHE_DIR}/**/lanes._lanes_parallel-*.nbc", recursive=True)
+    # this checkout's cached build (the index that lanes._ensure_cached checks), not
+    # another checkout's under the same cache directory
+    index = lanes._lanes_parallel._cache._cache_file._index_path
+    nbc = glob.glob(glob.escape(index.removesuffix(".nbi")) + ".*.nbc")
     name = re.search(rb"_ZN5stoop7kernels5lanes6_share[A-Za-z0-9_]+?(?=[^A-Za-z0-9_])",
                      Path(nbc[0]).read_bytes()).group(0).decode()
     addr = lib.get_pointer_to_function(name)
