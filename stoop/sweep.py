@@ -36,6 +36,7 @@ from stoop.errors import DataError
 from stoop.fingerprint import kernel_id
 from stoop.kernel import OUTCOMES, run_batch
 from stoop.plan import Chunk, Shard, plan
+from stoop.schedule import LongestFirst
 from stoop.store import FORMAT_VERSION, ParquetStore, Store, results_to_table
 
 #: Wall time a kernel call aims at: short enough that Ctrl-C/SIGTERM is answered
@@ -278,12 +279,13 @@ class Sweep:
         sc = self.scenario
         env = environment(sc.kernel)
         sizer = BatchSizer(self.target_batch_s, _first_batch(self.threads))
+        order = LongestFirst(sc.ranges)  # learns over the whole run, chunk after chunk
         claims = self.store.claims()  # a chunk another sweep here holds is come back to
         for ch in claims.take(list(self.todo), lambda ch: ch.id, self.store.is_finished,
                               should_stop, on_other=self.done_elsewhere):
             started, t0 = _now(), time.perf_counter()
             parts: list[tuple[np.ndarray, float]] = []
-            for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop):
+            for res, dk in chunk_batches(sc, ch, self.threads, sizer, should_stop, order):
                 claims.beat()
                 parts.append((res, dk))
                 self.kernel_s += dk
@@ -340,24 +342,34 @@ def chunk_batches(
     threads: int | None,
     sizer: BatchSizer,
     should_stop: Callable[[], bool] | None = None,
+    order: LongestFirst | None = None,
 ) -> Iterator[tuple[np.ndarray, float]]:
     """Draw and run chunk `ch` kernel call by kernel call: yields (RESULT_DTYPE rows, seconds).
 
     Returns early, before a kernel call, once `should_stop()` is True (the caller sees
     fewer rows than ``ch.size``). Rows depend only on (config, seed, index), never on the
-    batch split (MODEL §9).
+    batch split or the order a call runs them in (MODEL §9). `order` (the lanes kernel,
+    which takes a call's engagements from one queue) runs each call's predicted longest
+    first and learns from its step counts; the rows come back in index order.
     """
+    if scenario.kernel != "lanes":  # the scalar kernel's prange splits a call in blocks
+        order = None
     pos = ch.start
     while pos < ch.stop:
         if should_stop is not None and should_stop():
             return
         stop = min(ch.stop, pos + sizer.size)
         strategies = draw(scenario.ranges, scenario.design, scenario.seed, pos, stop)
+        run = order.order(strategies) if order is not None else slice(None)
         tk = time.perf_counter()
         res = run_batch(
-            scenario.model, strategies, scenario.seed, threads=threads, kernel=scenario.kernel
+            scenario.model, strategies[run], scenario.seed, threads=threads,
+            kernel=scenario.kernel,
         )
         dk = time.perf_counter() - tk
+        if order is not None:
+            res[run] = res.copy()  # back in index order
+            order.learn(strategies, res["n_steps"])
         if not np.array_equal(res["index"], strategies["index"]):
             raise DataError(f"kernel returned rows out of order in [{pos}, {stop})")
         sizer.update(stop - pos, dk)
@@ -439,7 +451,7 @@ def compute_chunk(
     """
     started, t0 = _now(), time.perf_counter()
     sizer = BatchSizer(target_batch_s, _first_batch(threads))
-    parts = list(chunk_batches(scenario, ch, threads, sizer))
+    parts = list(chunk_batches(scenario, ch, threads, sizer, order=LongestFirst(scenario.ranges)))
     env = environment(scenario.kernel)
     return chunk_output(scenario, ch, parts, env, config_hash, started, t0,
                         threads=threads, **extra)
