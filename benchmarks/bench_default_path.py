@@ -6,8 +6,12 @@ machine named in the JSON, with its load average before and after each part:
 1. **Whole sweeps**: `stoop sweep --prey jinking --n N --quiet` on the default kernel
    (lanes), at the fixed step and with `--fast`, and with `--kernel scalar` at the fixed
    step (the reference path; skipped with --no-scalar), each projected to 10^6
-   engagements (wall x 10^6 / N: the strategies are a uniform sample of the same box);
-   each path `--repeat-sweeps` times, alternating, the median wall projected. With
+   engagements. The process's fixed cost (start-up, loading the kernel, the first small
+   calls) is paid once in a run of any size, so each round also times a 16-engagement
+   sweep of the path, s, and projects s + (wall - s) x (10^6 - 16) / (N - 16); the
+   plain wall x 10^6 / N, which counts that cost 10^6 / N times, is kept as
+   `projected_1e6_h_naive`. Each path `--repeat-sweeps` times, alternating, the median
+   projected. With
    `--baseline`, another checkout's sweep of each path follows each of this one's, and
    the median ratio of their walls is recorded.
    An untimed 16-engagement sweep per kernel first, so no compilation is timed.
@@ -22,12 +26,15 @@ machine named in the JSON, with its load average before and after each part:
    processes on fixed halves (two workers without the kernel's shared queue of
    engagements), alternating, median of the repeats.
 5. **Compilation**: a cold process (empty cache) and a warm one, per kernel.
+6. **A whole 10^6 run** (`--only full`, not in the default parts: 20 min to hours):
+   `stoop sweep --prey jinking --n 1000000` of each path in `--full` (default: the
+   `--fast` one), its wall measured, against the projection of part 1.
 
 Writes benchmarks/results/default_path.json; `python scripts/readme_runtimes.py` turns it
 into README's run-time table.
 
 Usage: python benchmarks/bench_default_path.py [--n 20000] [--repeat-sweeps 3] [--stops 4]
-       [--no-scalar] [--baseline OTHER_CHECKOUT]
+       [--no-scalar] [--baseline OTHER_CHECKOUT] [--only full --full "lanes --fast"]
 """
 
 from __future__ import annotations
@@ -100,6 +107,31 @@ def _sweep_once(name: str, n: int, threads: int, root: Path = ROOT
     return wall, float(m.group(1)) if m else None, load0
 
 
+SMALL = 16  # engagements of the sweep that times a path's fixed cost
+
+
+def _projected(wall: float, start: float, n: int, to: int = 1_000_000) -> float:
+    """Seconds of a `to`-engagement run: the fixed cost `start` (a SMALL sweep) once, the
+    rest at the rate of the n-engagement sweep of wall `wall`."""
+    return start + (wall - start) * (to - SMALL) / (n - SMALL)
+
+
+def full_runs(names: list[str], threads: int, sweeps: dict | None) -> dict:
+    """A real 10^6 sweep of each path, timed, beside part 1's projection if present."""
+    out = {}
+    for name in names:
+        load0 = _load()
+        wall, steps, _ = _sweep_once(name, 1_000_000, threads)
+        out[name] = {"n": 1_000_000, "threads": threads, "wall_s": round(wall, 1),
+                     "wall_h": round(wall / 3600, 3), "steps_per_s": steps,
+                     "load": [load0, _load()],
+                     "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        if sweeps and name in sweeps:
+            out[name]["projected_1e6_h"] = sweeps[name]["projected_1e6_h"]
+        print(name, json.dumps(out[name]), flush=True)
+    return out
+
+
 def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
                  baseline: Path | None = None) -> dict:
     """Each path's whole sweep `repeat` times, the paths alternating round by round (this
@@ -119,23 +151,30 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
         sc = fast_scenario(sc) if "--fast" in flags else sc
         t0 = time.perf_counter()
         cal[name] = (calibrate(sc, threads=threads), time.perf_counter() - t0)
+    starts = {name: [] for name in paths}
+    base_starts = {name: [] for name in paths}
     for _ in range(repeat):
         for name in paths:
+            starts[name].append(_sweep_once(name, SMALL, threads)[0])
             walls[name].append(_sweep_once(name, n, threads))
             if baseline:
+                base_starts[name].append(_sweep_once(name, SMALL, threads, baseline)[0])
                 base[name].append(_sweep_once(name, n, threads, baseline)[0])
     for name in paths:
         ws = [w for w, _, _ in walls[name]]
         wall = statistics.median(ws)
-        rate = n / wall
+        hours = [_projected(w, s0, n) / 3600 for w, s0 in zip(ws, starts[name], strict=True)]
+        rate = (n - SMALL) / (wall - statistics.median(starts[name]))
         c, cal_wall = cal[name]
         steps = [s for _, s, _ in walls[name] if s is not None]
         out[name] = {
             "n": n, "threads": threads, "repeat": repeat, "wall_s": round(wall, 1),
             "wall_s_runs": [round(w, 1) for w in ws],
+            "startup_s_runs": [round(x, 1) for x in starts[name]],
             "engagements_per_s": round(rate, 2),
-            "projected_1e6_h": round(1e6 / rate / 3600, 2),
-            "projected_1e6_h_range": [round(w * 1e6 / n / 3600, 2) for w in (min(ws), max(ws))],
+            "projected_1e6_h": round(statistics.median(hours), 2),
+            "projected_1e6_h_range": [round(min(hours), 2), round(max(hours), 2)],
+            "projected_1e6_h_naive": round(wall * 1e6 / n / 3600, 2),
             "steps_per_s": statistics.median(steps) if steps else None,
             "dry_run": {"engagements_per_s": round(c["engagements_per_s"], 2),
                         "engagements": c["engagements"],
@@ -150,7 +189,10 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
             out[name]["baseline"] = {
                 "checkout": str(baseline), "commit": _commit(baseline),
                 "wall_s_runs": [round(w, 1) for w in bw],
-                "projected_1e6_h": round(statistics.median(bw) * 1e6 / n / 3600, 2),
+                "startup_s_runs": [round(x, 1) for x in base_starts[name]],
+                "projected_1e6_h": round(statistics.median(
+                    _projected(w, s0, n) for w, s0 in zip(bw, base_starts[name], strict=True))
+                    / 3600, 2),
                 "ratio_median": round(statistics.median(ratios), 3)}
         print(name, json.dumps(out[name]), flush=True)
     return out
@@ -284,6 +326,8 @@ def main() -> None:
     ap.add_argument("--repeat-sweeps", type=int, default=3)
     ap.add_argument("--no-scalar", action="store_true")
     ap.add_argument("--only", nargs="*", default=["sweeps", "stops", "scaling", "compile"])
+    ap.add_argument("--full", nargs="*", default=["lanes --fast"], choices=list(PATHS),
+                    help="paths of the whole 10^6 runs of `--only full`")
     ap.add_argument("--baseline", type=Path, default=None,
                     help="another checkout whose sweeps alternate with this one's")
     args = ap.parse_args()
@@ -303,6 +347,8 @@ def main() -> None:
         print("scaling", doc["scaling"], flush=True)
     if "stops" in args.only:
         doc["stops"] = stops(args.stops, args.threads)
+    if "full" in args.only:
+        doc["full"] = full_runs(args.full, args.threads, doc.get("sweeps"))
     RESULTS.mkdir(exist_ok=True)
     path.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"wrote {path}")

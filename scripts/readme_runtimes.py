@@ -40,7 +40,8 @@ def table(doc: dict) -> str:
         f"{m['vector']}; kernels {doc['kernel_id']['lanes']} and {doc['kernel_id']['scalar']}."
         " Whole `stoop sweep --prey jinking` runs (the CLI, Parquet writes and all) of "
         f"{next(iter(doc['sweeps'].values()))['n']:,} engagements on "
-        f"{next(iter(doc['sweeps'].values()))['threads']} threads, projected to 10^6; "
+        f"{next(iter(doc['sweeps'].values()))['threads']} threads, projected to 10^6 "
+        "(the start-up, timed by a 16-engagement sweep, counted once); "
         "load average before / after each run in the last column.",
         "",
         "| path | command | engagements/s | 10^6 jinking | `--dry-run` estimate / live | load |",
@@ -55,6 +56,13 @@ def table(doc: dict) -> str:
             f"| {name} | {flags.get(name, name)} | {r['engagements_per_s']:,.1f} | "
             f"{_hm(r['projected_1e6_h'])}{_range(r)} | {1 / d['estimate_over_live']:.2f} "
             f"(±{d['rel_error_95']:.0%} stated) | {r['load'][0]} / {r['load'][1]} |")
+    full = doc.get("full", {})
+    if full:
+        lines += ["", "Whole 10^6 runs, timed: " + "; ".join(
+            f"{name} {_hm(r['wall_h'])}"
+            + (f" (projected {_hm(r['projected_1e6_h'])})" if "projected_1e6_h" in r else "")
+            + f", {r['when'][:10]}, load {r['load'][0]} / {r['load'][1]}"
+            for name, r in full.items()) + "."]
     c = doc.get("compile", {})
     if c:
         lines += ["", "First run of a checkout (compilation into numba's cache, once per "
