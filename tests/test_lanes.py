@@ -285,8 +285,11 @@ def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> No
     vector loop's shape decides which multiply-adds the compiler fuses, and so its bits;
     docs/kernels.md). It must compute what the shared stages compute: stoop.physics.
     engagement.half_kick and drift, encounter.closest_approach, engagement.closest_so_far
-    and step_time, to rounding, on random states including a zero relative motion."""
-    from stoop.physics import encounter
+    and step_time, to rounding, on random states including a zero relative motion; and the
+    prey's a_max at its new speed (prey.max_normal_acceleration) for the command."""
+    from stoop.codes import MODE_RULE_CODE
+    from stoop.kernels.contract import pack_model, species_tuple
+    from stoop.physics import encounter, prey
     from stoop.physics import engagement as stage
 
     rng = np.random.default_rng(7)
@@ -304,7 +307,8 @@ def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> No
     S[lanes.F0 + lanes.R_EZ + 2] = 1.0
     S[lanes.P0 + lanes.R_EZ + 2] = 1.0
     before = S.copy()
-    lanes._drift_stage(S, 0.2)
+    pp = species_tuple(pack_model(Model())[1])
+    lanes._drift_stage(S, 0.2, pp)
 
     def get3(A, r, i):
         return tuple(A[r : r + 3, i])
@@ -330,3 +334,7 @@ def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> No
                                     vh[lanes.F0], vh[lanes.P0])
         np.testing.assert_allclose(S[lanes.G_MIND : lanes.G_VPMIN + 1, i], best, rtol=1e-12)
         assert S[lanes.G_CAUGHT, i] == (1.0 if d <= 0.2 else 0.0)
+        speed = float(np.linalg.norm(vh[lanes.P0]))
+        assert S[lanes.P0 + lanes.R_SPEED, i] == pytest.approx(speed, rel=1e-14)
+        a_max = prey.max_normal_acceleration(pp, S[lanes.P0 + lanes.R_SPEED, i], MODE_RULE_CODE)
+        assert S[lanes.G_AMAX, i] == pytest.approx(a_max, rel=1e-14, abs=1e-300)

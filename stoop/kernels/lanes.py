@@ -5,7 +5,8 @@ The state of W engagements lives in one per-thread array `S[row, lane]` of const
 constant strides, proves the rows disjoint and vectorises the lane loops (zmm, W = 8;
 benchmarks/lane_simd_probe.py). Each step is
 
-1. `_drift_stage` (vector): kick, drift, closest approach so far, catch, both frames;
+1. `_drift_stage` (vector): kick, drift, closest approach so far, catch, both frames,
+   the prey's a_max;
 2. per lane, scalar and rare: a vision sample and guidance command every τ
    (`_sample`, the scalar physics functions), a jinking switch (`prey.jink_step`); a
    step where no lane has one due skips this pass (`_any_due`, one vector test);
@@ -105,14 +106,14 @@ _g = 2 * NB_ROWS
 # fine, and the time t at the end of this step; smooth prey: its side s and this step's
 # turn factor (prey.smooth_turn, by libm in a scalar pass); the falcon's last c_l (the
 # control error's Δc_l, χ > 0); whether the prey holds its command this step
-# (prey.reaction_interval: it did not react)
+# (prey.reaction_interval: it did not react); the prey's a_max at this step's speed
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
     G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
-    G_TURN, G_CL, G_HOLD,
-) = range(_g + 9, _g + 32)
-NS = _g + 32
+    G_TURN, G_CL, G_HOLD, G_AMAX,
+) = range(_g + 9, _g + 33)
+NS = _g + 33
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
 # next jinking switch, the continuous delay line's (written, read), the sampling clock's
 # phase φ, the prey's next reaction; the prey's evasion (evasion.track's t_detect, t_evade,
@@ -175,10 +176,11 @@ def _kick_drift(S, b, i):
 
 
 @njit(**LANE)
-def _drift_stage(S, catch_r):
+def _drift_stage(S, catch_r, pp):
     """Kick, drift, closest approach within the step (encounter.closest_approach), the
     closest approach so far and its outputs (engagement.closest_so_far, step_time), catch,
-    both birds' frames: the stages, written out for the vectoriser (see `_kick_drift`)."""
+    both birds' frames: the stages, written out for the vectoriser (see `_kick_drift`);
+    the prey's a_max at its new speed, for `_prey_command` (whose loop is left scalar)."""
     for i in range(W):
         r0x = S[F0 + B_X, i] - S[P0 + B_X, i]
         r0y = S[F0 + B_X + 1, i] - S[P0 + B_X + 1, i]
@@ -213,17 +215,18 @@ def _drift_stage(S, catch_r):
         S[G_DSTEP, i] = d_step
         _carry_frame(S, F0, i)
         _carry_frame(S, P0, i)
+        S[G_AMAX, i] = prey.max_normal_acceleration(pp, S[P0 + R_SPEED, i], MODE_RULE_CODE)
 
 
 @njit(**LANE)
-def _prey_command(S, i, pp, coef, motion):
-    """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7)."""
+def _prey_command(S, i, coef, motion):
+    """The prey's command a* (prey.prey_command, Eq 13-16, MODEL §7): its motion's at the
+    a_max `_drift_stage` computed."""
     ex, ez = _get3(S, P0 + R_EX, i), _get3(S, P0 + R_EZ, i)
     # smooth: the turn factor computed before, in place of t (prey.given_turn)
-    a = prey.prey_command(
-        pp, coef, motion, MODE_RULE_CODE, S[G_TURN, i], S[P0 + B_X + 2, i], ex, cross(ez, ex),
-        S[P0 + R_SPEED, i], _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i),
-        prey.given_turn,
+    a = prey.motion_command(
+        S[G_AMAX, i], coef, motion, S[G_TURN, i], S[P0 + B_X + 2, i], ex, cross(ez, ex),
+        _get3(S, G_HEAD, i), S[G_SIDE, i], _get3(S, G_Q, i), prey.given_turn,
     )
     held = _get3(S, P0 + R_ACMD, i)  # a select: between reactions the command is held
     hold = S[G_HOLD, i] != 0.0
@@ -277,13 +280,13 @@ def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
     # the motion a constant in each loop: its other commands fold away
     if motion == MOTION_JINKING:
         for i in range(W):
-            _prey_command(S, i, pp, coef, MOTION_JINKING)
+            _prey_command(S, i, coef, MOTION_JINKING)
     elif motion == MOTION_SMOOTH:
         for i in range(W):
-            _prey_command(S, i, pp, coef, MOTION_SMOOTH)
+            _prey_command(S, i, coef, MOTION_SMOOTH)
     else:
         for i in range(W):
-            _prey_command(S, i, pp, coef, MOTION_STRAIGHT)
+            _prey_command(S, i, coef, MOTION_STRAIGHT)
     if evading:  # a loop of its own: without evasion, the steps' loops are as before
         for i in range(W):
             if L[L_EVADE, i] != 0.0:
@@ -545,7 +548,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows):
         else:  # an idle lane flies a copy of engagement 0 (n > 0, run_batch), unrecorded
             _start(fp, pp, s, xi, S, L, U, i, strat, 0, seed)
     while live > 0:
-        _drift_stage(S, s.catch_r)
+        _drift_stage(S, s.catch_r, pp)
         evading = False
         for i in range(W if every_step or _any_due(S, L, jinking) else 0):
             # the rare, scalar parts of a step, lane by lane

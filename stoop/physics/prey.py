@@ -165,6 +165,12 @@ def prey_command(pp, coef, motion, mode_rule, t, z, ex, ey, speed, heading, side
     """The prey's commanded acceleration a* of its motion (Eq 13-16, MODEL §7); `turn`
     gives smooth motion's time factor (`smooth_command`)."""
     a_max = max_normal_acceleration(pp, speed, mode_rule)
+    return motion_command(a_max, coef, motion, t, z, ex, ey, heading, side, q, turn)
+
+
+@njit(**PHYS)
+def motion_command(a_max, coef, motion, t, z, ex, ey, heading, side, q, turn):
+    """a* of the prey's motion at its a_max (`max_normal_acceleration`; Eq 13-16)."""
     if motion == MOTION_STRAIGHT:
         return straight_command(heading, ex, a_max)
     if motion == MOTION_SMOOTH:
