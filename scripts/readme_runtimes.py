@@ -16,8 +16,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- runtimes:begin -->", "<!-- runtimes:end -->"
 #: benchmarks/results/ab_*.json (two checkouts' kernel calls) -> what the older one lacked;
-#: the older ones (ab_queue.json: the shared queue) are in docs/kernels.md
-AB = {"ab_vector_stages.json": "before its vectorised end stage and output copy"}
+#: the older ones (ab_queue.json, ab_vector_stages.json) are in docs/kernels.md
+AB = {"ab_prey_amax.json": "before the prey's a_max moved into its vector drift stage"}
 
 
 def _hm(hours: float) -> str:
