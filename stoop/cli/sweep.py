@@ -177,10 +177,12 @@ class _Tally:
         # the ETA's clock starts after the first kernel call, which may load the kernel
         # and runs a small batch: (time, engagements done) then
         self._eta_from: tuple[float, int] | None = None
+        self.first: tuple[float, int, int] | None = None  # (s, engagements, steps) of call 1
 
     def add(self, rep: Any) -> None:
         if self._eta_from is None:
             self._eta_from = (time.perf_counter(), self.done + rep.engagements)
+            self.first = (self._eta_from[0] - self.t0, rep.engagements, rep.steps)
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
@@ -289,6 +291,14 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
+    if tally.first and tally.first[0] > max(5.0, 0.1 * wall) and tally.done > tally.first[1]:
+        # the first call loads the kernel, or compiles it on a checkout's first run
+        s1, n1, st1 = tally.first
+        rest = max(wall - s1, 1e-9)
+        console.print(
+            f"of which the first kernel call ({n1:,} engagements), which loaded or compiled "
+            f"the kernel, took {_fmt_time(s1)}; after it: {(tally.done - n1) / rest:,.1f} "
+            f"eng/s, {(tally.steps - st1) / rest:.3g} steps/s", highlight=False)
     if sw.by_others:  # claims: another sweep of this directory computed these
         console.print(
             f"{len(sw.by_others)} chunks ({sum(c.size for c in sw.by_others):,} engagements) "
