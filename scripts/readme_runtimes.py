@@ -57,12 +57,12 @@ def table(doc: dict) -> str:
             f"{_hm(r['projected_1e6_h'])}{_range(r)} | {1 / d['estimate_over_live']:.2f} "
             f"(±{d['rel_error_95']:.0%} stated) | {r['load'][0]} / {r['load'][1]} |")
     full = doc.get("full", {})
-    if full:
-        lines += ["", "Whole 10^6 runs, timed: " + "; ".join(
-            f"{name} {_hm(r['wall_h'])}"
+    if full:  # in the first paragraph: README has no line to spare
+        lines[0] += " Whole 10^6 runs, timed: " + "; ".join(
+            f"{name} **{int(r['wall_s'] // 60)} min {round(r['wall_s'] % 60):02d} s**"
             + (f" (projected {_hm(r['projected_1e6_h'])})" if "projected_1e6_h" in r else "")
             + f", {r['when'][:10]}, load {r['load'][0]} / {r['load'][1]}"
-            for name, r in full.items()) + "."]
+            for name, r in full.items()) + "."
     c = doc.get("compile", {})
     if c:
         lines += ["", "First run of a checkout (compilation into numba's cache, once per "
