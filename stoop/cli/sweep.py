@@ -174,15 +174,13 @@ class _Tally:
         self.saved = [0] * len(OUTCOMES)  # of rows in chunk files written this session
         self._pending: dict[int, list[int]] = {}  # per chunk, until its file is written
         self.t0 = time.perf_counter()
-        # the ETA's clock starts after the first kernel call, which may load the kernel
-        # and runs a small batch: (time, engagements done) then
-        self._eta_from: tuple[float, int] | None = None
-        self.first: tuple[float, int, int] | None = None  # (s, engagements, steps) of call 1
+        # the ETA's clock starts after the first kernel call, which may load (or compile)
+        # the kernel and runs a small batch: (time it ended, its engagements, its steps)
+        self.first_call: tuple[float, int, int] | None = None
 
     def add(self, rep: Any) -> None:
-        if self._eta_from is None:
-            self._eta_from = (time.perf_counter(), self.done + rep.engagements)
-            self.first = (self._eta_from[0] - self.t0, rep.engagements, rep.steps)
+        if self.first_call is None:
+            self.first_call = (time.perf_counter(), rep.engagements, rep.steps)
         self.done += rep.engagements
         self.steps += rep.steps
         self.outcomes = [a + b for a, b in zip(self.outcomes, rep.outcomes, strict=True)]
@@ -211,8 +209,8 @@ class _Tally:
         left = self.total - self.already - self.done
         catch = self.outcomes[0] / self.done if self.done else float("nan")
         eta = "ETA: timing the first batch"
-        if self._eta_from is not None and self.done > self._eta_from[1]:
-            t1, n1 = self._eta_from
+        if self.first_call is not None and self.done > self.first_call[1]:
+            t1, n1, _ = self.first_call
             eta_rate = (self.done - n1) / max(time.perf_counter() - t1, 1e-9)
             eta = f"ETA {_fmt_time(left / eta_rate)}"
         return {
@@ -291,9 +289,11 @@ def _print_summary(sw: Sweep, tally: _Tally, stop: StopSignal) -> None:
         f"{len(sw.written)} chunk files written to {sw.scenario.out / sw.scenario.partition}",
         highlight=False,
     )
-    if tally.first and tally.first[0] > max(5.0, 0.1 * wall) and tally.done > tally.first[1]:
+    first = tally.first_call
+    if first and first[0] - tally.t0 > max(5.0, 0.1 * wall) and tally.done > first[1]:
         # the first call loads the kernel, or compiles it on a checkout's first run
-        s1, n1, st1 = tally.first
+        t1, n1, st1 = first
+        s1 = t1 - tally.t0
         rest = max(wall - s1, 1e-9)
         console.print(
             f"of which the first kernel call ({n1:,} engagements), which loaded or compiled "
