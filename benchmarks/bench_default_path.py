@@ -110,10 +110,12 @@ def _sweep_once(name: str, n: int, threads: int, root: Path = ROOT
 SMALL = 16  # engagements of the sweep that times a path's fixed cost
 
 
-def _projected(wall: float, start: float, n: int, to: int = 1_000_000) -> float:
-    """Seconds of a `to`-engagement run: the fixed cost `start` (a SMALL sweep) once, the
-    rest at the rate of the n-engagement sweep of wall `wall`."""
-    return start + (wall - start) * (to - SMALL) / (n - SMALL)
+def _projected_h(walls: list[float], starts: list[float], n: int, to: int = 1_000_000
+                 ) -> list[float]:
+    """Hours of a `to`-engagement run, per round: its fixed cost (the round's SMALL sweep)
+    once, the rest at the rate of the round's n-engagement sweep."""
+    return [(s + (w - s) * (to - SMALL) / (n - SMALL)) / 3600
+            for w, s in zip(walls, starts, strict=True)]
 
 
 def full_runs(names: list[str], threads: int, sweeps: dict | None) -> dict:
@@ -163,7 +165,7 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
     for name in paths:
         ws = [w for w, _, _ in walls[name]]
         wall = statistics.median(ws)
-        hours = [_projected(w, s0, n) / 3600 for w, s0 in zip(ws, starts[name], strict=True)]
+        hours = _projected_h(ws, starts[name], n)
         rate = (n - SMALL) / (wall - statistics.median(starts[name]))
         c, cal_wall = cal[name]
         steps = [s for _, s, _ in walls[name] if s is not None]
@@ -191,8 +193,7 @@ def whole_sweeps(n: int, threads: int, paths: list[str], repeat: int = 1,
                 "wall_s_runs": [round(w, 1) for w in bw],
                 "startup_s_runs": [round(x, 1) for x in base_starts[name]],
                 "projected_1e6_h": round(statistics.median(
-                    _projected(w, s0, n) for w, s0 in zip(bw, base_starts[name], strict=True))
-                    / 3600, 2),
+                    _projected_h(bw, base_starts[name], n)), 2),
                 "ratio_median": round(statistics.median(ratios), 3)}
         print(name, json.dumps(out[name]), flush=True)
     return out
