@@ -6,6 +6,7 @@ and strategies within 60 m of the prey so that some engagements end in a catch.
 
 from __future__ import annotations
 
+import collections
 import math
 from pathlib import Path
 
@@ -70,6 +71,50 @@ def test_rerun_resumes_without_rerunning(table1_run) -> None:
     assert r.exit_code == 0, r.output
     assert "chunk " not in r.output.replace("chunk commits", "")
     assert _chunks(out) == before
+
+
+def test_resume_reads_each_footer_once(table1_run, monkeypatch) -> None:
+    """A resumed round robin reads each chunk file's footer once, not once per round and
+    scenario (run_round_robin shares one store per scenario), and runs nothing."""
+    from stoop.store import writer
+
+    out, _, _ = table1_run
+    ov = {"integration.t_max": 3.0, "integration.dt": 1e-3, "sampling.distance": [0.0, 60.0],
+          "sampling.altitude": [0.0, 60.0]}
+    reads: collections.Counter[str] = collections.Counter()
+    real = writer.pq.read_metadata
+
+    def counting(path, *args, **kwargs):
+        reads[str(path)] += 1
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(writer.pq, "read_metadata", counting)
+    assert list(rp.run_studies(["table1"], 40, out, threads=1, overrides=ov)) == []
+    files = {str(p) for p in _chunks(out)}
+    assert len(files) == 30 and set(reads) == files
+    assert max(reads.values()) == 1, reads.most_common(3)
+
+
+def test_resume_reruns_a_chunk_with_damaged_content(tmp_path: Path) -> None:
+    """A chunk file whose footer reads fine but whose rows fail their checksum is not
+    finished: the resumed round robin sets it aside and recomputes the same rows."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    ov = {"integration.t_max": 1.0, "integration.dt": 1e-3, "sampling.distance": [0.0, 60.0]}
+    assert len(list(rp.run_studies(["table1"], 40, tmp_path, threads=1, overrides=ov))) == 30
+    (path,) = tmp_path.rglob("scenario=baseline-smooth/**/chunk-000003.parquet")
+    good = pq.read_table(path)
+    x = good["t_end"].to_numpy().copy()
+    x.view(np.uint64)[2] ^= 1  # one last mantissa bit, fresh page checksums
+    bad = good.set_column(good.column_names.index("t_end"), "t_end", pa.array(x))
+    pq.write_table(bad, path, compression="zstd", write_page_checksum=True)
+    again = list(rp.run_studies(["table1"], 40, tmp_path, threads=1, overrides=ov))
+    assert [(p.scenario, p.chunk) for p in again] == [("baseline-smooth", 3)]
+    assert len(list(path.parent.glob("_quarantine/chunk-000003.*.parquet"))) == 1
+    redone = pq.read_table(path)
+    assert redone.replace_schema_metadata(None).equals(good.replace_schema_metadata(None))
 
 
 def test_interrupted_run_resumes(tmp_path: Path) -> None:

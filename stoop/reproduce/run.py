@@ -22,6 +22,7 @@ from stoop.reproduce.plan import (
     needed,
     resolve,
 )
+from stoop.store import ParquetStore
 from stoop.sweep import Sweep
 
 
@@ -101,15 +102,24 @@ def run_round_robin(
     scenario at its first chunks (its manifest is then not written: it is not finished).
     """
     limits = dict(limits or {})
-    for sc in scenarios.values():  # refuse a mismatched directory before running anything
-        Sweep(sc, threads=threads, dry_run=True)
+    # One store per scenario, shared by its one-chunk Sweeps: a store reads a file's
+    # footer and checks its content once per version of the file (inode, size, mtime).
+    # Every file's content is checked here, once, and a round whose chunk is finished
+    # builds no Sweep. (A Sweep per round with a store of its own re-read every footer
+    # of every scenario in every round: a resumed 10^6 run spent 20 min on 475 rounds
+    # of 3 500 footers before its first new chunk, and 2 s on each chunk after.)
+    stores = {s: ParquetStore(sc.out / sc.partition) for s, sc in scenarios.items()}
+    for s, sc in scenarios.items():  # refuse a mismatched directory before running anything
+        Sweep(sc, stores[s], threads=threads, dry_run=True)
+    for store in stores.values():  # a damaged file is not finished: its round reruns it
+        store.verify()
     todo = {s: min(sc.n_chunks, limits.get(s, sc.n_chunks)) for s, sc in scenarios.items()}
     rounds = max(todo.values())
     for c in range(rounds):
         for s, sc in scenarios.items():
-            if c >= todo[s]:
+            if c >= todo[s] or stores[s].is_finished(c):
                 continue
-            sw = Sweep(sc, threads=threads, shard=Shard(c, sc.n_chunks))
+            sw = Sweep(sc, stores[s], threads=threads, shard=Shard(c, sc.n_chunks))
             if not sw.todo:
                 continue
             t0 = time.perf_counter()
@@ -123,5 +133,5 @@ def run_round_robin(
                               time.perf_counter() - t0)
     for s, sc in scenarios.items():  # every chunk exists now: record the manifests
         if todo[s] == sc.n_chunks:
-            Sweep(sc, threads=threads).store.finalize()
+            Sweep(sc, stores[s], threads=threads).store.finalize()
 
