@@ -273,14 +273,16 @@ def test_tls_cluster_gives_the_local_dataset_and_refuses_others(tmp_path, tiny_s
         text = " ".join((r.stdout + r.stderr).split())
         assert "dataset complete" in text and "plain TCP" not in text
         check_identical(tmp_path / "res", reference)
+        # the right one first: a Client started in this process after refused ones once
+        # timed out in distributed's own loop start-up (LoopRunner's 10 s) under CI load
+        with connect(addr, security=tls_security(addr, ca, cert, key)) as c:
+            assert len(c.scheduler_info(n_workers=-1)["workers"]) == 2
         # a client with another CA and certificate, or none, or plain TCP, is refused
         other = tls_security(addr, *_pem_files(Security.temporary(), tmp_path / "other"))
         for bad_addr, bad_sec in ((addr, other), (addr, None),
                                   (addr.replace("tls://", "tcp://"), None)):
             with pytest.raises(ConfigError, match="--scheduler = "):
                 connect(bad_addr, timeout=3, security=bad_sec).close()
-        with connect(addr, security=tls_security(addr, ca, cert, key)) as c:  # the right one
-            assert len(c.scheduler_info(n_workers=-1)["workers"]) == 2
     r = cli("sweep", "cfg.toml", "--scheduler", "tls://127.0.0.1:1", cwd=tmp_path)
     assert r.returncode == 2 and "--tls-ca-file and --tls-cert" in " ".join(r.stderr.split())
     r = cli("sweep", "cfg.toml", "--tls-cert", cert, cwd=tmp_path)
