@@ -70,6 +70,49 @@ def _bits_f64_jit(i):
     return lambda i: _bitcast_f64(i)
 
 
+def u64_f64(u):
+    """The float64 with the bits of the uint64 `u` (a lane's random stream kept in a row
+    of float64 state; compiled: a register move)."""
+    return np.uint64(u).view(np.float64)
+
+
+def f64_u64(x):
+    """The uint64 with the bits of the float64 `x` (inverse of `u64_f64`)."""
+    return np.float64(x).view(np.uint64)
+
+
+@intrinsic
+def _bitcast_u64_f64(typingctx, u):
+    if u != types.uint64:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return types.float64(u), codegen
+
+
+@intrinsic
+def _bitcast_f64_u64(typingctx, x):
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.uint64))
+
+    return types.uint64(x), codegen
+
+
+@overload(u64_f64, inline="always")
+def _u64_f64_jit(u):
+    return lambda u: _bitcast_u64_f64(u)
+
+
+@overload(f64_u64, inline="always")
+def _f64_u64_jit(x):
+    return lambda x: _bitcast_f64_u64(x)
+
+
 @njit(**LANE)
 def cbrt(x):
     """x^(1/3) for finite x > 0: a bit-level guess of x^(-1/3), 5 Newton steps, x r², and

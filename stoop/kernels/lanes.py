@@ -106,25 +106,28 @@ _g = 2 * NB_ROWS
 # fine, and the time t at the end of this step; smooth prey: its side s and this step's
 # turn factor (prey.smooth_turn, by libm in a scalar pass); the falcon's last c_l (the
 # control error's Δc_l, χ > 0); whether the prey holds its command this step
-# (prey.reaction_interval: it did not react); the prey's a_max at this step's speed
+# (prey.reaction_interval: it did not react); the prey's a_max at this step's speed;
+# the falcon's control-error stream (χ > 0), its uint64 state as the bits of a float64
+# (lanemath.u64_f64): a second array written in `_falcon_step_chi`'s lane loop would
+# keep LLVM from vectorising it (it cannot prove the two arrays apart)
 G_Q, G_HEAD, G_R1 = _g, _g + 3, _g + 6
 (
     G_MIND, G_TMIN, G_VFMIN, G_VPMIN, G_VMAX2, G_N, G_DSTEP, G_S, G_CAUGHT, G_ARMED,
     G_OUTCOME, G_TEND, G_NGAIN, G_HS, G_TBASE, G_NBASE, G_FAR, G_TSWITCH, G_T, G_SIDE,
-    G_TURN, G_CL, G_HOLD, G_AMAX,
-) = range(_g + 9, _g + 33)
-NS = _g + 33
+    G_TURN, G_CL, G_HOLD, G_AMAX, G_CTL,
+) = range(_g + 9, _g + 34)
+NS = _g + 34
 # Per-lane state of the scalar stages: the last sample (r̃, r, x_f, t), next sample time,
 # next jinking switch, the continuous delay line's (written, read), the sampling clock's
 # phase φ, the prey's next reaction; the prey's evasion (evasion.track's t_detect, t_evade,
-# side; whether it evades this step, and its evasive a*); uint64 rows: vision,
-# prey-forcing and control-error streams.
+# side; whether it evades this step, and its evasive a*); uint64 rows: vision and
+# prey-forcing streams.
 L_RT, L_R, L_XF, L_TPREV, L_NEXT, L_TSW, L_WRITTEN, L_READ = 0, 3, 6, 9, 10, 11, 12, 13
 L_PHASE, L_REACT = 14, 15
 L_TDET, L_TEVADE, L_ESIDE, L_EVADE, L_EACMD = 16, 17, 18, 19, 20
 NL = 23
-U_VIS, U_PREY, U_CTL = 0, 1, 2
-NU = 3
+U_VIS, U_PREY = 0, 1
+NU = 2
 
 
 # --- vector stages: one lane per iteration, selects instead of branches ----------------
@@ -253,28 +256,28 @@ def _bird_step(p, S, b, fwd_on):
 
 
 @njit(**LANE)
-def _falcon_step_chi(p, S, U, fwd_on, chi):
+def _falcon_step_chi(p, S, fwd_on, chi):
     """`_bird_step` of the falcon with the control error (χ > 0, MODEL §4.5): its c_l
-    and the control stream carried per lane. A loop of its own, so that at χ = 0 the
-    falcon's step is the same code as before (its lane loop, its bits)."""
+    and the control stream carried per lane, both in S. A loop of its own, so that at
+    χ = 0 the falcon's step is the same code as before (its lane loop, its bits)."""
     o = F0 + R_OUT
     for i in range(W):
         v, a, ez, omega, _, _, _, cl, st = bird_step(
             p, _get3(S, F0 + R_ACMD, i), _get3(S, F0 + R_VH, i), S[F0 + R_SPEED, i],
             _get3(S, F0 + R_EX, i), _get3(S, F0 + R_EZ, i), S[F0 + R_OMEGA, i], MODE_RULE_CODE,
-            fwd_on, S[G_HS, i], chi, S[G_CL, i], U[U_CTL, i], lanemath.atan2, lanemath.cbrt,
-            lanemath.sincos,
+            fwd_on, S[G_HS, i], chi, S[G_CL, i], lanemath.f64_u64(S[G_CTL, i]),
+            lanemath.atan2, lanemath.cbrt, lanemath.sincos,
         )
         _put3(S, o, i, v)
         _put3(S, o + 3, i, a)
         _put3(S, o + 6, i, ez)
         S[o + 9, i] = omega
         S[G_CL, i] = cl
-        U[U_CTL, i] = st
+        S[G_CTL, i] = lanemath.u64_f64(st)
 
 
 @njit(**LANE)
-def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
+def _force_stage(fp, pp, S, fwd_on, coef, motion, chi, L, evading):
     """The prey's command, both birds' flight step, and the step's new v, a, e_z', ω.
     `evading`: some lane evades this step (`_evade`), and flies its evasive a* instead."""
     # the motion a constant in each loop: its other commands fold away
@@ -292,7 +295,7 @@ def _force_stage(fp, pp, S, U, fwd_on, coef, motion, chi, L, evading):
             if L[L_EVADE, i] != 0.0:
                 _put3(S, P0 + R_ACMD, i, _get3(L, L_EACMD, i))
     if chi > 0.0:
-        _falcon_step_chi(fp, S, U, fwd_on, chi)
+        _falcon_step_chi(fp, S, fwd_on, chi)
     else:
         _bird_step(fp, S, F0, fwd_on)
     _bird_step(pp, S, P0, fwd_on)
@@ -507,7 +510,7 @@ def _start(fp, pp, s, xi, S, L, U, i, strat, k, seed):
     L[L_EVADE, i] = 0.0
     U[U_VIS, i] = st_vis
     U[U_PREY, i] = st_prey
-    U[U_CTL, i] = stream_key(seed, np.int64(strat[k, 4]), STREAM_CONTROL)
+    S[G_CTL, i] = lanemath.u64_f64(stream_key(seed, np.int64(strat[k, 4]), STREAM_CONTROL))
 
 
 @njit(**LANE_JIT)
@@ -567,7 +570,7 @@ def _share(fp, pp, cfg, strat, seed, out_f, out_o, out_n, queue, rows):
                 _jink(S, L, U, i, t, s.switch_rate, coef[K_C8], coef[K_C9])
             if smooth:  # sin and pow by libm: scalar, once per lane and step
                 S[G_TURN, i] = prey.smooth_turn(t, coef[K_C1], coef[K_C2], coef[K_C3])
-        _force_stage(fp, pp, S, U, s.fwd, coef, s.motion, s.chi, L, evading)
+        _force_stage(fp, pp, S, s.fwd, coef, s.motion, s.chi, L, evading)
         _end_stage(S, s)
         for i in range(W):  # finished lanes: write the row, refill at once
             if row[i] < 0 or S[G_OUTCOME, i] < 0.0:
