@@ -17,6 +17,14 @@ Two tables map other records onto identities; each entry comes with its evidence
   of the older set (say, the set grew a case for a new variant). The evidence is
   ``tests/data/fingerprint-<old identity>.npz``, reproduced bit for bit
   (tests/test_compat.py).
+- `EQUIVALENT_WHERE`: identity -> (identity, config key, value), for a change confined to
+  the code of other values of one key (say, the falcon's control-error loop, run only at
+  χ > 0). The two kernels computed the same bits on every engagement of the older set
+  whose model has key = value, and other bits on some of the rest. A directory of the
+  older identity (or of one `EQUIVALENT` to it) resumes under the newer one only when its
+  config has key = value. The evidence is the older fingerprint rows of those cases,
+  reproduced bit for bit, and at least one other case that differs (else the entry
+  belongs in `EQUIVALENT`); tests/test_compat.py checks both.
 """
 
 from __future__ import annotations
@@ -56,6 +64,16 @@ EQUIVALENT: dict[str, str] = {
 }
 
 
+#: identity -> (older identity, config key, value): equal where the config has key = value.
+EQUIVALENT_WHERE: dict[str, tuple[str, str, Any]] = {
+    # issue #20: the falcon's control-error stream moved from a uint64 array into the
+    # float64 state (its bits), so LLVM vectorises the χ > 0 flight step (2.5x faster).
+    # Its last bits moved (the fingerprint case chi_0.01: <= 4e-16 relative, same outcomes
+    # and step counts); every case at χ = 0 is unchanged
+    "lanes-32010f2d5cf39b42": ("lanes-257fd8a7a94b9896", "guidance.chi", 0.0),
+}
+
+
 def identity_of(value: str) -> str:
     """An identity ('<kernel>-<hex>') as it is, a legacy source hash as the identity it
     maps to; an unmapped hash stands for itself ('source-<hash>', equal to no kernel)."""
@@ -82,22 +100,55 @@ def _classes() -> list[set[str]]:
     return classes
 
 
-def equivalent(a: str, b: str) -> bool:
-    """Whether identities `a` and `b` are the same or proven equivalent."""
-    return a == b or any(a in c and b in c for c in _classes())
+def _class_of(ident: str) -> set[str]:
+    """The `EQUIVALENT` class of `ident` (itself alone if it has none)."""
+    return next((c for c in _classes() if ident in c), {ident})
+
+
+def config_value(config: Mapping[str, Any] | None, key: str) -> Any:
+    """The value of dotted `key` ("guidance.chi") in a config mapping; None if absent."""
+    node: Any = config
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def condition(a: str, b: str, config: Mapping[str, Any] | None) -> str | None:
+    """The "key = value" of the `EQUIVALENT_WHERE` entry that makes `a` and `b` equivalent
+    for `config`, or None (no such entry, or the config has another value)."""
+    for new, (old, key, value) in EQUIVALENT_WHERE.items():
+        cn, co = _class_of(new), _class_of(old)
+        linked = (a in cn and b in co) or (a in co and b in cn)
+        if linked and config_value(config, key) == value:
+            return f"{key} = {value!r}"
+    return None
+
+
+def equivalent(a: str, b: str, config: Mapping[str, Any] | None = None) -> bool:
+    """Whether identities `a` and `b` are the same or proven equivalent (for results of
+    `config`, where an `EQUIVALENT_WHERE` entry holds only for some configs)."""
+    if a == b or any(a in c and b in c for c in _classes()):
+        return True
+    return condition(a, b, config) is not None
 
 
 def note(record: Mapping[str, Any], current: str) -> str | None:
     """One line for a directory whose record differs from `current` but is accepted;
-    None if it is the same identity or not accepted."""
+    None if it is the same identity or not accepted. `record` is a directory's identity
+    (its ``config`` decides an `EQUIVALENT_WHERE` entry)."""
     found = recorded_identity(record)
-    if not equivalent(found, current):
+    config = record.get("config")
+    if not equivalent(found, current, config):
         return None
     if not record.get("kernel_id"):
         return (f"kernel hash {record.get('kernel_hash')} of these results (recorded before "
                 f"identities by behaviour) is this kernel's identity {current} (stoop.compat: "
                 "bit-identical results): accepted")
     if found != current:
+        where = condition(found, current, config) if not equivalent(found, current) else None
+        scope = f" for results with {where}, as these" if where else ""
         return (f"kernel {found} of these results is proven equivalent to this kernel "
-                f"{current} (stoop.compat: bit-identical results): accepted")
+                f"{current}{scope} (stoop.compat: bit-identical results): accepted")
     return None

@@ -17,6 +17,7 @@ import pytest
 
 from stoop import compat
 from stoop.fingerprint import kernel_id
+from stoop.schema import FORMAT_VERSION as FORMAT
 from tests import equivalence
 
 DATA = Path(__file__).parent / "data"
@@ -115,6 +116,68 @@ def test_every_equivalent_fixture_reproduced(path: Path) -> None:
     assert names and set(names) <= set(current)
     for k in names:
         assert stored[k].tobytes() == current[k].tobytes(), k
+
+
+def _cases_where(key: str, value) -> tuple[set[str], set[str]]:
+    """Names of the fingerprint cases whose model has key = value, and of the others."""
+    from stoop import fingerprint
+
+    hold, other = set(), set()
+    for name, model, _ in fingerprint.engagement_set():
+        (hold if compat.config_value(model.to_dict(), key) == value else other).add(name)
+    return hold, other
+
+
+@pytest.mark.parametrize("new", sorted(compat.EQUIVALENT_WHERE))
+def test_equivalent_where_entry_reproduces_the_rows_where_it_holds(new: str) -> None:
+    """An EQUIVALENT_WHERE entry's evidence: every fingerprint row of the older identity
+    (and of those EQUIVALENT to it) whose case has key = value, reproduced bit for bit by
+    this kernel (while it is the newer identity); and some row of another case differs,
+    or the entry would belong in EQUIVALENT."""
+    from stoop import fingerprint
+
+    old, key, value = compat.EQUIVALENT_WHERE[new]
+    kind = new.split("-")[0]
+    assert old.startswith(f"{kind}-"), (new, old)
+    assert (DATA / f"fingerprint-{old}.npz").exists(), f"{new} -> {old}: no fixture"
+    if kernel_id(kind) != new:
+        pytest.skip(f"{new} is not this kernel {kernel_id(kind)}")
+    hold, other = _cases_where(key, value)
+    current = fingerprint.results(kind)
+    differs = set()
+    for ident in sorted(compat._class_of(old)):
+        path = DATA / f"fingerprint-{ident}.npz"
+        if not path.exists():
+            continue
+        stored = np.load(path)
+        names = [k for k in stored.files if k != "identity"]
+        assert names and set(names) & hold, (ident, key, value)
+        for k in names:
+            if k in hold:
+                assert stored[k].tobytes() == current[k].tobytes(), (ident, k)
+            elif stored[k].tobytes() != current[k].tobytes():
+                differs.add(k)
+    assert differs and differs <= other, (differs, other)
+
+
+def test_a_conditional_equivalence_holds_only_for_its_configs(monkeypatch) -> None:
+    from stoop.errors import DataError
+    from stoop.store.identity import check_identity
+
+    a, b, c = "lanes-" + "a" * 16, "lanes-" + "b" * 16, "lanes-" + "c" * 16
+    monkeypatch.setattr(compat, "EQUIVALENT", {b: c})  # b and c: the same bits everywhere
+    monkeypatch.setattr(compat, "EQUIVALENT_WHERE", {a: (b, "guidance.chi", 0.0)})
+    at0, at1 = {"guidance": {"chi": 0.0}}, {"guidance": {"chi": 0.01}}
+    for old in (b, c):  # through the EQUIVALENT class too, both ways
+        assert compat.equivalent(old, a, at0) and compat.equivalent(a, old, at0)
+        assert not compat.equivalent(old, a, at1)
+        assert not compat.equivalent(old, a) and not compat.equivalent(old, a, {})
+    ident = {"format": FORMAT, "config_hash": "h", "kernel_id": c}
+    notes: list[str] = []
+    assert check_identity({**ident, "config": at0}, {**ident, "kernel_id": a}, "d", notes) is False
+    assert len(notes) == 1 and c in notes[0] and a in notes[0] and "guidance.chi = 0.0" in notes[0]
+    with pytest.raises(DataError, match="different kernel"):
+        check_identity({**ident, "config": at1}, {**ident, "kernel_id": a}, "d", [])
 
 
 def test_equivalence_is_symmetric_and_transitive(monkeypatch) -> None:

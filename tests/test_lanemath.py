@@ -106,3 +106,27 @@ def test_a_lane_loop_using_them_is_vectorised() -> None:
     for f in (_atan2_all, _cbrt_all):
         asm = f.inspect_asm(f.signatures[0])
         assert re.search(r"v(div|mul|fmadd\d+)pd\s+[^\n]*%[yz]mm", asm), f.__name__
+
+
+@njit(**JIT)
+def _through_a_float_row(u):
+    """Each uint64 stored as float64 bits in an array and read back (the lanes kernel's
+    control-error stream in its state array S)."""
+    row = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        row[i] = lanemath.u64_f64(u[i])
+    out = np.empty_like(u)
+    for i in range(u.shape[0]):
+        out[i] = lanemath.f64_u64(row[i])
+    return out
+
+
+def test_a_random_stream_survives_a_float64_row_bit_for_bit() -> None:
+    # NaN and infinity patterns (quiet and signalling), ±0, and random states
+    special = [0x7FF8000000000001, 0x7FF0000000000001, 0xFFF0000000000001, 0x7FF0000000000000,
+               0x8000000000000000, 0, 1, 2**64 - 1]
+    rng = np.random.default_rng(1)
+    u = np.concatenate([np.array(special, np.uint64),
+                        rng.integers(0, 2**64 - 1, 1000, dtype=np.uint64, endpoint=True)])
+    assert np.array_equal(_through_a_float_row(u), u)  # compiled
+    assert all(lanemath.f64_u64(lanemath.u64_f64(x)) == x for x in u[:20])  # plain numpy

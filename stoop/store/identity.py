@@ -118,5 +118,6 @@ def kernel_status(record: Mapping[str, Any], kernel: str = "scalar") -> dict[str
     same = found == current and "kernel_id" in record
     return {
         "hash": found, "current": current, "same": same,
-        "equivalent": compat.equivalent(found, current), "note": compat.note(record, current),
+        "equivalent": compat.equivalent(found, current, record.get("config")),
+        "note": compat.note(record, current),
     }
