@@ -26,91 +26,41 @@ from stoop._jit import JIT, njit
 LANE = dict(JIT, inline="always")
 
 
-def f64_bits(x):
-    """The IEEE-754 bits of a float64 as int64 (compiled: a register move; vectorises)."""
-    return np.float64(x).view(np.int64)
+def _reinterpret(src: str, dst: str, doc: str):
+    """The function giving the `dst` value with the bits of a `src` value (numpy dtype
+    names). Compiled, a bitcast (an intrinsic: one register move, which vectorises); as
+    plain Python (NUMBA_DISABLE_JIT, the coverage run of stoop.fingerprint), a numpy view."""
+    src_np, dst_np = getattr(np, src), getattr(np, dst)
+    src_nb, dst_nb = getattr(types, src), getattr(types, dst)
+
+    def reinterpret(x):
+        return src_np(x).view(dst_np)
+
+    reinterpret.__doc__ = doc
+
+    @intrinsic
+    def bitcast(typingctx, x):
+        if x != src_nb:
+            return None
+
+        def codegen(context, builder, sig, args):
+            return builder.bitcast(args[0], context.get_value_type(dst_nb))
+
+        return dst_nb(x), codegen
+
+    @overload(reinterpret, inline="always")
+    def _compiled(x):
+        return lambda x: bitcast(x)
+
+    return reinterpret
 
 
-def bits_f64(i):
-    """The float64 with IEEE-754 bits `i` (inverse of `f64_bits`)."""
-    return np.int64(i).view(np.float64)
-
-
-# Compiled, both are a bitcast (an intrinsic); as plain Python (NUMBA_DISABLE_JIT, the
-# coverage run of stoop.fingerprint) the numpy views above.
-@intrinsic
-def _bitcast_i64(typingctx, x):
-    if x != types.float64:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int64))
-
-    return types.int64(x), codegen
-
-
-@intrinsic
-def _bitcast_f64(typingctx, i):
-    if i != types.int64:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return types.float64(i), codegen
-
-
-@overload(f64_bits, inline="always")
-def _f64_bits_jit(x):
-    return lambda x: _bitcast_i64(x)
-
-
-@overload(bits_f64, inline="always")
-def _bits_f64_jit(i):
-    return lambda i: _bitcast_f64(i)
-
-
-def u64_f64(u):
-    """The float64 with the bits of the uint64 `u` (a lane's random stream kept in a row
-    of float64 state; compiled: a register move)."""
-    return np.uint64(u).view(np.float64)
-
-
-def f64_u64(x):
-    """The uint64 with the bits of the float64 `x` (inverse of `u64_f64`)."""
-    return np.float64(x).view(np.uint64)
-
-
-@intrinsic
-def _bitcast_u64_f64(typingctx, u):
-    if u != types.uint64:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return types.float64(u), codegen
-
-
-@intrinsic
-def _bitcast_f64_u64(typingctx, x):
-    if x != types.float64:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.uint64))
-
-    return types.uint64(x), codegen
-
-
-@overload(u64_f64, inline="always")
-def _u64_f64_jit(u):
-    return lambda u: _bitcast_u64_f64(u)
-
-
-@overload(f64_u64, inline="always")
-def _f64_u64_jit(x):
-    return lambda x: _bitcast_f64_u64(x)
+f64_bits = _reinterpret("float64", "int64", "The IEEE-754 bits of a float64 as int64.")
+bits_f64 = _reinterpret("int64", "float64",
+                        "The float64 with IEEE-754 bits `i` (inverse of `f64_bits`).")
+#: a lane's random stream (uint64) kept in a row of float64 state, and read back
+u64_f64 = _reinterpret("uint64", "float64", "The float64 with the bits of a uint64.")
+f64_u64 = _reinterpret("float64", "uint64", "The uint64 with the bits of a float64.")
 
 
 @njit(**LANE)
