@@ -220,6 +220,25 @@ def tiny_kernel_study(tmp_path_factory):
     return study
 
 
+def test_a_point_of_a_conditionally_equivalent_kernel_is_reused_only_where_it_holds(
+        monkeypatch):
+    """A stored point of an older lanes identity that stoop.compat.EQUIVALENT_WHERE equates
+    with this one at guidance.chi = 0 is reused at χ = 0 and recomputed at χ > 0."""
+    from stoop import compat, fingerprint
+
+    base = fast_scenario(baseline_scenario("jinking"))
+    ev = KernelEvaluator(base, TINY)
+    old, new = "lanes-" + "a" * 16, "lanes-" + "b" * 16
+    monkeypatch.setattr(compat, "EQUIVALENT", {})
+    monkeypatch.setattr(compat, "EQUIVALENT_WHERE", {new: (old, "guidance.chi", 0.0)})
+    monkeypatch.setattr(fingerprint, "kernel_id", lambda kernel="scalar", compute=True: new)
+    rec = {"kernel": "lanes", "kernel_id": old}
+    assert ev.accepts(rec, {"guidance.xi": 0.01})
+    assert not ev.accepts(rec, {"guidance.chi": 0.01})
+    assert not ev.accepts({"kernel": "lanes", "kernel_id": "lanes-" + "c" * 16}, {})
+    assert ev.accepts({"kernel": "lanes", "kernel_id": new}, {"guidance.chi": 0.01})
+
+
 def test_unread_parameter_has_zero_effect_exactly(tiny_kernel_study):
     doc = document(tiny_kernel_study)
     moved = False

@@ -56,8 +56,9 @@ class Evaluator(Protocol):
     def key(self, values: Mapping[str, Any]) -> str:
         """A digest of everything the point's outputs depend on (resume checks it)."""
 
-    def accepts(self, record: Mapping[str, Any]) -> bool:
-        """Whether a stored point record may be reused (e.g. same kernel identity)."""
+    def accepts(self, record: Mapping[str, Any], values: Mapping[str, Any]) -> bool:
+        """Whether a stored point record of these values may be reused (e.g. the same or
+        an equivalent kernel identity)."""
 
     def __call__(self, values: Mapping[str, Any]) -> dict[str, Any]:
         """{"outputs": {name: float}, ...anything else to store with the point}."""
@@ -90,7 +91,7 @@ class FunctionEvaluator:
     def key(self, values: Mapping[str, Any]) -> str:
         return digest({"function": self.name, "values": dict(values)})
 
-    def accepts(self, record: Mapping[str, Any]) -> bool:
+    def accepts(self, record: Mapping[str, Any], values: Mapping[str, Any]) -> bool:
         return True
 
     def __call__(self, values: Mapping[str, Any]) -> dict[str, Any]:
@@ -199,13 +200,17 @@ class KernelEvaluator:
         return digest({"rows": rows_hash(sc.resolved()), "kernel": sc.kernel,
                        "strategies": self.strategies.resolved()})
 
-    def accepts(self, record: Mapping[str, Any]) -> bool:
+    def accepts(self, record: Mapping[str, Any], values: Mapping[str, Any]) -> bool:
         from stoop.compat import equivalent, identity_of
         from stoop.fingerprint import kernel_id
 
         rec = record.get("kernel_id")
         kernel = record.get("kernel")
-        return bool(rec and kernel) and equivalent(identity_of(rec), kernel_id(kernel))
+        if not (rec and kernel):
+            return False
+        # the point's model decides an equivalence that holds for some configs only
+        config = self.scenario(values).model.to_dict()
+        return equivalent(identity_of(rec), kernel_id(kernel), config)
 
     def outputs_of(self, record: Mapping[str, Any]) -> dict[str, float]:
         """Derived afresh from the stored profiles: an output defined later needs no rerun."""

@@ -151,7 +151,7 @@ class Study:
             return None
         if rec.get("study") != self.hash or rec.get("key") != self.key(i):
             return None
-        return rec if self.evaluator.accepts(rec) else None
+        return rec if self.evaluator.accepts(rec, self.values(i)) else None
 
     def key(self, i: int | None) -> str:
         """The evaluator's key of point i (memoised: building a point's model takes ms)."""
