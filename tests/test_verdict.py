@@ -82,3 +82,37 @@ def test_every_rule_is_written_down() -> None:
     for kind in ("location", "speed", "p", "point", "trend", "flat", "high", "similar",
                  "direction"):
         assert len(vd.RULES[kind]) > 40
+
+
+def _jinking_entry(alt_extent, alt_reaches) -> dict:
+    """A fitted jinking entry as report.json holds it: the continuous-delay baseline at
+    10⁶, whose near-optimal region runs along altitude up to the outermost row."""
+    return {
+        "optimum": {"N": 2.37, "altitude": 1466.6, "distance": 0.0009, "p": 0.896,
+                    "p_lo": 0.874, "p_hi": 0.914, "intercept_speed": 109.5,
+                    "intercept_speed_lo": 108.9, "intercept_speed_hi": 110.1},
+        "region": {"N": [2.01, 2.85], "altitude": list(alt_extent), "distance": [0.0009, 800.0],
+                   "reaches": {"N": [False, False], "altitude": list(alt_reaches),
+                               "distance": [True, True]},
+                   "spans": {"N": 0.117, "altitude": 0.517, "distance": 1.0},
+                   "ridge_axes": ["altitude", "distance"]},
+        "resolution": {"resolved": True}, "support": {"supported": True},
+        "fit": {"ranges": [[1.0, 20.0], [-200.0, 1500.0], [0.0, 800.0]]},
+    }
+
+
+def test_a_region_reaching_the_outermost_row_reaches_the_range_edge() -> None:
+    """The paper's altitude* 1500 m is the sampled range's top; no uniform row lands on it
+    (1499.9996 m at 10⁶). A region that reaches the grid's last point cannot exclude it."""
+    from stoop.reproduce.table1 import comparisons, searched_extent
+
+    assert searched_extent([621.7, 1499.9996], [False, True], [-200.0, 1500.0]) == (621.7, 1500.0)
+    assert searched_extent([0.0009, 453.3], [True, False], [0.0, 800.0]) == (0.0, 453.3)
+    assert searched_extent([621.7, 1499.9996], None, [-200.0, 1500.0]) == (621.7, 1499.9996)
+
+    def altitude_verdict(reaches) -> str:
+        rows = comparisons(_jinking_entry((621.7, 1499.9996), reaches), "jinking")
+        return next(c for c in rows if c["key"] == "altitude")["verdict"]
+
+    assert altitude_verdict((False, True)) == C  # inside a ridge (span 0.517)
+    assert altitude_verdict((False, False)) == M  # a region that stops short of the top

@@ -35,6 +35,9 @@ class Region:
     connected: bool
     components: int
     fraction: float  # of the grid points of the box
+    #: per axis, whether the region reaches the grid's first and last point (the grid
+    #: ends at the outermost rows, a hair inside the sampled range)
+    reaches: tuple[tuple[bool, bool], ...] = ()
     mask: np.ndarray | None = field(default=None, repr=False, compare=False)  # on the grid
 
     @property
@@ -44,6 +47,7 @@ class Region:
 
     def as_dict(self) -> dict:
         out: dict = {n: list(b) for n, b in zip(self.names, self.bounds, strict=True)}
+        out["reaches"] = {n: list(r) for n, r in zip(self.names, self.reaches, strict=True)}
         out.update(connected=self.connected, components=self.components,
                    threshold=self.threshold, fraction_of_box=self.fraction,
                    ridge_axes=self.ridge_axes,
@@ -81,18 +85,19 @@ def near_optimal(p: np.ndarray, threshold: float, axes: Sequence[np.ndarray],
     if not mask.any():  # a peak narrower than the grid: keep the grid argmax itself
         mask = np.zeros_like(mask)
         mask[np.unravel_index(np.argmax(p), p.shape)] = True
-    bounds, spans = [], []
+    bounds, spans, reaches = [], [], []
     for d, ax in enumerate(axes):
         on = mask.any(axis=tuple(i for i in range(p.ndim) if i != d))
         idx = np.flatnonzero(on)
         lo, hi = float(ax[idx[0]]), float(ax[idx[-1]])
         bounds.append((lo, hi))
+        reaches.append((bool(idx[0] == 0), bool(idx[-1] == len(ax) - 1)))
         span = float(ax[-1] - ax[0])
         # in grid steps, so that the log-N axis counts its fraction in log N, as it is fitted
         spans.append((idx[-1] - idx[0]) / max(len(ax) - 1, 1) if span > 0 else 1.0)
     _, n = label(mask, structure=np.ones((3,) * p.ndim))
     return Region(float(threshold), tuple(names), tuple(bounds), tuple(spans), n == 1, int(n),
-                  float(mask.mean()), mask)
+                  float(mask.mean()), tuple(reaches), mask)
 
 
 def paper_box(t1: dict) -> list[tuple[float, float]] | None:

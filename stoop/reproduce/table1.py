@@ -5,7 +5,7 @@ jinking and smooth optima are points or ridges (`stoop.reproduce.ridge`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,21 @@ QUANTITIES = (("N", "N*", "location"), ("altitude", "altitude* (m)", "location")
               ("distance", "distance* (m)", "location"))
 
 
+def searched_extent(extent: Sequence[float] | None, reaches: Sequence[bool] | None,
+                    box: Sequence[float] | None) -> tuple[float, float] | None:
+    """A region's extent along an axis, carried out to the sampled range's end where the
+    region reaches the end of the prediction grid. The grid ends at the outermost row (a
+    uniform sample never lands on the range's edge itself: 1499.9996 m for 1500 m at 10⁶),
+    and with no row between the two, nothing there can be excluded."""
+    if extent is None:
+        return None
+    lo, hi = float(extent[0]), float(extent[1])
+    if reaches and box is not None:
+        lo = min(lo, float(box[0])) if reaches[0] else lo
+        hi = max(hi, float(box[1])) if reaches[1] else hi
+    return lo, hi
+
+
 def comparisons(entry: dict, prey: str) -> list[dict]:
     """Each Table 1 number of `prey` beside ours, with its verdict and the rule's name."""
     paper = TABLE1[prey]
@@ -64,16 +79,18 @@ def comparisons(entry: dict, prey: str) -> list[dict]:
     resolved = bool(res.get("resolved"))
     supported = bool((entry.get("support") or {}).get("supported", True))
     spans = reg.get("spans") or {}
+    reaches = reg.get("reaches") or {}
+    boxes = dict(zip(("N", "altitude", "distance"),
+                     (entry.get("fit") or {}).get("ranges") or (), strict=False))
     out = []
     for key, label, rule in QUANTITIES:
         pr = paper_range(paper[key])
-        ext = reg.get(key)
+        ext = searched_extent(reg.get(key), reaches.get(key), boxes.get(key))
         out.append({
             "quantity": label, "key": key, "paper": paper[key], "paper_range": pr,
             "ours": o[key], "extent": ext, "span": spans.get(key),
             "difference": None if pr is None else paper_difference(o[key], *pr),
-            "verdict": vd.location(pr, None if ext is None else tuple(ext), spans.get(key),
-                                   resolved),
+            "verdict": vd.location(pr, ext, spans.get(key), resolved),
             "rule": rule,
         })
     pr = paper_range(paper["speed"])

@@ -24,7 +24,9 @@ RULES: dict[str, str] = {
     "location": (
         "N*, altitude*, distance*: 'misses' when the paper's value (or range) lies outside the "
         "near-optimal region's extent along that axis (no strategy that cannot be told from "
-        "our optimum has it); 'reproduces' when it lies inside and the region spans less "
+        "our optimum has it; a region that reaches the end of the grid, the outermost row, "
+        "extends to the end of the sampled range, where no row can exclude anything); "
+        "'reproduces' when it lies inside and the region spans less "
         f"than {RIDGE_FRACTION:g} of the sampled range (the axis is determined); "
         "'cannot tell' when it lies inside a wider region (a ridge), or when the optimum is "
         "not resolved."

@@ -113,6 +113,11 @@ def test_region_definition_on_a_constructed_surface():
     assert near_optimal(p, 1e-9, [x, x], ("a", "b")).connected
     # the mask is the definition itself: P >= threshold
     assert np.array_equal(reg.mask, p >= 0.8)
+    # the bumps stop short of every edge; a surface rising along b reaches b's last point
+    assert reg.reaches == ((False, False), (False, False))
+    rising = near_optimal(np.broadcast_to(x[None, :], (21, 21)), 0.9, [x, x], ("a", "b"))
+    assert rising.reaches == ((True, True), (False, True))
+    assert rising.as_dict()["reaches"] == {"a": [True, True], "b": [False, True]}
 
 
 def test_paper_box_parses_table1_ranges():
