@@ -129,9 +129,7 @@ def condition(a: str, b: str, config: Mapping[str, Any] | None) -> str | None:
 def equivalent(a: str, b: str, config: Mapping[str, Any] | None = None) -> bool:
     """Whether identities `a` and `b` are the same or proven equivalent (for results of
     `config`, where an `EQUIVALENT_WHERE` entry holds only for some configs)."""
-    if a == b or any(a in c and b in c for c in _classes()):
-        return True
-    return condition(a, b, config) is not None
+    return b in _class_of(a) or condition(a, b, config) is not None
 
 
 def note(record: Mapping[str, Any], current: str) -> str | None:
@@ -139,15 +137,15 @@ def note(record: Mapping[str, Any], current: str) -> str | None:
     None if it is the same identity or not accepted. `record` is a directory's identity
     (its ``config`` decides an `EQUIVALENT_WHERE` entry)."""
     found = recorded_identity(record)
-    config = record.get("config")
-    if not equivalent(found, current, config):
+    plain = equivalent(found, current)
+    where = None if plain else condition(found, current, record.get("config"))
+    if not plain and where is None:
         return None
     if not record.get("kernel_id"):
         return (f"kernel hash {record.get('kernel_hash')} of these results (recorded before "
                 f"identities by behaviour) is this kernel's identity {current} (stoop.compat: "
                 "bit-identical results): accepted")
     if found != current:
-        where = condition(found, current, config) if not equivalent(found, current) else None
         scope = f" for results with {where}, as these" if where else ""
         return (f"kernel {found} of these results is proven equivalent to this kernel "
                 f"{current}{scope} (stoop.compat: bit-identical results): accepted")

@@ -80,7 +80,7 @@ def comparisons(entry: dict, prey: str) -> list[dict]:
     supported = bool((entry.get("support") or {}).get("supported", True))
     spans = reg.get("spans") or {}
     reaches = reg.get("reaches") or {}
-    boxes = dict(zip(("N", "altitude", "distance"),
+    boxes = dict(zip((key for key, _, _ in QUANTITIES),
                      (entry.get("fit") or {}).get("ranges") or (), strict=False))
     out = []
     for key, label, rule in QUANTITIES:

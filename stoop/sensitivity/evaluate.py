@@ -208,9 +208,12 @@ class KernelEvaluator:
         kernel = record.get("kernel")
         if not (rec and kernel):
             return False
-        # the point's model decides an equivalence that holds for some configs only
-        config = self.scenario(values).model.to_dict()
-        return equivalent(identity_of(rec), kernel_id(kernel), config)
+        found, current = identity_of(rec), kernel_id(kernel)
+        if equivalent(found, current):
+            return True
+        # an equivalence that holds for some configs only: the point's model decides (built
+        # only here, off the common path of the same identity)
+        return equivalent(found, current, self.scenario(values).model.to_dict())
 
     def outputs_of(self, record: Mapping[str, Any]) -> dict[str, float]:
         """Derived afresh from the stored profiles: an output defined later needs no rerun."""
