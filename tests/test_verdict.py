@@ -34,6 +34,35 @@ def test_probability(paper, ours, supported, want) -> None:
     assert vd.probability(paper, ours, supported) == want
 
 
+def test_a_collapsed_interval_that_no_rows_can_check_cannot_tell() -> None:
+    """A fit saturated at 1 over few rows: its interval collapses to [1, 1], which reads as
+    precise; with too few raw rows around the point to check it, the rule cannot tell."""
+    assert vd.probability((0.95, 1.0), (1.0, 1.0), True, checkable=True) == R
+    assert vd.probability((0.95, 1.0), (1.0, 1.0), True, checkable=False) == C
+    assert vd.probability((0.64, 0.64), (0.80, 0.88), True, checkable=False) == C
+
+
+def test_the_tiny_tau_claim_reads_the_curve_points_check() -> None:
+    """fig6.tiny_tau passes the curve point's raw-rate check to the p rule (the τ = 0.1 ms
+    claim read 'reproduces' on 1000 rows, from a fit at 100.0 % [100.0, 100.0])."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from stoop.reproduce import fig6
+
+    def res(checkable: bool) -> dict:
+        curve = {"x": np.array([100.0, 150.0, 900.0]), "p": np.array([1.0, 0.99, 0.5]),
+                 "p_lo": np.array([1.0, 0.97, 0.4]), "p_hi": np.array([1.0, 1.0, 0.6]),
+                 "supported": np.array([True, True, True]),
+                 "checkable": np.array([checkable, True, True])}
+        return {"s": SimpleNamespace(fig6={"altitude": curve})}
+
+    ok, uncheckable = fig6.tiny_tau(res(True), "s"), fig6.tiny_tau(res(False), "s")
+    assert ok["altitude"] == 100.0 and ok["verdict"] == R
+    assert uncheckable["checkable"] is False and uncheckable["verdict"] == C
+
+
 def test_point() -> None:
     assert vd.point(True, [], True) == R
     assert vd.point(False, [], True) == M

@@ -630,8 +630,11 @@ def _fig6(fs: SurfaceFit, settings: Settings, axes, P, name: str, warnings: list
     fig6 = {}
     for key, axis in (("N", 0), ("altitude", 1)):
         c = _curve(fs.basis, fs.fit, P, axes, axis)
-        c["supported"] = np.array([_support(fs, settings, u, pv).supported
-                                   for u, pv in zip(c["at"], c["p"], strict=True)])
+        sups = [_support(fs, settings, u, pv) for u, pv in zip(c["at"], c["p"], strict=True)]
+        c["supported"] = np.array([s.supported for s in sups])
+        # whether raw rows can check the point at all: a fit that saturates where no
+        # row can refute it has an interval that collapses, not one that is precise
+        c["checkable"] = np.array([s.checkable for s in sups])
         fig6[key] = _in_N(c, fs.scales, on_x=axis == 0)
         warnings.extend(_unsupported_warning(
             name, f"points of the Fig 6 curve over {key}", list(c["supported"]), settings.level))

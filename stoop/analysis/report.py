@@ -73,9 +73,11 @@ def scenario_document(r: ScenarioResult) -> dict:
         ],
         "curves": {
             axis: [
-                {axis: x, "p": p, "p_lo": lo, "p_hi": hi, "supported": ok}
-                for x, p, lo, hi, ok in zip(
-                    c["x"], c["p"], c["p_lo"], c["p_hi"], c["supported"], strict=True
+                {axis: x, "p": p, "p_lo": lo, "p_hi": hi, "supported": ok,
+                 "checkable": chk}
+                for x, p, lo, hi, ok, chk in zip(
+                    c["x"], c["p"], c["p_lo"], c["p_hi"], c["supported"], c["checkable"],
+                    strict=True,
                 )
             ]
             for axis, c in r.fig6.items()

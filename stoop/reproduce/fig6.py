@@ -106,11 +106,11 @@ def tiny_tau(res: Mapping[str, Any], stem: str) -> dict | None:
         return {"scenario": stem, "verdict": vd.CANNOT_TELL, "why": "no altitude below 200 m"}
     i = int(low[np.argmax(np.asarray(c["p"])[low])])
     p, lo, hi = float(c["p"][i]), float(c["p_lo"][i]), float(c["p_hi"][i])
-    sup = bool(c["supported"][i])
+    sup, chk = bool(c["supported"][i]), bool(c["checkable"][i])
     return {"claim": "τ = 0.1 ms: 100 % catch success even from < 200 m", "scenario": stem,
             "altitude": float(x[i]), "p": p, "p_lo": lo, "p_hi": hi, "supported": sup,
-            "paper_range": list(NEAR_CERTAIN),
-            "verdict": vd.probability(NEAR_CERTAIN, (lo, hi), sup), "rule": "p"}
+            "checkable": chk, "paper_range": list(NEAR_CERTAIN),
+            "verdict": vd.probability(NEAR_CERTAIN, (lo, hi), sup, chk), "rule": "p"}
 
 
 def tau_claims(res: Mapping[str, Any], entries: Mapping[str, dict],

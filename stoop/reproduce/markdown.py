@@ -163,8 +163,19 @@ def on_edge(r: Any, axis: int) -> bool:
     return edge_side(x, *r.fit["ranges"][axis]) is not None
 
 
-def curve_at(r: Any, axis: str, x: float) -> tuple[float, float, float]:
+def _nearest(r: Any, axis: str, x: float) -> tuple[dict, int]:
     c = r.fig6[axis]
-    i = int(np.argmin(np.abs(np.asarray(c["x"]) - x)))
+    return c, int(np.argmin(np.abs(np.asarray(c["x"]) - x)))
+
+
+def curve_at(r: Any, axis: str, x: float) -> tuple[float, float, float]:
+    """The Fig 6 curve over `axis` at its point nearest x: (P, lo, hi)."""
+    c, i = _nearest(r, axis, x)
     return float(c["p"][i]), float(c["p_lo"][i]), float(c["p_hi"][i])
+
+
+def curve_checks(r: Any, axis: str, x: float) -> tuple[bool, bool]:
+    """The raw-rate check of that point: (supported, checkable)."""
+    c, i = _nearest(r, axis, x)
+    return bool(c["supported"][i]), bool(c["checkable"][i])
 

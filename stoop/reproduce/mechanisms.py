@@ -16,6 +16,7 @@ from stoop.paper import MECHANISM_P, READINGS_CLAIMS
 from stoop.reproduce import verdict as vd
 from stoop.reproduce.markdown import (
     curve_at,
+    curve_checks,
     missing_row,
     opt_row,
     pct,
@@ -31,6 +32,12 @@ def _p(e: dict | None) -> tuple[float, float, float] | None:
         return None
     o = e["optimum"]
     return o["p"], o["p_lo"], o["p_hi"]
+
+
+def _checks(e: dict | None) -> tuple[bool, bool]:
+    """The raw-rate check of an entry's optimum: (supported, checkable)."""
+    sup = (e or {}).get("support") or {}
+    return bool(sup.get("supported", True)), bool(sup.get("checkable", True))
 
 
 def _same_speed(base: Any, hor: Any) -> tuple[tuple[float, None, None] | None, str]:
@@ -59,14 +66,16 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
     base_e = entries.get("baseline-jinking")
     rows: list[dict] = []
 
-    def add(what: str, key: str, ours: tuple | None, note: str) -> None:
+    def add(what: str, key: str, ours: tuple | None, note: str,
+            checks: tuple[bool, bool] = (True, True)) -> None:
         paper = MECHANISM_P[key]
         iv = None if ours is None or ours[1] is None else (ours[1], ours[2])
         rows.append({
             "comparison": what, "paper": paper, "ours": None if ours is None else ours[0],
             "ours_interval": None if iv is None else list(iv),
             "difference": None if ours is None else ours[0] - paper,
-            "verdict": vd.probability((paper, paper), iv), "rule": "p", "definition": note,
+            "verdict": vd.probability((paper, paper), iv, *checks), "rule": "p",
+            "definition": note,
         })
 
     def why(stem: str, text: str) -> str:
@@ -76,7 +85,8 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
 
     add("horizontal attack from 112 m/s: max P", "horizontal",
         _p(entries.get("mech-horizontal-112")),
-        why("mech-horizontal-112", "mech-horizontal-112 global optimum over (N, distance)"))
+        why("mech-horizontal-112", "mech-horizontal-112 global optimum over (N, distance)"),
+        _checks(entries.get("mech-horizontal-112")))
     same, note = _same_speed(res.get("baseline-jinking"), res.get("mech-horizontal-112"))
     add("steep dive intercepting at the same speed: max P", "steep_same_speed", same, note)
     for stem, key, text in (
@@ -86,12 +96,14 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
         ("mech-horizontal-112-cap-both", "cap_both_fast",
          "both capped, high speed, levelled off (112 m/s horizontal): max P"),
     ):
-        add(text, key, _p(entries.get(stem)), why(stem, f"{stem} global optimum"))
+        add(text, key, _p(entries.get(stem)), why(stem, f"{stem} global optimum"),
+            _checks(entries.get(stem)))
     base = res.get("baseline-jinking")
     level = None if base is None else curve_at(base, "altitude", 0.0)
     add("sustained level flight: max P", "level_flight", level,
         "baseline-jinking (uncapped), max over N and distance of the fitted P at altitude 0 "
-        "(starting level with the prey at 16 m/s; Fig 6 altitude curve)")
+        "(starting level with the prey at 16 m/s; Fig 6 altitude curve)",
+        (True, True) if base is None else curve_checks(base, "altitude", 0.0))
     directions = []
     hor = _p(entries.get("mech-horizontal-112"))
     if hor is not None and same is not None:

@@ -77,7 +77,9 @@ def comparisons(entry: dict, prey: str) -> list[dict]:
     o, reg = entry["optimum"], entry.get("region") or {}
     res = entry.get("resolution") or {}
     resolved = bool(res.get("resolved"))
-    supported = bool((entry.get("support") or {}).get("supported", True))
+    sup = entry.get("support") or {}
+    supported = bool(sup.get("supported", True))
+    checkable = bool(sup.get("checkable", True))
     spans = reg.get("spans") or {}
     reaches = reg.get("reaches") or {}
     boxes = dict(zip((key for key, _, _ in QUANTITIES),
@@ -118,7 +120,7 @@ def comparisons(entry: dict, prey: str) -> list[dict]:
         "ours_interval": [o["p_lo"], o["p_hi"]],
         "difference": None if pp is None else o["p"] - pp,
         "verdict": None if pp is None else vd.probability((pp, pp), (o["p_lo"], o["p_hi"]),
-                                                          supported),
+                                                          supported, checkable),
         "rule": "p",
     })
     t1 = entry.get("paper_table1") or {}

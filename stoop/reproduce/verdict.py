@@ -43,7 +43,9 @@ RULES: dict[str, str] = {
         "a catch probability: 'misses' when the paper's value (or range) lies outside our "
         "95 % interval; 'reproduces' when it lies inside and the interval is at most "
         f"{MAX_P_WIDTH:g} wide; 'cannot tell' when inside a wider interval, when we have no "
-        "interval, or when the raw catch rate around the optimum excludes the fit."
+        "interval, when the raw catch rate around the point excludes the fit, or when too "
+        "few rows lie around the point for the raw rate to check it (where a fit saturates "
+        "over few rows its interval collapses, e.g. to [100 %, 100 %]: narrow, not precise)."
     ),
     "point": (
         "the paper's whole Table 1 strategy: 'misses' when no point of its box has a fitted "
@@ -112,9 +114,11 @@ def speed(paper: Interval | None, extent: Interval | None, span: float | None,
     return location(paper, extent, span, resolved)
 
 
-def probability(paper: Interval | None, ours: Interval | None, supported: bool = True) -> str:
-    """`RULES["p"]`: the paper's value (or range) against our 95 % interval."""
-    if paper is None or ours is None or not _finite(*ours) or not supported:
+def probability(paper: Interval | None, ours: Interval | None, supported: bool = True,
+                checkable: bool = True) -> str:
+    """`RULES["p"]`: the paper's value (or range) against our 95 % interval (`supported`,
+    `checkable`: the raw-rate check of the point, stoop.analysis.support.Support)."""
+    if paper is None or ours is None or not _finite(*ours) or not supported or not checkable:
         return CANNOT_TELL
     if not overlaps(paper, ours):
         return MISSES
