@@ -8,7 +8,11 @@ A / B and its median, and whether both checkouts wrote the same bytes. Both chec
 need a compiled lanes cache first (one `stoop sweep` in each), or the first round times
 the compilation.
 
-Usage: python benchmarks/ab_checkouts.py A B [--rounds 4] [--calls 3] [--out NAME]
+`--kernel scalar` times the scalar kernel instead, on calls of about the same length
+(`SCALAR_CALLS`).
+
+Usage: python benchmarks/ab_checkouts.py A B [--rounds 4] [--calls 3] [--kernel lanes]
+       [--out NAME]
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ sys.path.insert(0, str(HERE.parent))
 from stoop.machine import cpu_model, vector_text  # noqa: E402
 
 CALLS = {"fast": 1500, "fixed": 250}
+#: the scalar kernel's calls of about 3 s on two threads (it is 5-6x slower per step)
+SCALAR_CALLS = {"fast": 250, "fixed": 40}
 
 WORKER = """
 import sys, time, json, hashlib
@@ -38,12 +44,12 @@ res = {{}}
 for step, B in {calls!r}.items():
     sc = baseline_scenario("jinking")
     sc = fast_scenario(sc) if step == "fast" else sc
-    run_batch(sc.model, draw_strategies(sc.ranges, 7, 0, 16), 7, threads=2, kernel="lanes")
+    run_batch(sc.model, draw_strategies(sc.ranges, 7, 0, 16), 7, threads=2, kernel={kernel!r})
     h, wall, steps = hashlib.sha256(), 0.0, 0
     for r in range({first}, {first} + {n}):
         s = draw_strategies(sc.ranges, 7, r * B, (r + 1) * B)
         t0 = time.perf_counter()
-        out = run_batch(sc.model, s, 7, threads=2, kernel="lanes")
+        out = run_batch(sc.model, s, 7, threads=2, kernel={kernel!r})
         wall += time.perf_counter() - t0
         steps += int(out["n_steps"].sum())
         h.update(out.tobytes())
@@ -54,8 +60,9 @@ print(json.dumps(res))
 """
 
 
-def run(root: str, first: int, n: int) -> dict:
-    code = WORKER.format(root=root, calls=CALLS, first=first, n=n)
+def run(root: str, first: int, n: int, kernel: str = "lanes") -> dict:
+    calls = SCALAR_CALLS if kernel == "scalar" else CALLS
+    code = WORKER.format(root=root, calls=calls, first=first, n=n, kernel=kernel)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -67,20 +74,22 @@ def main() -> None:
     ap.add_argument("b")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--calls", type=int, default=3)
+    ap.add_argument("--kernel", choices=("lanes", "scalar"), default="lanes")
     ap.add_argument("--out", default="ab_checkouts")
     args = ap.parse_args()
     rounds, commits = [], {}
     for r in range(args.rounds):
         order = (args.a, args.b) if r % 2 == 0 else (args.b, args.a)
-        got = {root: run(root, r * args.calls, args.calls) for root in order}
+        got = {root: run(root, r * args.calls, args.calls, args.kernel) for root in order}
         commits = {root: got[root].pop("commit") for root in order}  # as each records it
         rounds.append({"a": got[args.a], "b": got[args.b]})
         print(json.dumps(rounds[-1]), flush=True)
     doc = {"machine": {"cpu": cpu_model(), "vector": vector_text()},
            "a": args.a, "b": args.b, "commits": commits,
-           "calls_per_step": args.calls, "batch": CALLS,
+           "kernel": args.kernel, "calls_per_step": args.calls,
+           "batch": SCALAR_CALLS if args.kernel == "scalar" else CALLS,
            "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "rounds": rounds}
-    for step in CALLS:
+    for step in doc["batch"]:
         ratios = [x["a"][step]["wall_s"] / x["b"][step]["wall_s"] for x in rounds]
         doc[step] = {"a_over_b_median": round(statistics.median(ratios), 3),
                      "a_over_b_rounds": [round(q, 3) for q in ratios],

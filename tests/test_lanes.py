@@ -289,7 +289,7 @@ def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> No
     prey's a_max at its new speed (prey.max_normal_acceleration) for the command."""
     from stoop.codes import MODE_RULE_CODE
     from stoop.kernels.contract import pack_model, species_tuple
-    from stoop.physics import encounter, prey
+    from stoop.physics import encounter, prey, vec
     from stoop.physics import engagement as stage
 
     rng = np.random.default_rng(7)
@@ -331,7 +331,7 @@ def test_drift_stage_computes_the_shared_kick_drift_and_closest_approach() -> No
         assert S[lanes.G_T, i] == pytest.approx(t, rel=1e-14)
         best = stage.closest_so_far(tuple(before[lanes.G_MIND : lanes.G_MIND + 4, i]), d,
                                     stage.step_time(before[lanes.G_TBASE, i], 7.0, 2.0, h, s),
-                                    vh[lanes.F0], vh[lanes.P0])
+                                    vec.norm(vh[lanes.F0]), vec.norm(vh[lanes.P0]))
         np.testing.assert_allclose(S[lanes.G_MIND : lanes.G_VPMIN + 1, i], best, rtol=1e-12)
         assert S[lanes.G_CAUGHT, i] == (1.0 if d <= 0.2 else 0.0)
         speed = float(np.linalg.norm(vh[lanes.P0]))

@@ -129,12 +129,12 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf, react):
         r1 = sub(xf, xp)
         d_step, frac = closest_approach(r0, r1)
         t_at = stage.step_time(t_base, n, n_base, h, frac)
-        best = stage.closest_so_far(best, d_step, t_at, vfh, vph)
+        speed_f, speed_p = norm(vfh), norm(vph)
+        best = stage.closest_so_far(best, d_step, t_at, speed_f, speed_p)
         if d_step <= s.catch_r:
             outcome, t_end, steps = CATCH, t_at, n + 1
             vf, vp = vfh, vph  # the end row shows the velocities of the drift
             break
-        speed_f = norm(vfh)
         exf = scale(vfh, 1.0 / speed_f)
         if s.continuous:
             acmd_f, line, st_vis = stage.delayed_command(
@@ -157,12 +157,12 @@ def _engage(fp, pp, cfg, strategy, seed, out, rec, rec_every, delay_buf, react):
         elif s.target == TARGET_PREY:
             if react is None:  # the baseline: numba prunes the other branch at compile time
                 vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step(
-                    pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl
+                    pp, s, t, xp, vph, speed_p, ezp, wp, forcing, h, st_ctl
                 )
             else:
                 reacts, next_react = stage.prey_reacts(t, next_react, h, react)
                 vp, ap, ezp, wp, accp, lp, mp, acmd_p, forcing = stage.prey_step_reacting(
-                    pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd_p, reacts
+                    pp, s, t, xp, vph, speed_p, ezp, wp, forcing, h, st_ctl, acmd_p, reacts
                 )
         else:
             vp = s.target_v

@@ -113,10 +113,11 @@ def step_time(t_base, n, n_base, h, s):
 
 
 @njit(**INLINE)
-def closest_so_far(best, d_step, t_at, vfh, vph):
-    """(distance, time, falcon speed, prey speed) of the closest approach so far (MODEL §8)."""
+def closest_so_far(best, d_step, t_at, speed_f, speed_p):
+    """(distance, time, falcon speed, prey speed) of the closest approach so far (MODEL §8);
+    the speeds |v½| are the ones the frames are carried on, computed once a step."""
     if d_step < best[0]:
-        return (d_step, t_at, norm(vfh), norm(vph))
+        return (d_step, t_at, speed_f, speed_p)
     return best
 
 
@@ -241,14 +242,13 @@ def prey_reacts(t, next_react, h, react):
 
 
 @njit(**INLINE)
-def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl):
+def prey_step(pp, s, t, xp, vph, speed, ezp, wp, forcing, h, st_ctl):
     """The prey's forcing at t, its forces, roll and second half kick (MODEL §7, Eq 4-8),
     reacting every step (the baseline: no `prey.reaction_interval`).
 
     `forcing` is (heading, side, q, next switch, forcing stream); returns (v, a, e_z', ω,
     ω̇, L, mode, a*, forcing)."""
     heading, side, q_jink, t_switch, st_prey = forcing
-    speed = norm(vph)
     exp_ = scale(vph, 1.0 / speed)
     ezp = carry_frame(ezp, exp_)
     if s.motion == MOTION_JINKING:
@@ -267,7 +267,7 @@ def prey_step(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl):
 
 
 @njit(**INLINE)
-def prey_step_reacting(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, reacts):
+def prey_step_reacting(pp, s, t, xp, vph, speed, ezp, wp, forcing, h, st_ctl, acmd, reacts):
     """`prey_step` with a reaction interval (MODEL §7): the forcing (its jinking switches
     and a*) is evaluated only when the prey `reacts`, else `acmd` is held.
 
@@ -275,7 +275,6 @@ def prey_step_reacting(pp, s, t, xp, vph, ezp, wp, forcing, h, st_ctl, acmd, rea
     a scenario with the key (stoop.kernels.scalar), so that the baseline's code, and with it
     the last bits of its traces, stays what it was before the key existed."""
     heading, side, q_jink, t_switch, st_prey = forcing
-    speed = norm(vph)
     exp_ = scale(vph, 1.0 / speed)
     ezp = carry_frame(ezp, exp_)
     if reacts:
