@@ -42,6 +42,12 @@ def test_a_collapsed_interval_that_no_rows_can_check_cannot_tell() -> None:
     assert vd.probability((0.64, 0.64), (0.80, 0.88), True, checkable=False) == C
 
 
+def test_raw_checks_reads_a_recorded_support_check() -> None:
+    assert vd.raw_checks({"supported": False, "checkable": True}) == (False, True)
+    assert vd.raw_checks({"supported": True, "checkable": False}) == (True, False)
+    assert vd.raw_checks(None) == (True, True)  # no check recorded
+
+
 def test_the_tiny_tau_claim_reads_the_curve_points_check() -> None:
     """fig6.tiny_tau passes the curve point's raw-rate check to the p rule (the τ = 0.1 ms
     claim read 'reproduces' on 1000 rows, from a fit at 100.0 % [100.0, 100.0])."""

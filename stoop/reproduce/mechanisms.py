@@ -34,12 +34,6 @@ def _p(e: dict | None) -> tuple[float, float, float] | None:
     return o["p"], o["p_lo"], o["p_hi"]
 
 
-def _checks(e: dict | None) -> tuple[bool, bool]:
-    """The raw-rate check of an entry's optimum: (supported, checkable)."""
-    sup = (e or {}).get("support") or {}
-    return bool(sup.get("supported", True)), bool(sup.get("checkable", True))
-
-
 def _same_speed(base: Any, hor: Any) -> tuple[tuple[float, None, None] | None, str]:
     """Baseline's best fitted P in the Fig 5 band of the horizontal optimum's speed."""
     note = "needs mech-horizontal-112 and baseline-jinking with a speed model"
@@ -86,7 +80,7 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
     add("horizontal attack from 112 m/s: max P", "horizontal",
         _p(entries.get("mech-horizontal-112")),
         why("mech-horizontal-112", "mech-horizontal-112 global optimum over (N, distance)"),
-        _checks(entries.get("mech-horizontal-112")))
+        vd.raw_checks((entries.get("mech-horizontal-112") or {}).get("support")))
     same, note = _same_speed(res.get("baseline-jinking"), res.get("mech-horizontal-112"))
     add("steep dive intercepting at the same speed: max P", "steep_same_speed", same, note)
     for stem, key, text in (
@@ -97,7 +91,7 @@ def collect(res: Mapping[str, Any], entries: Mapping[str, dict]) -> dict:
          "both capped, high speed, levelled off (112 m/s horizontal): max P"),
     ):
         add(text, key, _p(entries.get(stem)), why(stem, f"{stem} global optimum"),
-            _checks(entries.get(stem)))
+            vd.raw_checks((entries.get(stem) or {}).get("support")))
     base = res.get("baseline-jinking")
     level = None if base is None else curve_at(base, "altitude", 0.0)
     add("sustained level flight: max P", "level_flight", level,

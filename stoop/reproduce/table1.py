@@ -77,9 +77,7 @@ def comparisons(entry: dict, prey: str) -> list[dict]:
     o, reg = entry["optimum"], entry.get("region") or {}
     res = entry.get("resolution") or {}
     resolved = bool(res.get("resolved"))
-    sup = entry.get("support") or {}
-    supported = bool(sup.get("supported", True))
-    checkable = bool(sup.get("checkable", True))
+    supported, checkable = vd.raw_checks(entry.get("support"))
     spans = reg.get("spans") or {}
     reaches = reg.get("reaches") or {}
     boxes = dict(zip((key for key, _, _ in QUANTITIES),

@@ -12,7 +12,8 @@ the fit itself is not resolved (docs/analysis.md, "Resolution"). The rule of eac
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from stoop.analysis.optima import MAX_P_WIDTH
 from stoop.analysis.region import RIDGE_FRACTION
@@ -112,6 +113,13 @@ def speed(paper: Interval | None, extent: Interval | None, span: float | None,
           resolved: bool) -> str:
     """`RULES["speed"]`: the near-optimal intercept speeds against the paper's range."""
     return location(paper, extent, span, resolved)
+
+
+def raw_checks(support: Mapping[str, Any] | None) -> tuple[bool, bool]:
+    """(supported, checkable) of a point's raw-rate check (`Support.as_dict()` in
+    report.json; no check recorded: both True), as `probability` takes them."""
+    sup = support or {}
+    return bool(sup.get("supported", True)), bool(sup.get("checkable", True))
 
 
 def probability(paper: Interval | None, ours: Interval | None, supported: bool = True,
